@@ -1,0 +1,215 @@
+"""The DQN / Dueling DQN agent with tree-sampled replay (paper section II-C, Eqs. 1-2).
+
+One learning step, as the paper's algorithm lists it:
+  1. sample a batch from the replay memory (uniform, or by priority from the sum tree, Eq. 5);
+  2. TD target y_j = r_j + gamma * (1 - done_j) * Q(s'_j, a'; theta^-), a' = argmax Q(s'_j, .; theta^-)
+     (Eq. 1, Mnih et al. 2015), or a' = argmax Q(s'_j, .; theta) with double=True
+     (van Hasselt et al. 2016; the form of the paper's TD error in section II-C);
+  3. TD error delta_j = y_j - Q(s_j, a_j; theta); loss = mean_j w_j * delta_j^2, where w_j are
+     the importance-sampling weights (Eq. 6; all 1 for uniform replay);
+  4. backprop by hand (Eq. 2), one RMSprop step, new priorities |delta_j|, target update
+     (soft, theta^- <- tau theta + (1 - tau) theta^-, or a hard copy every `target_update` steps).
+
+    agent = DQNAgent(obs_dim=2, n_actions=4, dueling=True, prioritized=True, seed=0)
+    a = agent.act(obs); agent.remember(obs, a, r, next_obs, terminated); loss = agent.learn()
+"""
+
+import dataclasses
+import json
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from network import QNetwork, RMSprop, copy_params, soft_update
+from sumtree import PrioritizedReplayBuffer, ReplayBuffer
+
+CHECKPOINT_FORMAT = "usv-dqn-checkpoint-1"
+
+
+@dataclass
+class Config:
+    """Every hyperparameter. Paper values (section III-C) unless the README lists a deviation."""
+
+    lr: float = 1e-3  # RMSprop learning rate (paper: 1e-4; README, deviation 5)
+    gamma: float = 0.9  # discount factor
+    hidden: tuple = (50, 20)  # units of the two hidden layers
+    batch_size: int = 64  # transitions per learning step
+    memory_size: int = 3000  # replay memory capacity N
+    epsilon_start: float = 0.5  # probability of a random action at the start
+    epsilon_end: float = 0.05  # ... after epsilon_decay_steps env steps (linear decay)
+    epsilon_decay_steps: int = 10_000  # env steps over which epsilon decays
+    alpha: float = 0.6  # PER: how much prioritisation, 0 = uniform (Eq. 5)
+    beta: float = 0.4  # PER: initial importance-sampling exponent (Eq. 6)
+    beta_increment: float = 0.001  # PER: beta grows by this per sample, up to 1
+    priority_eps: float = 0.01  # PER: p = (|delta| + priority_eps)^alpha
+    tau: float = 0.01  # soft target update rate, used when target_update is None
+    target_update: int | None = None  # hard copy every this many learning steps, if set
+    learn_start: int = 500  # transitions stored before learning begins
+    learn_every: int = 1  # env steps per learning step (the training loop honours it)
+    rms_rho: float = 0.9  # RMSprop decay of the mean square
+    rms_eps: float = 1e-8  # RMSprop denominator guard
+
+    def __post_init__(self):
+        self.hidden = tuple(int(h) for h in self.hidden)
+        checks = {
+            "lr": self.lr > 0,
+            "gamma": 0 <= self.gamma <= 1,
+            "hidden": len(self.hidden) == 2 and min(self.hidden) > 0,
+            "batch_size": self.batch_size >= 1,
+            "memory_size": self.memory_size >= 1,
+            "epsilon_start": 0 <= self.epsilon_start <= 1,
+            "epsilon_end": 0 <= self.epsilon_end <= 1,
+            "epsilon_decay_steps": self.epsilon_decay_steps >= 1,
+            "tau": 0 < self.tau <= 1,
+            "target_update": self.target_update is None or self.target_update >= 1,
+            "learn_start": self.learn_start >= 0,
+            "learn_every": self.learn_every >= 1,
+        }
+        bad = [name for name, ok in checks.items() if not ok]
+        if bad:
+            raise ValueError(f"invalid config value(s): {', '.join(f'{b}={getattr(self, b)!r}' for b in bad)}")
+
+
+class DQNAgent:
+    """DQN (Mnih et al. 2015) with optional dueling head, prioritized replay and double target."""
+
+    def __init__(
+        self, obs_dim, n_actions, config=None, *, dueling=False, prioritized=False, double=False, seed=0
+    ):
+        self.config = cfg = config if config is not None else Config()
+        self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
+        self.dueling, self.prioritized, self.double, self.seed = dueling, prioritized, double, seed
+        self.rng = np.random.default_rng(seed)
+        self.online = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng)
+        self.target = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng)
+        copy_params(self.target.params, self.online.params)
+        self.optimizer = RMSprop(self.online.params, cfg.lr, cfg.rms_rho, cfg.rms_eps)
+        if prioritized:
+            self.memory = PrioritizedReplayBuffer(
+                cfg.memory_size, obs_dim, cfg.alpha, cfg.beta, cfg.beta_increment, cfg.priority_eps, self.rng
+            )
+        else:
+            self.memory = ReplayBuffer(cfg.memory_size, obs_dim, self.rng)
+        self.env_steps = 0  # transitions remembered
+        self.learn_steps = 0  # learning steps taken
+        self._rows = np.arange(cfg.batch_size)  # (B,) row index for picking Q(s_j, a_j)
+
+    @property
+    def epsilon(self):
+        """Probability of a random action: linear from epsilon_start to epsilon_end."""
+        cfg = self.config
+        frac = min(1.0, self.env_steps / cfg.epsilon_decay_steps)
+        return cfg.epsilon_start + frac * (cfg.epsilon_end - cfg.epsilon_start)
+
+    def q_values(self, obs_batch):
+        """Q(s, .; theta): (B, n_actions) for obs_batch: (B, obs_dim)."""
+        return self.online.forward(np.asarray(obs_batch, dtype=np.float64).reshape(-1, self.obs_dim))
+
+    def act(self, obs, greedy=False):
+        """epsilon-greedy: a random action with probability epsilon, else argmax_a Q(s, a)."""
+        if not greedy and self.rng.random() < self.epsilon:
+            return int(self.rng.integers(self.n_actions))
+        return int(np.argmax(self.q_values(obs)[0]))
+
+    def remember(self, obs, action, reward, next_obs, terminated):
+        """Store a transition. `terminated` (not truncated) marks a state that never bootstraps."""
+        self.memory.add(obs, action, reward, next_obs, terminated)
+        self.env_steps += 1
+
+    def td_target(self, reward, next_obs, done):
+        """y = r + gamma * (1 - done) * Q(s', a'; theta^-), Eq. (1); double picks a' online."""
+        q_next = self.target.forward(next_obs)  # (B, n_actions), theta^-
+        if self.double:
+            a_next = np.argmax(self.online.forward(next_obs), axis=1)  # a' by theta (van Hasselt)
+        else:
+            a_next = np.argmax(q_next, axis=1)  # a' = argmax_a' Q(s', a'; theta^-)
+        rows = np.arange(len(reward))
+        return reward + self.config.gamma * (1.0 - done) * q_next[rows, a_next]  # (B,)
+
+    def learn(self):
+        """One learning step on a sampled batch; returns the loss, or None before learn_start."""
+        cfg = self.config
+        if len(self.memory) < max(cfg.learn_start, 1):
+            return None
+        indices, batch, w = self.memory.sample(cfg.batch_size)
+        # The target comes first: backward() uses the cache of the latest online forward.
+        y = self.td_target(batch["reward"], batch["next_obs"], batch["done"])  # (B,)
+        q = self.online.forward(batch["obs"])  # (B, n_actions)
+        rows, a = self._rows, batch["action"]
+        delta = y - q[rows, a]  # TD error delta_j
+        loss = float(np.mean(w * delta**2))  # Eq. (1), weighted by w_j (Eq. 6)
+        if not np.isfinite(loss):
+            raise FloatingPointError(
+                f"loss became {loss} at learning step {self.learn_steps + 1} "
+                f"(env step {self.env_steps}); try a smaller learning rate"
+            )
+        dq = np.zeros_like(q)  # (B, n_actions): only Q(s_j, a_j) enters the loss
+        dq[rows, a] = -2.0 * w * delta / cfg.batch_size  # Eq. (2): dL/dQ(s_j, a_j)
+        self.optimizer.step(self.online.backward(dq))
+        self.memory.update_priorities(indices, delta)  # p_j <- |delta_j|
+        self.learn_steps += 1
+        if cfg.target_update is None:
+            soft_update(self.target.params, self.online.params, cfg.tau)
+        elif self.learn_steps % cfg.target_update == 0:
+            copy_params(self.target.params, self.online.params)
+        return loss
+
+    # ---------------------------------------------------------------- checkpoints
+    def save(self, path):
+        """Write parameters, optimizer state, config, flags and counters to an .npz file.
+
+        The replay memory is not saved: a loaded agent refills it before learning again.
+        """
+        arrays = {"format": np.array(CHECKPOINT_FORMAT)}
+        for prefix, params in (("online", self.online.params), ("target", self.target.params),
+                               ("rms_v", self.optimizer.v)):
+            for k, p in params.items():
+                arrays[f"{prefix}/{k}"] = p
+        meta = {
+            "config": dataclasses.asdict(self.config),
+            "obs_dim": self.obs_dim,
+            "n_actions": self.n_actions,
+            "dueling": self.dueling,
+            "prioritized": self.prioritized,
+            "double": self.double,
+            "seed": self.seed,
+            "env_steps": self.env_steps,
+            "learn_steps": self.learn_steps,
+            "beta": getattr(self.memory, "beta", None),
+            "rng_state": self.rng.bit_generator.state,
+        }
+        arrays["meta"] = np.array(json.dumps(meta))
+        tmp = f"{path}.tmp.npz"
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)
+
+    @classmethod
+    def load(cls, path):
+        """Rebuild an agent from `save`; never unpickles. Raises ValueError on a bad file."""
+        if not os.path.isfile(path):
+            raise ValueError(f"{path}: no such checkpoint file")
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files}
+            if str(arrays.get("format")) != CHECKPOINT_FORMAT:
+                raise ValueError("missing format marker")
+            meta = json.loads(str(arrays["meta"]))
+            config = Config(**meta["config"])
+        except Exception as e:  # a zip that is not ours, a text file, a truncated file, ...
+            raise ValueError(f"{path}: not a checkpoint written by DQNAgent.save ({e})") from None
+        agent = cls(meta["obs_dim"], meta["n_actions"], config, dueling=meta["dueling"],
+                    prioritized=meta["prioritized"], double=meta["double"], seed=meta["seed"])
+        for prefix, params in (("online", agent.online.params), ("target", agent.target.params),
+                               ("rms_v", agent.optimizer.v)):
+            for k, p in params.items():
+                saved = arrays.get(f"{prefix}/{k}")
+                if saved is None or saved.shape != p.shape:
+                    got = "missing" if saved is None else f"shape {saved.shape}"
+                    raise ValueError(f"{path}: {prefix}/{k} is {got}, expected shape {p.shape}")
+                p[...] = saved
+        agent.env_steps, agent.learn_steps = meta["env_steps"], meta["learn_steps"]
+        if meta["beta"] is not None and agent.prioritized:
+            agent.memory.beta = meta["beta"]
+        agent.rng.bit_generator.state = meta["rng_state"]
+        return agent

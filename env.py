@@ -1,0 +1,267 @@
+"""The USV grid world of the paper (Huang, Liu, Zhang; section III-B rewards, III-C environment).
+
+The unmanned surface vessel (USV) moves one cell UP, DOWN, LEFT or RIGHT on a grid of open water
+('.') and obstacles ('#', the paper's black blocks), from a start 'S' to a target point 'G'.
+Rewards are the paper's (section III-B): +10 on reaching the target point (the episode ends),
+-10 for a collision with an obstacle, 0 otherwise. The observation is the USV's location only,
+scaled to [-1, 1], as in the paper ("the current USV location information as input").
+
+Two choices the paper leaves open (README, "Deviations and choices"):
+- collision="stay" (default): the USV bounces back to the cell it came from and the episode goes
+  on; collision="end" terminates the episode, as in the classic maze.
+- a move off the edge of the map keeps the USV in place with reward 0.
+
+The API follows the Gymnasium conventions without depending on it:
+
+    env = GridWorld(2)
+    obs, info = env.reset(); obs, reward, terminated, truncated, info = env.step(RIGHT)
+"""
+
+from collections import deque
+
+import numpy as np
+
+UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
+MOVES = np.array([(-1, 0), (1, 0), (0, -1), (0, 1)])  # (4, 2) row/col offset of each action
+ACTION_NAMES = ("up", "down", "left", "right")
+
+REWARD_GOAL = 10.0  # section III-B: "the reward value is 10"
+REWARD_COLLISION = -10.0  # section III-B: "the reward value is set to -10 as a penalty"
+REWARD_STEP = 0.0  # section III-B: no collision, no arrival
+
+COLLISION_MODES = ("stay", "end")
+MAP_CHARS = set("SG#.")
+
+# Four 10 x 10 maps with distinct target points. Each needs detours: its BFS route is longer than
+# the Manhattan distance from S to G, so heading straight for the target fails. Map 3 has the
+# longest route and the most turns, as map 3 is the hardest in the paper's tables.
+MAPS = {
+    1: """
+S.........
+..........
+..........
+######....
+..........
+..........
+....######
+..........
+..........
+.........G
+""",
+    2: """
+..........
+.....#....
+.....#.G..
+.....#####
+..........
+.##.......
+..#...##..
+..#....#..
+..#....#..
+S.........
+""",
+    3: """
+S.........
+..........
+#######...
+..........
+..........
+...#######
+..........
+..........
+#######...
+...G......
+""",
+    4: """
+........S.
+..........
+..######..
+..#....#..
+..#.G..#..
+..#....#..
+..#....#..
+.......#..
+.......#..
+..........
+""",
+}
+
+
+def parse_layout(text, source="layout"):
+    """Parse a map in the ASCII format of MAPS.
+
+    Returns (grid, start, goal): grid is a bool array (H, W), True = obstacle; start and goal are
+    (row, col). Blank lines at the ends and trailing whitespace are ignored. Raises ValueError
+    naming `source`, the line and the column for anything malformed or unsolvable.
+    """
+    lines = [line.rstrip() for line in text.splitlines()]
+    first = 0
+    while first < len(lines) and not lines[first]:
+        first += 1
+    while lines and not lines[-1]:
+        lines.pop()
+    rows = lines[first:]
+    if not rows:
+        raise ValueError(f"{source}: the map is empty (expected rows of 'S', 'G', '#', '.')")
+    width = len(rows[0])
+    starts, goals = [], []
+    for r, row in enumerate(rows):
+        where = f"{source}, line {first + r + 1}"
+        if len(row) != width:
+            raise ValueError(f"{where}: row has {len(row)} cells, the first row has {width}")
+        for c, ch in enumerate(row):
+            if ch not in MAP_CHARS:
+                raise ValueError(
+                    f"{where}, column {c + 1}: unknown character {ch!r} "
+                    "(valid: 'S' start, 'G' goal, '#' obstacle, '.' open water)"
+                )
+            if ch == "S":
+                starts.append((r, c))
+            elif ch == "G":
+                goals.append((r, c))
+    for name, found in (("start 'S'", starts), ("goal 'G'", goals)):
+        if len(found) != 1:
+            cells = ", ".join(f"line {first + r + 1} column {c + 1}" for r, c in found)
+            raise ValueError(f"{source}: expected exactly one {name}, found {len(found)} {cells}")
+    grid = np.array([[ch == "#" for ch in row] for row in rows])  # (H, W)
+    if _bfs(grid, starts[0], goals[0]) is None:
+        r, c = goals[0]
+        raise ValueError(
+            f"{source}, line {first + r + 1}, column {c + 1}: the goal is unreachable from the start"
+        )
+    return grid, starts[0], goals[0]
+
+
+def _bfs(grid, start, goal):
+    """Shortest route from start to goal as a list of cells (start included), or None."""
+    height, width = grid.shape
+    parent = {start: None}
+    queue = deque([start])
+    while queue:
+        cell = queue.popleft()
+        if cell == goal:
+            path = []
+            while cell is not None:
+                path.append(cell)
+                cell = parent[cell]
+            return path[::-1]
+        for dr, dc in MOVES:
+            nxt = (cell[0] + dr, cell[1] + dc)
+            if 0 <= nxt[0] < height and 0 <= nxt[1] < width and not grid[nxt] and nxt not in parent:
+                parent[nxt] = cell
+                queue.append(nxt)
+    return None
+
+
+class GridWorld:
+    """The USV grid world.
+
+    layout: a map number (1-4, see MAPS) or a layout string in the same format.
+    max_steps: episode length after which `truncated` is True; default 4 * H * W (README).
+    collision: "stay" (bounce back, episode goes on) or "end" (collision terminates the episode).
+    """
+
+    def __init__(self, layout=2, max_steps=None, collision="stay", *, source=None):
+        if isinstance(layout, (int, np.integer)) and not isinstance(layout, bool):
+            if layout not in MAPS:
+                raise ValueError(f"unknown map {layout}; built-in maps are {sorted(MAPS)}")
+            source = source or f"map {layout}"
+            layout = MAPS[layout]
+        elif not isinstance(layout, str):
+            raise ValueError(f"layout must be a map number {sorted(MAPS)} or a layout string")
+        if collision not in COLLISION_MODES:
+            raise ValueError(f"collision must be one of {COLLISION_MODES}, got {collision!r}")
+        self.grid, self.start, self.goal = parse_layout(layout, source or "layout")
+        self.height, self.width = self.grid.shape
+        if max_steps is None:
+            max_steps = 4 * self.height * self.width
+        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
+            raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
+        self.max_steps = int(max_steps)
+        self.collision = collision
+        self.n_actions = 4
+        self.obs_dim = 2
+        self.position = None
+        self.steps = 0
+        self._done = True
+
+    @classmethod
+    def from_file(cls, path, **kwargs):
+        """Read a map from a text file in the format of MAPS."""
+        try:
+            with open(path, "rb") as f:
+                raw = f.read()
+        except OSError as e:
+            raise ValueError(f"{path}: cannot read map file ({e.strerror or e})") from None
+        if b"\0" in raw:
+            raise ValueError(f"{path}: not a map file (binary content)")
+        try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError:
+            raise ValueError(f"{path}: not a map file (not UTF-8 text)") from None
+        return cls(text, source=str(path), **kwargs)
+
+    def encode(self, row, col):
+        """Observation of a cell: (row, col) scaled to [-1, 1]. Arrays give (..., 2)."""
+        row = np.asarray(row, dtype=np.float64)
+        col = np.asarray(col, dtype=np.float64)
+        y = 2.0 * row / max(self.height - 1, 1) - 1.0
+        x = 2.0 * col / max(self.width - 1, 1) - 1.0
+        return np.stack([y, x], axis=-1)  # (..., 2)
+
+    def move(self, position, action):
+        """The dynamics without state: (next_position, reward, terminated) for one move."""
+        dr, dc = MOVES[action]
+        r, c = position[0] + dr, position[1] + dc
+        if not (0 <= r < self.height and 0 <= c < self.width):
+            return position, REWARD_STEP, False  # off the edge: stay in place
+        if self.grid[r, c]:
+            return position, REWARD_COLLISION, self.collision == "end"
+        if (r, c) == self.goal:
+            return (r, c), REWARD_GOAL, True
+        return (r, c), REWARD_STEP, False
+
+    def reset(self, seed=None):
+        """Start an episode at S. The world is deterministic; `seed` is accepted for the API."""
+        self.position = self.start
+        self.steps = 0
+        self._done = False
+        return self.encode(*self.position), {"position": self.position}
+
+    def step(self, action):
+        """Apply an action in 0-3; returns (obs, reward, terminated, truncated, info)."""
+        valid = isinstance(action, (int, np.integer)) and not isinstance(action, bool)
+        if not valid or not 0 <= action < self.n_actions:
+            raise ValueError(f"action must be an integer 0-3 (UP, DOWN, LEFT, RIGHT), got {action!r}")
+        if self.position is None:
+            raise RuntimeError("call reset() before step()")
+        if self._done:
+            raise RuntimeError("the episode has ended; call reset() to start a new one")
+        before = self.position
+        self.position, reward, terminated = self.move(before, int(action))
+        self.steps += 1
+        truncated = not terminated and self.steps >= self.max_steps
+        self._done = terminated or truncated
+        info = {"position": self.position, "collision": reward == REWARD_COLLISION}
+        return self.encode(*self.position), reward, terminated, truncated, info
+
+    def shortest_path(self):
+        """The BFS-optimal route from S to G as a list of cells, S and G included."""
+        return _bfs(self.grid, self.start, self.goal)
+
+    def shortest_path_length(self):
+        """The optimal number of moves from S to G (breadth-first search)."""
+        return len(self.shortest_path()) - 1
+
+    def free_cells(self):
+        """Every open cell as (rows, cols) arrays, for one batched forward pass over the grid."""
+        return np.nonzero(~self.grid)
+
+    def render(self, path=None):
+        """The map as text; cells of `path` (a list of (row, col)) are drawn as '*'."""
+        chars = np.where(self.grid, "#", ".")
+        for r, c in path or ():
+            chars[r, c] = "*"
+        chars[self.start] = "S"
+        chars[self.goal] = "G"
+        return "\n".join("".join(row) for row in chars)

@@ -1,0 +1,209 @@
+"""The tree sampling mechanism (paper section II-B, Eqs. 5-6; Fig. 3): a sum tree and two replay memories.
+
+Proportional prioritized experience replay (Schaul et al. 2016, "Prioritized Experience Replay"):
+transition j is replayed with probability P(j) = p_j^alpha / sum_i p_i^alpha (Eq. 5), where
+p_j comes from the absolute TD error |delta_j|, and each sampled transition is weighted by the
+importance-sampling weight w_j = (N * P(j))^-beta / max_i w_i (Eq. 6).
+
+A sum tree stores the priorities in its leaves and, in every inner node, the sum of its two
+children, so the root holds sum_i p_i. Sampling a value v uniformly in [0, total) and walking
+down from the root (left if v < left sum, else subtract it and go right) lands on leaf j with
+probability p_j / total: O(log N) per sample and per update. Here every walk and every update
+runs level by level over a whole batch as NumPy operations (no Python loop per element).
+
+    memory = PrioritizedReplayBuffer(3000, obs_dim=2, rng=np.random.default_rng(0))
+    indices, batch, weights = memory.sample(64); memory.update_priorities(indices, td_errors)
+"""
+
+import numpy as np
+
+
+class SumTree:
+    """A binary sum tree over `capacity` leaves, stored as an array in heap order.
+
+    nodes[1] is the root, the children of node k are 2k and 2k+1, and leaf i sits at node
+    size + i, where size is the smallest power of two >= capacity (leaves past `capacity` stay 0,
+    so every leaf is at the same depth and the batch walks down together).
+    """
+
+    def __init__(self, capacity):
+        if not isinstance(capacity, (int, np.integer)) or capacity < 1:
+            raise ValueError(f"capacity must be a positive integer, got {capacity!r}")
+        self.capacity = int(capacity)
+        self.depth = int(np.ceil(np.log2(self.capacity))) if self.capacity > 1 else 0
+        self.size = 1 << self.depth  # number of leaf slots, a power of two
+        self.nodes = np.zeros(2 * self.size)  # float64; nodes[0] is unused
+
+    @property
+    def total(self):
+        """The sum of all priorities (the root)."""
+        return float(self.nodes[1])
+
+    def _leaf_indices(self, indices):
+        idx = np.asarray(indices)
+        if idx.dtype.kind not in "iu" or np.any(idx < 0) or np.any(idx >= self.capacity):
+            raise IndexError(f"leaf indices must be integers in [0, {self.capacity}), got {indices!r}")
+        return idx
+
+    def get(self, indices):
+        """Priorities of the given leaves (a scalar or an array of indices)."""
+        return self.nodes[self.size + self._leaf_indices(indices)]
+
+    def update(self, indices, priorities):
+        """Set the priorities of the given leaves and recompute every sum above them.
+
+        Parents are recomputed from their children (not shifted by a delta), so the root never
+        drifts from the sum of the leaves. A leaf repeated in one call takes its last priority.
+        """
+        idx = np.atleast_1d(self._leaf_indices(indices))
+        p = np.broadcast_to(np.asarray(priorities, dtype=np.float64), idx.shape)
+        if not np.all(np.isfinite(p)) or np.any(p < 0):
+            raise ValueError(f"priorities must be finite and >= 0, got {priorities!r}")
+        # Keep the last occurrence of each index: reverse, take first occurrences.
+        rev_unique, rev_first = np.unique(idx[::-1], return_index=True)
+        nodes = rev_unique + self.size
+        self.nodes[nodes] = p[::-1][rev_first]
+        for _ in range(self.depth):
+            # Siblings share a parent; writing the same sum twice is harmless.
+            nodes = nodes >> 1
+            self.nodes[nodes] = self.nodes[2 * nodes] + self.nodes[2 * nodes + 1]
+
+    def find(self, values):
+        """Leaf i with prefix(i) <= v < prefix(i) + p_i for each value v (scalar or array).
+
+        Values are clipped to [0, total]; a walk never enters a subtree whose sum is 0, so a
+        value that lands on the total after rounding still returns a leaf with p_i > 0.
+        """
+        if not self.nodes[1] > 0:
+            raise ValueError("cannot sample from a sum tree whose total priority is 0")
+        v = np.clip(np.asarray(values, dtype=np.float64), 0.0, self.nodes[1])
+        node = np.ones(v.shape, dtype=np.int64)
+        for _ in range(self.depth):
+            left = 2 * node
+            left_sum = self.nodes[left]
+            go_right = (v >= left_sum) & (self.nodes[left + 1] > 0)
+            v = np.where(go_right, v - left_sum, v)
+            node = np.where(go_right, left + 1, left)
+        return node - self.size
+
+
+class ReplayBuffer:
+    """Uniform experience replay (Mnih et al. 2015): a circular memory D of transitions.
+
+    Arrays are preallocated; the oldest transition is overwritten once `capacity` are stored.
+    """
+
+    def __init__(self, capacity, obs_dim, rng=None):
+        if not isinstance(capacity, (int, np.integer)) or capacity < 1:
+            raise ValueError(f"capacity must be a positive integer, got {capacity!r}")
+        self.capacity = int(capacity)
+        self.rng = rng if rng is not None else np.random.default_rng()
+        self.obs = np.zeros((capacity, obs_dim))  # (N, obs_dim)
+        self.action = np.zeros(capacity, dtype=np.int64)  # (N,)
+        self.reward = np.zeros(capacity)  # (N,)
+        self.next_obs = np.zeros((capacity, obs_dim))  # (N, obs_dim)
+        self.done = np.zeros(capacity)  # (N,) 1.0 where the episode terminated
+        self.position = 0  # where the next transition goes
+        self.n_stored = 0
+
+    def __len__(self):
+        return self.n_stored
+
+    def add(self, obs, action, reward, next_obs, done):
+        """Store one transition e_t = (s_t, a_t, r_t, s_{t+1}, done); returns its index."""
+        i = self.position
+        self.obs[i] = obs
+        self.action[i] = action
+        self.reward[i] = reward
+        self.next_obs[i] = next_obs
+        self.done[i] = float(done)
+        self.position = (i + 1) % self.capacity
+        self.n_stored = min(self.n_stored + 1, self.capacity)
+        return i
+
+    def _batch(self, indices):
+        return {
+            "obs": self.obs[indices],  # (B, obs_dim)
+            "action": self.action[indices],  # (B,)
+            "reward": self.reward[indices],  # (B,)
+            "next_obs": self.next_obs[indices],  # (B, obs_dim)
+            "done": self.done[indices],  # (B,)
+        }
+
+    def _check_sample(self, batch_size):
+        if not isinstance(batch_size, (int, np.integer)) or batch_size < 1:
+            raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
+        if self.n_stored == 0:
+            raise ValueError("cannot sample from an empty replay memory")
+
+    def sample(self, batch_size):
+        """Uniform sample with replacement: (indices, batch, weights), weights all 1."""
+        self._check_sample(batch_size)
+        indices = self.rng.integers(0, self.n_stored, size=batch_size)  # (B,)
+        return indices, self._batch(indices), np.ones(batch_size)
+
+    def update_priorities(self, indices, td_errors):
+        """Uniform replay has no priorities: nothing to do."""
+
+
+class PrioritizedReplayBuffer(ReplayBuffer):
+    """Proportional prioritized replay on a sum tree (Schaul et al. 2016; paper Eqs. 5-6).
+
+    The tree holds p_j = (|delta_j| + epsilon)^alpha, so P(j) = p_j / total is Eq. (5).
+    epsilon keeps every transition sampleable after its TD error reaches 0.
+    """
+
+    def __init__(
+        self,
+        capacity,
+        obs_dim,
+        alpha=0.6,
+        beta=0.4,
+        beta_increment=0.001,
+        epsilon=0.01,
+        rng=None,
+    ):
+        super().__init__(capacity, obs_dim, rng)
+        if alpha < 0 or not 0 <= beta <= 1 or beta_increment < 0 or epsilon <= 0:
+            raise ValueError(
+                "need alpha >= 0, 0 <= beta <= 1, beta_increment >= 0 and epsilon > 0, got "
+                f"alpha={alpha}, beta={beta}, beta_increment={beta_increment}, epsilon={epsilon}"
+            )
+        self.alpha = alpha
+        self.beta = beta
+        self.beta_increment = beta_increment
+        self.epsilon = epsilon
+        self.tree = SumTree(capacity)
+        self.max_priority = 1.0  # largest p seen so far; new transitions get it
+
+    def add(self, obs, action, reward, next_obs, done):
+        """Store a transition with the largest priority seen so far: replayed at least once."""
+        i = super().add(obs, action, reward, next_obs, done)
+        self.tree.update(i, self.max_priority)
+        return i
+
+    def sample(self, batch_size):
+        """Stratified proportional sample: one draw in each of B equal segments of [0, total).
+
+        weights: (B,) importance-sampling weights, Eq. (6), normalised so that max w = 1. beta
+        is used, then grows by beta_increment (annealed to 1, Schaul et al. 2016 section 3.4).
+        """
+        self._check_sample(batch_size)
+        total = self.tree.total
+        segment = total / batch_size
+        values = (np.arange(batch_size) + self.rng.random(batch_size)) * segment  # (B,)
+        indices = self.tree.find(values)  # (B,)
+        P = self.tree.get(indices) / total  # Eq. (5): P(j) = p_j^alpha / sum_i p_i^alpha
+        w = (self.n_stored * P) ** -self.beta  # Eq. (6): w_j = (N * P(j))^-beta ...
+        w /= w.max()  # ... / max_i w_i, over the batch
+        self.beta = min(1.0, self.beta + self.beta_increment)
+        return indices, self._batch(indices), w
+
+    def update_priorities(self, indices, td_errors):
+        """New priorities from the TD errors of a learning step: p = (|delta| + epsilon)^alpha."""
+        delta = np.asarray(td_errors, dtype=np.float64)
+        if not np.all(np.isfinite(delta)):
+            raise ValueError("TD errors must be finite to become priorities")
+        p = (np.abs(delta) + self.epsilon) ** self.alpha  # p_j <- |delta_j| (section II-C)
+        self.tree.update(indices, p)
+        self.max_priority = max(self.max_priority, float(np.max(p)))

@@ -1,0 +1,347 @@
+"""Train a USV to plan a route with DQN or the paper's Dueling DQN with tree sampling.
+
+    python train.py --map 2 --algo dueling      # the paper's method: dueling network + PER
+    python train.py --map 3 --algo dqn          # its baseline: plain network, uniform replay
+
+Reads top to bottom: command line, greedy route, training loop, outputs, main.
+"""
+
+import argparse
+import csv
+import json
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from agent import Config, DQNAgent
+from env import MAPS, GridWorld
+
+DEFAULT_STEPS = 30_000  # the paper reports convergence after 12k-27k steps (section IV)
+
+
+# ------------------------------------------------------------------------- command line
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):
+        """One line on stderr and exit status 2, instead of usage plus error."""
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _positive(kind):
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
+        if not (value > 0 and math.isfinite(value)):
+            raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+        return value
+
+    parse.__name__ = f"positive {kind.__name__}"
+    return parse
+
+
+def _fraction(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {text!r}")
+    return value
+
+
+def build_parser():
+    d = Config()
+    p = _Parser(
+        description="Train DQN or Dueling DQN with tree (prioritized) sampling on a USV grid map.",
+        epilog="Checkpoints (--save/--load) hold the network, optimizer state, config and counters, "
+        "not the replay memory: a continued run refills it before learning again.",
+    )
+    p.add_argument("--map", default="2", help="map number 1-4 or a map file (default 2)")
+    p.add_argument("--algo", choices=["dueling", "dqn"], default="dueling",
+                   help="dueling: dueling network + prioritized replay (the paper); dqn: plain + uniform")
+    p.add_argument("--per", dest="per", action="store_true", default=None,
+                   help="prioritized replay (default: on for dueling, off for dqn)")
+    p.add_argument("--no-per", dest="per", action="store_false", help="uniform replay")
+    p.add_argument("--double", action="store_true", help="double-DQN target (van Hasselt et al. 2016)")
+    p.add_argument("--steps", type=_positive(int), default=None,
+                   help=f"budget of env steps (default {DEFAULT_STEPS}; with --load: train this many more)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", default=None, help="output directory (default results/map<N>-<algo>-seed<S>/)")
+    p.add_argument("--save", default=None, metavar="FILE.npz", help="write a checkpoint at the end")
+    p.add_argument("--load", default=None, metavar="FILE.npz",
+                   help="start from a checkpoint: evaluate it, or continue training with --steps")
+    p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument("--no-early-stop", action="store_true", help="train the whole budget")
+    p.add_argument("--eval-every", type=_positive(int), default=250, help="env steps between greedy evaluations")
+    p.add_argument("--patience", type=_positive(int), default=8,
+                   help="stop once the greedy route is optimal this many evaluations in a row")
+    p.add_argument("--max-steps", type=_positive(int), default=None, help="episode length (default 4*H*W)")
+    p.add_argument("--collision", choices=["stay", "end"], default="stay",
+                   help="stay: bounce back and go on (default); end: a collision ends the episode")
+    p.add_argument("--lr", type=_positive(float), default=d.lr, help=f"learning rate (default {d.lr})")
+    p.add_argument("--gamma", type=_fraction, default=d.gamma, help=f"discount (default {d.gamma})")
+    p.add_argument("--batch-size", type=_positive(int), default=d.batch_size)
+    p.add_argument("--memory-size", type=_positive(int), default=d.memory_size)
+    p.add_argument("--epsilon-start", type=_fraction, default=d.epsilon_start)
+    p.add_argument("--epsilon-end", type=_fraction, default=d.epsilon_end)
+    p.add_argument("--epsilon-decay-steps", type=_positive(int), default=d.epsilon_decay_steps)
+    p.add_argument("--tau", type=_fraction, default=d.tau, help="soft target update rate")
+    p.add_argument("--target-update", type=_positive(int), default=None,
+                   help="hard target copy every N learning steps instead of the soft update")
+    p.add_argument("--learn-start", type=_positive(int), default=d.learn_start)
+    p.add_argument("--learn-every", type=_positive(int), default=d.learn_every)
+    return p
+
+
+def load_env(spec, max_steps=None, collision="stay"):
+    """A GridWorld from a map number ('1'-'4') or a map file path."""
+    if spec.strip().lstrip("-").isdigit():
+        number = int(spec)
+        if number not in MAPS:
+            raise ValueError(f"unknown map {spec}: built-in maps are {sorted(MAPS)}, or give a map file")
+        return GridWorld(number, max_steps=max_steps, collision=collision)
+    if not os.path.exists(spec):
+        raise ValueError(f"map file {spec}: no such file (or give a map number {sorted(MAPS)})")
+    return GridWorld.from_file(spec, max_steps=max_steps, collision=collision)
+
+
+def algo_name(dueling, prioritized, double):
+    """'dueling' (with PER) and 'dqn' (uniform) are the paper's two; other cells get suffixes."""
+    name = "dueling" if dueling else "dqn"
+    if prioritized != dueling:
+        name += "+per" if prioritized else "+uniform"
+    return name + ("+double" if double else "")
+
+
+# ------------------------------------------------------------------------- greedy route
+def greedy_route(env, agent):
+    """Follow argmax_a Q from S: (route as a list of cells, reached_goal).
+
+    The greedy action of every open cell comes from one batched forward pass; the route stops at
+    the goal, at a collision, or when it revisits a cell (a loop never reaches the goal).
+    """
+    rows, cols = env.free_cells()
+    actions = np.zeros(env.grid.shape, dtype=np.int64)  # (H, W)
+    actions[rows, cols] = np.argmax(agent.q_values(env.encode(rows, cols)), axis=1)
+    position, route, seen = env.start, [env.start], {env.start}
+    while True:
+        position, reward, terminated = env.move(position, actions[position])
+        if position == env.goal:
+            return route + [position], True
+        if terminated or position in seen:
+            return route, False
+        route.append(position)
+        seen.add(position)
+
+
+# ------------------------------------------------------------------------- training loop
+class Progress:
+    """A live line on a terminal (rewritten in place), periodic plain lines otherwise."""
+
+    def __init__(self, quiet, every_steps):
+        self.quiet, self.every = quiet, every_steps
+        self.tty = sys.stderr.isatty()
+        self.last_time, self.last_step = time.perf_counter(), 0
+
+    def update(self, text, step, force=False):
+        if self.quiet:
+            return
+        now = time.perf_counter()
+        if self.tty and (force or now - self.last_time > 0.25):
+            sys.stderr.write("\r" + text[:150].ljust(150))
+            self.last_time = now
+        elif not self.tty and (force or step - self.last_step >= self.every):
+            sys.stderr.write(text + "\n")
+            self.last_step = step
+
+    def close(self):
+        if self.tty and not self.quiet:
+            sys.stderr.write("\n")
+
+
+def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progress=None):
+    """Run `steps` env steps of training; returns (history, evals, interrupted).
+
+    history: one dict per finished episode. evals: (env_step, optimal) per greedy evaluation.
+    """
+    optimal_length = env.shortest_path_length()
+    history, evals = [], []
+    cfg = agent.config
+    start_step, t0 = agent.env_steps, time.perf_counter()
+    obs, _ = env.reset()
+    ep_return, ep_losses, ep_start = 0.0, [], time.perf_counter()
+    streak, interrupted = 0, False
+    try:
+        for t in range(1, steps + 1):
+            action = agent.act(obs)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            agent.remember(obs, action, reward, next_obs, terminated)
+            if agent.env_steps % cfg.learn_every == 0:
+                loss = agent.learn()
+                if loss is not None:
+                    ep_losses.append(loss)
+            obs, ep_return = next_obs, ep_return + reward
+            if terminated or truncated:
+                now = time.perf_counter()
+                history.append({
+                    "episode": len(history) + 1,
+                    "env_steps": agent.env_steps,
+                    "return": ep_return,
+                    "length": env.steps,
+                    "loss": float(np.mean(ep_losses)) if ep_losses else None,
+                    "epsilon": agent.epsilon,
+                    "beta": getattr(agent.memory, "beta", None),
+                    "seconds": now - ep_start,
+                    "reached_goal": bool(terminated and reward > 0),
+                })
+                obs, _ = env.reset()
+                ep_return, ep_losses, ep_start = 0.0, [], now
+            if t % eval_every == 0:
+                route, reached = greedy_route(env, agent)
+                optimal = reached and len(route) - 1 == optimal_length
+                evals.append((agent.env_steps, optimal))
+                streak = streak + 1 if optimal else 0
+                if early_stop and streak >= patience:
+                    break
+            if progress is not None and history:
+                h = history[-1]
+                rate = t / (time.perf_counter() - t0)
+                progress.update(
+                    f"episode {len(history)}  step {agent.env_steps}  eps {agent.epsilon:.3f}  "
+                    f"beta {h['beta'] if h['beta'] is not None else '-'}  return {h['return']:.0f}  "
+                    f"length {h['length']}  loss {h['loss'] if h['loss'] is not None else float('nan'):.4f}  "
+                    f"{rate:.0f} steps/s",
+                    agent.env_steps - start_step,
+                )
+    except KeyboardInterrupt:
+        interrupted = True
+    return history, evals, interrupted
+
+
+def converged_at(evals, patience):
+    """Env step of the first evaluation of the final unbroken optimal run, if >= patience long."""
+    run = 0
+    for _, optimal in reversed(evals):
+        if not optimal:
+            break
+        run += 1
+    return evals[len(evals) - run][0] if run >= patience else None
+
+
+# ------------------------------------------------------------------------- outputs
+HISTORY_FIELDS = ["episode", "env_steps", "return", "length", "loss", "epsilon", "beta", "seconds",
+                  "reached_goal"]
+
+
+def write_outputs(out, history, summary):
+    """history.csv and summary.json, each written to a temporary name and then renamed."""
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / "history.csv.tmp"
+    with open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=HISTORY_FIELDS)
+        writer.writeheader()
+        writer.writerows({k: ("" if v is None else v) for k, v in h.items()} for h in history)
+    os.replace(tmp, out / "history.csv")
+    tmp = out / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    os.replace(tmp, out / "summary.json")
+
+
+def summarize(args, env, agent, history, evals, route, reached, wall_seconds):
+    return {
+        "map": int(args.map) if args.map.isdigit() else args.map,
+        "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
+        "seed": args.seed,
+        "env_steps": agent.env_steps,
+        "episodes": len(history),
+        "converged_at_step": converged_at(evals, args.patience),
+        "greedy_path_length": len(route) - 1 if reached else None,
+        "optimal_path_length": env.shortest_path_length(),
+        "reached_goal": reached,
+        "mean_episode_steps": float(np.mean([h["length"] for h in history])) if history else None,
+        "mean_episode_seconds": float(np.mean([h["seconds"] for h in history])) if history else None,
+        "wall_seconds": wall_seconds,
+    }
+
+
+# ------------------------------------------------------------------------- main
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        env = load_env(args.map, args.max_steps, args.collision)
+        if args.load:
+            agent = DQNAgent.load(args.load)
+            if (agent.obs_dim, agent.n_actions) != (env.obs_dim, env.n_actions):
+                raise ValueError(f"{args.load}: checkpoint is for obs_dim={agent.obs_dim}, "
+                                 f"n_actions={agent.n_actions}; this map needs 2 and 4")
+        else:
+            config = Config(
+                lr=args.lr, gamma=args.gamma, batch_size=args.batch_size, memory_size=args.memory_size,
+                epsilon_start=args.epsilon_start, epsilon_end=args.epsilon_end,
+                epsilon_decay_steps=args.epsilon_decay_steps, tau=max(args.tau, 1e-12),
+                target_update=args.target_update, learn_start=args.learn_start,
+                learn_every=args.learn_every,
+            )
+            dueling = args.algo == "dueling"
+            per = dueling if args.per is None else args.per
+            agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,
+                             double=args.double, seed=args.seed)
+        name = algo_name(agent.dueling, agent.prioritized, agent.double)
+        map_label = args.map if args.map.isdigit() else Path(args.map).stem
+        out = Path(args.out or f"results/map{map_label}-{name}-seed{args.seed}")
+        out.mkdir(parents=True, exist_ok=True)
+        if not os.access(out, os.W_OK):
+            raise ValueError(f"output directory {out} is not writable")
+    except (ValueError, OSError) as e:
+        parser.exit(2, f"{parser.prog}: error: {e}\n")
+
+    steps = args.steps if args.steps is not None else (0 if args.load else DEFAULT_STEPS)
+    t0 = time.perf_counter()
+    history, evals, interrupted = [], [], False
+    if steps:
+        progress = Progress(args.quiet, every_steps=max(1000, steps // 20))
+        try:
+            history, evals, interrupted = train(env, agent, steps, args.eval_every, args.patience,
+                                                not args.no_early_stop, progress)
+        except FloatingPointError as e:
+            progress.close()
+            parser.exit(1, f"{parser.prog}: error: {e}\n")
+        progress.close()
+    wall = time.perf_counter() - t0
+    route, reached = greedy_route(env, agent)
+    summary = summarize(args, env, agent, history, evals, route, reached, wall)
+    write_outputs(out, history, summary)
+    written = [out / "history.csv", out / "summary.json"]
+    if args.save:
+        agent.save(args.save)
+        written.append(Path(args.save))
+    if history:
+        import plots  # matplotlib is imported only when there is something to draw
+
+        title = f"map {args.map}, {name}, seed {args.seed}"
+        plots.plot_learning_curves(history, out / "curves.png", title)
+        plots.plot_route(env, route if reached else route, out / "route.png", title)
+        written += [out / "curves.png", out / "route.png"]
+
+    print(env.render(route))
+    length = f"{len(route) - 1} moves" if reached else f"goal not reached ({len(route) - 1} moves, then stuck)"
+    print(f"greedy route: {length}; BFS optimum: {env.shortest_path_length()} moves")
+    conv = summary["converged_at_step"]
+    print(f"converged at env step {conv}" if conv is not None else
+          f"not converged within {agent.env_steps} env steps")
+    print(f"{agent.env_steps} env steps, {len(history)} episodes, {wall:.1f} s")
+    print("wrote " + ", ".join(str(p) for p in written))
+    if interrupted:
+        print("interrupted: the files above hold the training so far", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
