@@ -41,7 +41,7 @@ class SumTree:
 
     def _leaf_indices(self, indices):
         idx = np.asarray(indices)
-        if idx.dtype.kind not in "iu" or np.any(idx < 0) or np.any(idx >= self.capacity):
+        if idx.dtype.kind not in "iu" or idx.min(initial=0) < 0 or idx.max(initial=0) >= self.capacity:
             raise IndexError(f"leaf indices must be integers in [0, {self.capacity}), got {indices!r}")
         return idx
 
@@ -55,18 +55,27 @@ class SumTree:
         Parents are recomputed from their children (not shifted by a delta), so the root never
         drifts from the sum of the leaves. A leaf repeated in one call takes its last priority.
         """
-        idx = np.atleast_1d(self._leaf_indices(indices))
-        p = np.broadcast_to(np.asarray(priorities, dtype=np.float64), idx.shape)
-        if not np.all(np.isfinite(p)) or np.any(p < 0):
+        idx = self._leaf_indices(indices)
+        p = np.asarray(priorities, dtype=np.float64)
+        if not (np.isfinite(p).all() and (p >= 0).all()):
             raise ValueError(f"priorities must be finite and >= 0, got {priorities!r}")
+        if idx.ndim == 0:  # one leaf (every add): a plain walk up is cheapest
+            node = int(idx) + self.size
+            self.nodes[node] = p
+            for _ in range(self.depth):
+                node >>= 1
+                self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1]
+            return
+        p = np.broadcast_to(p, idx.shape)
         # Keep the last occurrence of each index: reverse, take first occurrences.
         rev_unique, rev_first = np.unique(idx[::-1], return_index=True)
         nodes = rev_unique + self.size
         self.nodes[nodes] = p[::-1][rev_first]
+        children = self.nodes.reshape(-1, 2)  # children[k] = (nodes[2k], nodes[2k+1])
         for _ in range(self.depth):
             # Siblings share a parent; writing the same sum twice is harmless.
-            nodes = nodes >> 1
-            self.nodes[nodes] = self.nodes[2 * nodes] + self.nodes[2 * nodes + 1]
+            nodes >>= 1
+            self.nodes[nodes] = children[nodes].sum(axis=1)
 
     def find(self, values):
         """Leaf i with prefix(i) <= v < prefix(i) + p_i for each value v (scalar or array).
@@ -78,12 +87,12 @@ class SumTree:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")
         v = np.clip(np.asarray(values, dtype=np.float64), 0.0, self.nodes[1])
         node = np.ones(v.shape, dtype=np.int64)
+        children = self.nodes.reshape(-1, 2)  # children[k] = (left sum, right sum) of node k
         for _ in range(self.depth):
-            left = 2 * node
-            left_sum = self.nodes[left]
-            go_right = (v >= left_sum) & (self.nodes[left + 1] > 0)
-            v = np.where(go_right, v - left_sum, v)
-            node = np.where(go_right, left + 1, left)
+            left_sum, right_sum = children[node].T
+            go_right = (v >= left_sum) & (right_sum > 0)
+            v = v - left_sum * go_right
+            node = 2 * node + go_right
         return node - self.size
 
 

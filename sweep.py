@@ -1,0 +1,84 @@
+"""A small settings sweep: seeds x maps x values of one or more settings, in parallel.
+
+Used to choose the shared settings that replace paper values which do not work (README,
+"Deviations and choices"). Each cell reports how many runs end on the BFS-optimal greedy route.
+
+    python sweep.py --algo dueling --maps 1 2 3 4 --seeds 4 --set lr=1e-4,1e-3 --set collision=stay,end
+"""
+
+import argparse
+import itertools
+import multiprocessing as mp
+import os
+import time
+
+import numpy as np
+
+from agent import Config, DQNAgent
+from train import DEFAULT_STEPS, converged_at, greedy_route, load_env, train
+
+ENV_KEYS = ("collision", "max_steps")
+
+
+def parse_value(text):
+    for kind in (int, float):
+        try:
+            return kind(text)
+        except ValueError:
+            pass
+    return None if text == "None" else text
+
+
+def run_one(task):
+    """Train one (setting, map, algo, seed) and return its outcome."""
+    setting, map_spec, algo, seed, steps, patience = task
+    env_kw = {k: v for k, v in setting.items() if k in ENV_KEYS}
+    cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS})
+    env = load_env(str(map_spec), **env_kw)
+    dueling = algo == "dueling"
+    agent = DQNAgent(env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed)
+    t0 = time.perf_counter()
+    _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)
+    route, reached = greedy_route(env, agent)
+    optimal = reached and len(route) - 1 == env.shortest_path_length()
+    return setting, map_spec, optimal, converged_at(evals, patience), time.perf_counter() - t0
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--algo", choices=["dueling", "dqn"], default="dueling")
+    p.add_argument("--maps", nargs="+", default=["1", "2", "3", "4"])
+    p.add_argument("--seeds", type=int, default=4)
+    p.add_argument("--first-seed", type=int, default=100, help="sweep seeds differ from test seeds")
+    p.add_argument("--steps", type=int, default=DEFAULT_STEPS)
+    p.add_argument("--patience", type=int, default=8)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2")
+    p.add_argument("--jobs", type=int, default=os.cpu_count())
+    args = p.parse_args()
+    keys, values = [], []
+    for item in args.set:
+        key, _, vals = item.partition("=")
+        keys.append(key)
+        values.append([parse_value(v) for v in vals.split(",")])
+    settings = [dict(zip(keys, combo)) for combo in itertools.product(*values)] or [{}]
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
+    tasks = [(s, m, args.algo, seed, args.steps, args.patience)
+             for s in settings for m in args.maps for seed in seeds]
+    results = {}
+    with mp.Pool(args.jobs) as pool:
+        for setting, map_spec, optimal, conv, wall in pool.imap_unordered(run_one, tasks):
+            results.setdefault(tuple(setting.items()), []).append((map_spec, optimal, conv, wall))
+    print(f"algo {args.algo}, maps {' '.join(args.maps)}, seeds {list(seeds)}, {args.steps} steps")
+    print("setting | optimal at end | per map | median converged step | mean wall s")
+    for setting in settings:
+        rows = results[tuple(setting.items())]
+        per_map = " ".join(f"{m}:{sum(o for mm, o, _, _ in rows if mm == m)}" for m in args.maps)
+        convs = [c for _, _, c, _ in rows if c is not None]
+        median = f"{np.median(convs):.0f}" if convs else "-"
+        label = " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"
+        print(f"{label} | {sum(o for _, o, _, _ in rows)}/{len(rows)} | {per_map} | {median} | "
+              f"{np.mean([w for *_, w in rows]):.1f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,6 @@
+"""Make the flat modules at the repository root importable from the tests."""
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
