@@ -1,0 +1,176 @@
+"""The agent's learning step (section II-C): TD targets, terminal masking, double DQN,
+checkpoints, and that it really learns a small maze."""
+
+import numpy as np
+import pytest
+
+from agent import Config, DQNAgent
+from env import GridWorld
+from train import greedy_route, train
+
+
+def agent_with_constant_target(q_value, double=False):
+    """An agent whose target network outputs `q_value` everywhere (zero weights, bias = q)."""
+    agent = DQNAgent(2, 3, Config(gamma=0.5), double=double, seed=0)
+    for k, p in agent.target.params.items():
+        p[...] = 0.0
+    agent.target.params["b3"][...] = q_value
+    return agent
+
+
+def test_td_target_masks_terminal_transitions():
+    """gamma 0.5, max Q' = [1, 5, 2] -> 5: y = r + 0.5 * 5 unless done, then y = r."""
+    agent = agent_with_constant_target([1.0, 5.0, 2.0])
+    y = agent.td_target(np.array([1.0, 10.0]), np.zeros((2, 2)), np.array([0.0, 1.0]))
+    np.testing.assert_allclose(y, [1.0 + 2.5, 10.0])
+
+
+def test_double_target_picks_the_action_with_the_online_network():
+    """Target Q' = [1, 5, 2]; the online net prefers action 2, so y = r + gamma * Q'(s', 2) = 0 + 0.5 * 2."""
+    agent = agent_with_constant_target([1.0, 5.0, 2.0], double=True)
+    for p in agent.online.params.values():
+        p[...] = 0.0
+    agent.online.params["b3"][...] = [0.0, 0.0, 9.0]
+    y = agent.td_target(np.array([0.0]), np.zeros((1, 2)), np.array([0.0]))
+    np.testing.assert_allclose(y, [1.0])
+    agent.double = False
+    np.testing.assert_allclose(agent.td_target(np.array([0.0]), np.zeros((1, 2)), np.array([0.0])), [2.5])
+
+
+def test_learn_returns_none_before_learn_start_then_a_loss():
+    agent = DQNAgent(2, 4, Config(learn_start=10, batch_size=4), seed=0)
+    rng = np.random.default_rng(0)
+    for i in range(10):
+        assert agent.learn() is None
+        agent.remember(rng.normal(size=2), i % 4, 0.0, rng.normal(size=2), False)
+    loss = agent.learn()
+    assert isinstance(loss, float) and loss >= 0
+
+
+def test_learning_step_reduces_the_loss_on_a_fixed_batch():
+    """A terminal transition with r = 1 repeated: Q(s, a) must move toward 1."""
+    agent = DQNAgent(2, 4, Config(learn_start=1, batch_size=8, lr=1e-2), seed=0)
+    s = np.array([0.3, -0.2])
+    agent.remember(s, 2, 1.0, s, True)
+    before = agent.q_values(s)[0, 2]
+    for _ in range(200):
+        agent.learn()
+    after = agent.q_values(s)[0, 2]
+    assert abs(after - 1.0) < 0.2 * abs(before - 1.0), f"Q(s, a) went from {before:.3f} to {after:.3f}, target 1"
+
+
+def test_prioritized_learning_updates_priorities():
+    agent = DQNAgent(2, 4, Config(learn_start=4, batch_size=4), prioritized=True, seed=0)
+    for i in range(4):
+        agent.remember(np.array([0.1 * i, 0.0]), i, 10.0 * i, np.zeros(2), True)
+    agent.learn()
+    p = agent.memory.tree.get(np.arange(4))
+    assert not np.allclose(p, 1.0), "priorities must change from the initial 1.0 after learning"
+
+
+def test_epsilon_schedule_and_greedy_act():
+    agent = DQNAgent(2, 4, Config(epsilon_start=0.5, epsilon_end=0.1, epsilon_decay_steps=100), seed=0)
+    assert agent.epsilon == 0.5
+    agent.env_steps = 50
+    assert agent.epsilon == pytest.approx(0.3)
+    agent.env_steps = 1000
+    assert agent.epsilon == pytest.approx(0.1)
+    obs = np.array([0.2, 0.4])
+    assert agent.act(obs, greedy=True) == int(np.argmax(agent.q_values(obs)))
+
+
+def test_random_action_frequency_is_epsilon():
+    agent = DQNAgent(2, 4, Config(epsilon_start=0.5, epsilon_end=0.5), seed=0)
+    obs = np.zeros(2)
+    greedy = agent.act(obs, greedy=True)
+    acts = np.array([agent.act(obs) for _ in range(8000)])
+    # greedy with prob 1 - eps + eps/4 = 0.625
+    assert abs(np.mean(acts == greedy) - 0.625) < 0.02
+
+
+def test_works_for_other_obs_dim_and_n_actions():
+    agent = DQNAgent(5, 7, Config(learn_start=8, batch_size=8), dueling=True, prioritized=True, double=True)
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        agent.remember(rng.normal(size=5), int(rng.integers(7)), 1.0, rng.normal(size=5), False)
+        agent.learn()
+    assert agent.q_values(rng.normal(size=(3, 5))).shape == (3, 7)
+    assert 0 <= agent.act(rng.normal(size=5)) < 7
+
+
+def test_save_load_round_trip(tmp_path):
+    cfg = Config(learn_start=4, batch_size=4, target_update=3)
+    agent = DQNAgent(2, 4, cfg, dueling=True, prioritized=True, double=True, seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(10):
+        agent.remember(rng.normal(size=2), 1, 0.0, rng.normal(size=2), False)
+        agent.learn()
+    path = tmp_path / "agent.npz"
+    agent.save(path)
+    loaded = DQNAgent.load(path)
+    assert (loaded.dueling, loaded.prioritized, loaded.double) == (True, True, True)
+    assert loaded.config == agent.config
+    assert (loaded.env_steps, loaded.learn_steps) == (10, 7)
+    for name in ("online", "target"):
+        for k, p in getattr(agent, name).params.items():
+            np.testing.assert_array_equal(getattr(loaded, name).params[k], p)
+    for k, v in agent.optimizer.v.items():
+        np.testing.assert_array_equal(loaded.optimizer.v[k], v)
+    assert loaded.memory.beta == agent.memory.beta
+    assert loaded.act(np.zeros(2)) == agent.act(np.zeros(2)), "the random stream continues where it was"
+
+
+def test_load_rejects_bad_files(tmp_path):
+    with pytest.raises(ValueError, match="no such checkpoint"):
+        DQNAgent.load(tmp_path / "missing.npz")
+    text = tmp_path / "text.npz"
+    text.write_text("hello")
+    with pytest.raises(ValueError, match="not a checkpoint"):
+        DQNAgent.load(text)
+    other = tmp_path / "other.npz"
+    np.savez(other, x=np.zeros(3))
+    with pytest.raises(ValueError, match="not a checkpoint"):
+        DQNAgent.load(other)
+    # right format, wrong shapes
+    agent = DQNAgent(2, 4, seed=0)
+    agent.save(tmp_path / "good.npz")
+    with np.load(tmp_path / "good.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["online/W1"] = np.zeros((3, 3))
+    np.savez(tmp_path / "bad_shape.npz", **arrays)
+    with pytest.raises(ValueError, match="online/W1"):
+        DQNAgent.load(tmp_path / "bad_shape.npz")
+
+
+def test_nan_loss_stops_with_the_step():
+    agent = DQNAgent(2, 4, Config(learn_start=2, batch_size=2), seed=0)
+    agent.remember(np.zeros(2), 0, np.nan, np.zeros(2), True)
+    agent.remember(np.zeros(2), 0, np.nan, np.zeros(2), True)
+    with pytest.raises(FloatingPointError, match="learning step 1"):
+        agent.learn()
+
+
+def test_bad_config_values():
+    with pytest.raises(ValueError, match="lr"):
+        Config(lr=0)
+    with pytest.raises(ValueError, match="gamma"):
+        Config(gamma=1.5)
+
+
+SMALL_MAZE = """
+S.#..
+..#..
+..#.#
+.....
+#.#.G
+"""
+
+
+@pytest.mark.parametrize("dueling", [False, True], ids=["dqn", "dueling+per"])
+def test_learns_the_optimal_route_on_a_small_maze(dueling):
+    """5x5 maze with a wall to go around (BFS 8 moves): seeded, the greedy route becomes optimal."""
+    env = GridWorld(SMALL_MAZE)
+    agent = DQNAgent(2, 4, Config(), dueling=dueling, prioritized=dueling, seed=0)
+    train(env, agent, 15_000, early_stop=True)
+    route, reached = greedy_route(env, agent)
+    assert reached and len(route) - 1 == env.shortest_path_length() == 8, env.render(route)
