@@ -71,11 +71,12 @@ class SumTree:
         rev_unique, rev_first = np.unique(idx[::-1], return_index=True)
         nodes = rev_unique + self.size
         self.nodes[nodes] = p[::-1][rev_first]
-        children = self.nodes.reshape(-1, 2)  # children[k] = (nodes[2k], nodes[2k+1])
+        tree = self.nodes
         for _ in range(self.depth):
             # Siblings share a parent; writing the same sum twice is harmless.
             nodes >>= 1
-            self.nodes[nodes] = children[nodes].sum(axis=1)
+            left = nodes << 1
+            tree[nodes] = tree.take(left) + tree.take(left + 1)
 
     def find(self, values):
         """Leaf i with prefix(i) <= v < prefix(i) + p_i for each value v (scalar or array).
@@ -85,14 +86,15 @@ class SumTree:
         """
         if not self.nodes[1] > 0:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")
-        v = np.clip(np.asarray(values, dtype=np.float64), 0.0, self.nodes[1])
+        nodes = self.nodes
+        v = np.clip(np.asarray(values, dtype=np.float64), 0.0, nodes[1])
         node = np.ones(v.shape, dtype=np.int64)
-        children = self.nodes.reshape(-1, 2)  # children[k] = (left sum, right sum) of node k
         for _ in range(self.depth):
-            left_sum, right_sum = children[node].T
-            go_right = (v >= left_sum) & (right_sum > 0)
-            v = v - left_sum * go_right
-            node = 2 * node + go_right
+            node <<= 1  # the left child
+            left_sum = nodes.take(node)
+            go_right = (v >= left_sum) & (nodes.take(node + 1) > 0)
+            v -= left_sum * go_right
+            node += go_right
         return node - self.size
 
 

@@ -12,15 +12,21 @@ import multiprocessing as mp
 import os
 import time
 
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # tiny matrices: threads only contend
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
 import numpy as np
 
 from agent import Config, DQNAgent
 from train import DEFAULT_STEPS, converged_at, greedy_route, load_env, train
 
-ENV_KEYS = ("collision", "max_steps")
+ENV_KEYS = ("collision", "max_steps", "random_start")
 
 
 def parse_value(text):
+    """'3' -> 3, '1e-3' -> 0.001, '128x64' -> (128, 64), 'None' -> None, else the text."""
+    if "x" in text and text.replace("x", "").isdigit():
+        return tuple(int(t) for t in text.split("x"))
     for kind in (int, float):
         try:
             return kind(text)

@@ -98,16 +98,16 @@ def build_parser():
     return p
 
 
-def load_env(spec, max_steps=None, collision="stay"):
+def load_env(spec, **env_kwargs):
     """A GridWorld from a map number ('1'-'4') or a map file path."""
     if spec.strip().lstrip("-").isdigit():
         number = int(spec)
         if number not in MAPS:
             raise ValueError(f"unknown map {spec}: built-in maps are {sorted(MAPS)}, or give a map file")
-        return GridWorld(number, max_steps=max_steps, collision=collision)
+        return GridWorld(number, **env_kwargs)
     if not os.path.exists(spec):
         raise ValueError(f"map file {spec}: no such file (or give a map number {sorted(MAPS)})")
-    return GridWorld.from_file(spec, max_steps=max_steps, collision=collision)
+    return GridWorld.from_file(spec, **env_kwargs)
 
 
 def algo_name(dueling, prioritized, double):
@@ -173,7 +173,7 @@ def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progre
     history, evals = [], []
     cfg = agent.config
     start_step, t0 = agent.env_steps, time.perf_counter()
-    obs, _ = env.reset()
+    obs, _ = env.reset(seed=agent.seed)
     ep_return, ep_losses, ep_start = 0.0, [], time.perf_counter()
     streak, interrupted = 0, False
     try:
@@ -274,7 +274,7 @@ def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        env = load_env(args.map, args.max_steps, args.collision)
+        env = load_env(args.map, max_steps=args.max_steps, collision=args.collision)
         if args.load:
             agent = DQNAgent.load(args.load)
             if (agent.obs_dim, agent.n_actions) != (env.obs_dim, env.n_actions):
@@ -307,8 +307,9 @@ def main(argv=None):
     if steps:
         progress = Progress(args.quiet, every_steps=max(1000, steps // 20))
         try:
-            history, evals, interrupted = train(env, agent, steps, args.eval_every, args.patience,
-                                                not args.no_early_stop, progress)
+            with np.errstate(over="ignore", invalid="ignore"):  # a diverging run ends below, by name
+                history, evals, interrupted = train(env, agent, steps, args.eval_every, args.patience,
+                                                    not args.no_early_stop, progress)
         except FloatingPointError as e:
             progress.close()
             parser.exit(1, f"{parser.prog}: error: {e}\n")
@@ -326,7 +327,7 @@ def main(argv=None):
 
         title = f"map {args.map}, {name}, seed {args.seed}"
         plots.plot_learning_curves(history, out / "curves.png", title)
-        plots.plot_route(env, route if reached else route, out / "route.png", title)
+        plots.plot_route(env, route, out / "route.png", title)
         written += [out / "curves.png", out / "route.png"]
 
     print(env.render(route))

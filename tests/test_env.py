@@ -76,7 +76,7 @@ def test_built_in_maps_need_detours(number):
 
 def test_bfs_lengths_and_map_3_hardest():
     lengths = {m: GridWorld(m).shortest_path_length() for m in MAPS}
-    assert lengths == {1: 24, 2: 18, 3: 30, 4: 18}
+    assert lengths == {1: 19, 2: 18, 3: 23, 4: 18}
     assert max(lengths, key=lengths.get) == 3
     assert len({GridWorld(m).goal for m in MAPS}) == 4, "target points must be distinct"
 

@@ -1,0 +1,103 @@
+"""train.py as a user runs it: subprocess smoke runs for both algorithms and every bad input."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SUMMARY_KEYS = {"map", "algo", "seed", "env_steps", "episodes", "converged_at_step", "greedy_path_length",
+                "optimal_path_length", "reached_goal", "mean_episode_steps", "mean_episode_seconds",
+                "wall_seconds"}
+
+
+def run(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, str(ROOT / "train.py"), *map(str, args)], cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+@pytest.mark.parametrize("algo", ["dqn", "dueling"])
+def test_smoke_run_writes_every_output(tmp_path, algo):
+    out = tmp_path / "run"
+    proc = run("--map", 2, "--algo", algo, "--steps", 1500, "--quiet", "--out", out, "--save",
+               tmp_path / "a.npz", "--learn-start", 200)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) == SUMMARY_KEYS
+    assert summary["map"] == 2 and summary["algo"] == algo and summary["env_steps"] == 1500
+    assert summary["optimal_path_length"] == 18
+    header = (out / "history.csv").read_text().splitlines()[0].split(",")
+    for col in ["episode", "env_steps", "return", "length", "loss", "epsilon", "beta", "seconds", "reached_goal"]:
+        assert col in header
+    for png in ("curves.png", "route.png"):
+        assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "BFS optimum: 18 moves" in proc.stdout
+
+
+def test_same_seed_same_history(tmp_path):
+    """Times aside, two runs with the same seed and arguments agree exactly."""
+    outs = []
+    for name in ("a", "b"):
+        proc = run("--map", 1, "--steps", 1200, "--quiet", "--out", tmp_path / name, "--learn-start", 200)
+        assert proc.returncode == 0, proc.stderr
+        lines = (tmp_path / name / "history.csv").read_text().splitlines()
+        outs.append([",".join(line.split(",")[:7]) + "," + line.split(",")[8] for line in lines])
+    assert outs[0] == outs[1]
+
+
+def test_load_evaluates_and_continues(tmp_path):
+    ckpt = tmp_path / "a.npz"
+    assert run("--map", 2, "--steps", 800, "--quiet", "--out", tmp_path / "r1", "--save", ckpt).returncode == 0
+    proc = run("--map", 2, "--load", ckpt, "--out", tmp_path / "r2")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "r2" / "summary.json").read_text())["env_steps"] == 800
+    proc = run("--map", 2, "--load", ckpt, "--steps", 300, "--quiet", "--out", tmp_path / "r3")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "r3" / "summary.json").read_text())["env_steps"] == 1100
+
+
+def test_map_file(tmp_path):
+    path = tmp_path / "small.txt"
+    path.write_text("S....\n.###.\n...#G\n")
+    proc = run("--map", path, "--steps", 600, "--quiet", "--out", tmp_path / "r")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "r" / "summary.json").read_text())["map"] == str(path)
+
+
+def bad_inputs(tmp_path):
+    (tmp_path / "binary.txt").write_bytes(b"\x00\xff\x10")
+    (tmp_path / "ragged.txt").write_text("S..\n.G\n")
+    (tmp_path / "not_ckpt.npz").write_text("nope")
+    return [
+        (["--map", 9], "unknown map 9"),
+        (["--map", tmp_path / "missing.txt"], "no such file"),
+        (["--map", tmp_path], "cannot read map file"),
+        (["--map", tmp_path / "binary.txt"], "binary"),
+        (["--map", tmp_path / "ragged.txt"], "line 2"),
+        (["--algo", "ppo"], "invalid choice"),
+        (["--steps", 0], "must be positive"),
+        (["--steps", "ten"], "expected a int"),
+        (["--lr", -1], "must be positive"),
+        (["--lr", "nan"], "must be positive"),
+        (["--gamma", "x"], "expected a number"),
+        (["--load", tmp_path / "missing.npz"], "no such checkpoint"),
+        (["--load", tmp_path / "not_ckpt.npz"], "not a checkpoint"),
+    ]
+
+
+def test_bad_inputs_give_one_line_and_status_2(tmp_path):
+    for args, message in bad_inputs(tmp_path):
+        proc = run(*args, "--out", tmp_path / "o")
+        assert proc.returncode == 2, f"{args}: exit {proc.returncode}, stderr {proc.stderr!r}"
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and message in lines[0], f"{args}: expected one line with {message!r}, got {lines}"
+        assert "Traceback" not in proc.stderr
+
+
+def test_nan_loss_is_an_error_naming_the_step(tmp_path):
+    proc = run("--steps", 2000, "--lr", 1e30, "--learn-start", 100, "--quiet", "--out", tmp_path / "o")
+    assert proc.returncode == 1 and "loss became" in proc.stderr and "step" in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
