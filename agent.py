@@ -33,7 +33,7 @@ class Config:
 
     lr: float = 1e-3  # RMSprop learning rate (paper: 1e-4; README, deviation 5)
     gamma: float = 0.9  # discount factor
-    hidden: tuple = (50, 20)  # units of the two hidden layers
+    hidden: tuple = (128, 128)  # units of the two hidden layers (paper: 50, 20; README, deviation 4)
     batch_size: int = 64  # transitions per learning step
     memory_size: int = 3000  # replay memory capacity N
     epsilon_start: float = 0.5  # probability of a random action at the start

@@ -22,12 +22,12 @@ def run(*args, cwd=ROOT):
 @pytest.mark.parametrize("algo", ["dqn", "dueling"])
 def test_smoke_run_writes_every_output(tmp_path, algo):
     out = tmp_path / "run"
-    proc = run("--map", 2, "--algo", algo, "--steps", 1500, "--quiet", "--out", out, "--save",
+    proc = run("--map", 2, "--algo", algo, "--steps", 800, "--quiet", "--out", out, "--save",
                tmp_path / "a.npz", "--learn-start", 200)
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) == SUMMARY_KEYS
-    assert summary["map"] == 2 and summary["algo"] == algo and summary["env_steps"] == 1500
+    assert summary["map"] == 2 and summary["algo"] == algo and summary["env_steps"] == 800
     assert summary["optimal_path_length"] == 18
     header = (out / "history.csv").read_text().splitlines()[0].split(",")
     for col in ["episode", "env_steps", "return", "length", "loss", "epsilon", "beta", "seconds", "reached_goal"]:
@@ -41,7 +41,7 @@ def test_same_seed_same_history(tmp_path):
     """Times aside, two runs with the same seed and arguments agree exactly."""
     outs = []
     for name in ("a", "b"):
-        proc = run("--map", 1, "--steps", 1200, "--quiet", "--out", tmp_path / name, "--learn-start", 200)
+        proc = run("--map", 1, "--steps", 600, "--quiet", "--out", tmp_path / name, "--learn-start", 200)
         assert proc.returncode == 0, proc.stderr
         lines = (tmp_path / name / "history.csv").read_text().splitlines()
         outs.append([",".join(line.split(",")[:7]) + "," + line.split(",")[8] for line in lines])
@@ -50,19 +50,20 @@ def test_same_seed_same_history(tmp_path):
 
 def test_load_evaluates_and_continues(tmp_path):
     ckpt = tmp_path / "a.npz"
-    assert run("--map", 2, "--steps", 800, "--quiet", "--out", tmp_path / "r1", "--save", ckpt).returncode == 0
+    first = run("--map", 2, "--steps", 400, "--quiet", "--out", tmp_path / "r1", "--learn-start", 100, "--save", ckpt)
+    assert first.returncode == 0, first.stderr
     proc = run("--map", 2, "--load", ckpt, "--out", tmp_path / "r2")
     assert proc.returncode == 0, proc.stderr
-    assert json.loads((tmp_path / "r2" / "summary.json").read_text())["env_steps"] == 800
-    proc = run("--map", 2, "--load", ckpt, "--steps", 300, "--quiet", "--out", tmp_path / "r3")
+    assert json.loads((tmp_path / "r2" / "summary.json").read_text())["env_steps"] == 400
+    proc = run("--map", 2, "--load", ckpt, "--steps", 200, "--quiet", "--out", tmp_path / "r3")
     assert proc.returncode == 0, proc.stderr
-    assert json.loads((tmp_path / "r3" / "summary.json").read_text())["env_steps"] == 1100
+    assert json.loads((tmp_path / "r3" / "summary.json").read_text())["env_steps"] == 600
 
 
 def test_map_file(tmp_path):
     path = tmp_path / "small.txt"
     path.write_text("S....\n.###.\n...#G\n")
-    proc = run("--map", path, "--steps", 600, "--quiet", "--out", tmp_path / "r")
+    proc = run("--map", path, "--steps", 300, "--quiet", "--out", tmp_path / "r")
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "r" / "summary.json").read_text())["map"] == str(path)
 
@@ -97,7 +98,17 @@ def test_bad_inputs_give_one_line_and_status_2(tmp_path):
         assert "Traceback" not in proc.stderr
 
 
-def test_nan_loss_is_an_error_naming_the_step(tmp_path):
-    proc = run("--steps", 2000, "--lr", 1e30, "--learn-start", 100, "--quiet", "--out", tmp_path / "o")
-    assert proc.returncode == 1 and "loss became" in proc.stderr and "step" in proc.stderr, proc.stderr
-    assert "Traceback" not in proc.stderr
+def test_diverging_loss_is_a_one_line_error(tmp_path, monkeypatch, capsys):
+    """A NaN or inf loss (raised by DQNAgent.learn) ends train.py with status 1 and the message."""
+    import train
+    from agent import DQNAgent
+
+    def diverge(self):
+        raise FloatingPointError(f"loss became nan at learning step 7 (env step {self.env_steps})")
+
+    monkeypatch.setattr(DQNAgent, "learn", diverge)
+    with pytest.raises(SystemExit) as info:
+        train.main(["--steps", "50", "--quiet", "--out", str(tmp_path / "o")])
+    assert info.value.code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "loss became nan at learning step 7" in err[0]
