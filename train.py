@@ -6,19 +6,24 @@
 Reads top to bottom: command line, greedy route, training loop, outputs, main.
 """
 
-import argparse
-import csv
-import json
-import math
 import os
-import sys
-import time
-from pathlib import Path
 
-import numpy as np
+# The matrices here are tiny (batch 64): BLAS threads only add contention. Must precede numpy.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-from agent import Config, DQNAgent
-from env import MAPS, GridWorld
+import argparse  # noqa: E402
+import csv  # noqa: E402
+import json  # noqa: E402
+import math  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from agent import Config, DQNAgent  # noqa: E402
+from env import MAPS, GridWorld  # noqa: E402
 
 DEFAULT_STEPS = 30_000  # the paper reports convergence after 12k-27k steps (section IV)
 
@@ -54,6 +59,23 @@ def _fraction(text):
     return value
 
 
+def _rate(text):
+    value = _fraction(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError("must be above 0 (at most 1)")
+    return value
+
+
+def _seed(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text!r}")
+    return value
+
+
 def build_parser():
     d = Config()
     p = _Parser(
@@ -70,7 +92,7 @@ def build_parser():
     p.add_argument("--double", action="store_true", help="double-DQN target (van Hasselt et al. 2016)")
     p.add_argument("--steps", type=_positive(int), default=None,
                    help=f"budget of env steps (default {DEFAULT_STEPS}; with --load: train this many more)")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     p.add_argument("--out", default=None, help="output directory (default results/map<N>-<algo>-seed<S>/)")
     p.add_argument("--save", default=None, metavar="FILE.npz", help="write a checkpoint at the end")
     p.add_argument("--load", default=None, metavar="FILE.npz",
@@ -90,7 +112,7 @@ def build_parser():
     p.add_argument("--epsilon-start", type=_fraction, default=d.epsilon_start)
     p.add_argument("--epsilon-end", type=_fraction, default=d.epsilon_end)
     p.add_argument("--epsilon-decay-steps", type=_positive(int), default=d.epsilon_decay_steps)
-    p.add_argument("--tau", type=_fraction, default=d.tau, help="soft target update rate")
+    p.add_argument("--tau", type=_rate, default=d.tau, help=f"soft target update rate (default {d.tau})")
     p.add_argument("--target-update", type=_positive(int), default=None,
                    help="hard target copy every N learning steps instead of the soft update")
     p.add_argument("--learn-start", type=_positive(int), default=d.learn_start)
@@ -284,7 +306,7 @@ def main(argv=None):
             config = Config(
                 lr=args.lr, gamma=args.gamma, batch_size=args.batch_size, memory_size=args.memory_size,
                 epsilon_start=args.epsilon_start, epsilon_end=args.epsilon_end,
-                epsilon_decay_steps=args.epsilon_decay_steps, tau=max(args.tau, 1e-12),
+                epsilon_decay_steps=args.epsilon_decay_steps, tau=args.tau,
                 target_update=args.target_update, learn_start=args.learn_start,
                 learn_every=args.learn_every,
             )
@@ -295,9 +317,14 @@ def main(argv=None):
         name = algo_name(agent.dueling, agent.prioritized, agent.double)
         map_label = args.map if args.map.isdigit() else Path(args.map).stem
         out = Path(args.out or f"results/map{map_label}-{name}-seed{args.seed}")
-        out.mkdir(parents=True, exist_ok=True)
+        try:
+            out.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise ValueError(f"cannot create output directory {out} ({e.strerror or e})") from None
         if not os.access(out, os.W_OK):
             raise ValueError(f"output directory {out} is not writable")
+        if args.save and not os.access(Path(args.save).resolve().parent, os.W_OK):
+            raise ValueError(f"--save {args.save}: its directory does not exist or is not writable")
     except (ValueError, OSError) as e:
         parser.exit(2, f"{parser.prog}: error: {e}\n")
 

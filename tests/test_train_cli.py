@@ -86,12 +86,17 @@ def bad_inputs(tmp_path):
         (["--gamma", "x"], "expected a number"),
         (["--load", tmp_path / "missing.npz"], "no such checkpoint"),
         (["--load", tmp_path / "not_ckpt.npz"], "not a checkpoint"),
+        (["--seed", -1], "must be 0 or more"),
+        (["--tau", 0], "must be above 0"),
+        (["--save", tmp_path / "no_dir" / "a.npz"], "not writable"),
+        (["--out", "/proc/no_such_dir"], "cannot create output directory"),
     ]
 
 
 def test_bad_inputs_give_one_line_and_status_2(tmp_path):
     for args, message in bad_inputs(tmp_path):
-        proc = run(*args, "--out", tmp_path / "o")
+        out = [] if "--out" in args else ["--out", tmp_path / "o"]
+        proc = run(*args, *out)
         assert proc.returncode == 2, f"{args}: exit {proc.returncode}, stderr {proc.stderr!r}"
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and message in lines[0], f"{args}: expected one line with {message!r}, got {lines}"
