@@ -47,8 +47,6 @@ class Config:
     target_update: int | None = None  # hard copy every this many learning steps, if set
     learn_start: int = 500  # transitions stored before learning begins
     learn_every: int = 1  # env steps per learning step (the training loop honours it)
-    lr_end: float | None = None  # if set, lr decays linearly to this over lr_decay_steps
-    lr_decay_steps: int = 30_000  # learning steps over which lr decays
     rms_rho: float = 0.9  # RMSprop decay of the mean square
     rms_eps: float = 1e-8  # RMSprop denominator guard
 
@@ -148,9 +146,6 @@ class DQNAgent:
             )
         dq = np.zeros_like(q)  # (B, n_actions): only Q(s_j, a_j) enters the loss
         dq[rows, a] = -2.0 * w * delta / cfg.batch_size  # Eq. (2): dL/dQ(s_j, a_j)
-        if cfg.lr_end is not None:
-            frac = min(1.0, self.learn_steps / cfg.lr_decay_steps)
-            self.optimizer.lr = cfg.lr + frac * (cfg.lr_end - cfg.lr)
         self.optimizer.step(self.online.backward(dq))
         self.memory.update_priorities(indices, delta)  # p_j <- |delta_j|
         self.learn_steps += 1

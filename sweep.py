@@ -15,10 +15,10 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # tiny matrices: threads only contend
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np
+import numpy as np  # noqa: E402
 
-from agent import Config, DQNAgent
-from train import DEFAULT_STEPS, converged_at, greedy_route, load_env, train
+from agent import Config, DQNAgent  # noqa: E402
+from train import DEFAULT_STEPS, converged_at, greedy_route, load_env, train  # noqa: E402
 
 ENV_KEYS = ("collision", "max_steps", "random_start")
 

@@ -166,3 +166,13 @@ def test_bad_constructor_arguments():
         GridWorld(1, collision="bounce")
     with pytest.raises(ValueError, match="max_steps"):
         GridWorld(1, max_steps=0)
+
+
+def test_random_start_is_an_open_cell_and_seeded():
+    """Exploring starts: every start is open water, never the goal; the same seed repeats them."""
+    env = GridWorld(TINY, random_start=True)
+    starts = [env.reset(seed=3)[1]["position"]] + [env.reset()[1]["position"] for _ in range(200)]
+    assert all(not env.grid[s] and s != env.goal for s in starts)
+    assert len(set(starts)) == 6, "all six open non-goal cells of TINY should occur"
+    again = [env.reset(seed=3)[1]["position"]] + [env.reset()[1]["position"] for _ in range(200)]
+    assert again == starts
