@@ -44,14 +44,15 @@ def plot_learning_curves(history, path, title=""):
     plt.close(fig)
 
 
-def draw_map(ax, env, route=None, optimal=None):
+def draw_map(ax, env, route=None, optimal=None, reached=True):
     """Obstacles in black, start and target point marked, routes as lines over the grid."""
     ax.imshow(env.grid, cmap="Greys", vmin=0, vmax=1.3, origin="upper")
-    for cells, style, label in ((optimal, dict(color="C2", lw=5, alpha=0.45), "BFS optimum"),
-                                (route, dict(color="C0", lw=2), "learned route")):
+    learned = "learned route ({} moves)" if reached else "greedy route, stuck after {} moves"
+    for cells, style, label in ((optimal, dict(color="C2", lw=5, alpha=0.45), "BFS optimum ({} moves)"),
+                                (route, dict(color="C0", lw=2), learned)):
         if cells:
             rows, cols = zip(*cells)
-            ax.plot(cols, rows, label=f"{label} ({len(cells) - 1} moves)", **style)
+            ax.plot(cols, rows, label=label.format(len(cells) - 1), **style)
     ax.plot(env.start[1], env.start[0], "o", color="C1", ms=10, label="start")
     ax.plot(env.goal[1], env.goal[0], "*", color="C3", ms=15, label="target point")
     ax.set_xticks(np.arange(-0.5, env.width, 1), minor=True)
@@ -60,10 +61,10 @@ def draw_map(ax, env, route=None, optimal=None):
     ax.tick_params(which="both", length=0, labelbottom=False, labelleft=False)
 
 
-def plot_route(env, route, path, title=""):
+def plot_route(env, route, path, title="", reached=True):
     """The learned greedy route beside the BFS-optimal one, on the map."""
     fig, ax = plt.subplots(figsize=(5, 5.4))
-    draw_map(ax, env, route, env.shortest_path())
+    draw_map(ax, env, route, env.shortest_path(), reached)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=8)
     ax.set_title(title)
     fig.tight_layout()

@@ -25,7 +25,7 @@ import numpy as np  # noqa: E402
 from agent import Config, DQNAgent  # noqa: E402
 from env import MAPS, GridWorld  # noqa: E402
 
-DEFAULT_STEPS = 30_000  # the paper reports convergence after 12k-27k steps (section IV)
+DEFAULT_STEPS = 50_000  # the paper reports convergence after 12k-27k steps (section IV)
 
 
 # ------------------------------------------------------------------------- command line
@@ -354,7 +354,7 @@ def main(argv=None):
 
         title = f"map {args.map}, {name}, seed {args.seed}"
         plots.plot_learning_curves(history, out / "curves.png", title)
-        plots.plot_route(env, route, out / "route.png", title)
+        plots.plot_route(env, route, out / "route.png", title, reached)
         written += [out / "curves.png", out / "route.png"]
 
     print(env.render(route))

@@ -117,3 +117,25 @@ def test_diverging_loss_is_a_one_line_error(tmp_path, monkeypatch, capsys):
     assert info.value.code == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "loss became nan at learning step 7" in err[0]
+
+
+def test_ctrl_c_keeps_what_was_trained(tmp_path):
+    """SIGINT mid-training: exit status 130, and history, summary and checkpoint are still written."""
+    import signal
+    import time
+
+    out = tmp_path / "run"
+    proc = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "--steps", "200000", "--quiet",
+                             "--no-early-stop", "--out", str(out), "--save", str(tmp_path / "a.npz")],
+                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not out.exists() and time.time() < deadline:  # the directory appears just before training
+        time.sleep(0.1)
+    time.sleep(2.0)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert "interrupted" in stderr and "Traceback" not in stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert 0 < summary["env_steps"] < 200000
+    assert (tmp_path / "a.npz").exists()
