@@ -35,45 +35,28 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _positive(kind):
+def _number(kind, low, high=math.inf, low_open=False, what="positive"):
+    """An argparse type: a finite `kind` (int or float) in [low, high], or (low, high] if low_open."""
+
     def parse(text):
         try:
             value = kind(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a {kind.__name__}, got {text!r}") from None
-        if not (value > 0 and math.isfinite(value)):
-            raise argparse.ArgumentTypeError(f"must be positive, got {text!r}")
+            noun = "a whole number" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"expected {noun}, got {text!r}") from None
+        above_low = value > low if low_open else value >= low
+        if not (math.isfinite(value) and above_low and value <= high):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
         return value
 
-    parse.__name__ = f"positive {kind.__name__}"
     return parse
 
 
-def _fraction(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"must be between 0 and 1, got {text!r}")
-    return value
-
-
-def _rate(text):
-    value = _fraction(text)
-    if value == 0:
-        raise argparse.ArgumentTypeError("must be above 0 (at most 1)")
-    return value
-
-
-def _seed(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be 0 or more, got {text!r}")
-    return value
+_positive_int = _number(int, 0, low_open=True)
+_positive_float = _number(float, 0.0, low_open=True)
+_fraction = _number(float, 0.0, 1.0, what="between 0 and 1")
+_rate = _number(float, 0.0, 1.0, low_open=True, what="above 0 and at most 1")
+_seed = _number(int, 0, what="0 or more")
 
 
 def build_parser():
@@ -90,7 +73,7 @@ def build_parser():
                    help="prioritized replay (default: on for dueling, off for dqn)")
     p.add_argument("--no-per", dest="per", action="store_false", help="uniform replay")
     p.add_argument("--double", action="store_true", help="double-DQN target (van Hasselt et al. 2016)")
-    p.add_argument("--steps", type=_positive(int), default=None,
+    p.add_argument("--steps", type=_positive_int, default=None,
                    help=f"budget of env steps (default {DEFAULT_STEPS}; with --load: train this many more)")
     p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     p.add_argument("--out", default=None, help="output directory (default results/map<N>-<algo>-seed<S>/)")
@@ -99,24 +82,24 @@ def build_parser():
                    help="start from a checkpoint: evaluate it, or continue training with --steps")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--no-early-stop", action="store_true", help="train the whole budget")
-    p.add_argument("--eval-every", type=_positive(int), default=250, help="env steps between greedy evaluations")
-    p.add_argument("--patience", type=_positive(int), default=8,
+    p.add_argument("--eval-every", type=_positive_int, default=250, help="env steps between greedy evaluations")
+    p.add_argument("--patience", type=_positive_int, default=8,
                    help="stop once the greedy route is optimal this many evaluations in a row")
-    p.add_argument("--max-steps", type=_positive(int), default=None, help="episode length (default 4*H*W)")
+    p.add_argument("--max-steps", type=_positive_int, default=None, help="episode length (default 4*H*W)")
     p.add_argument("--collision", choices=["stay", "end"], default="stay",
                    help="stay: bounce back and go on (default); end: a collision ends the episode")
-    p.add_argument("--lr", type=_positive(float), default=d.lr, help=f"learning rate (default {d.lr})")
+    p.add_argument("--lr", type=_positive_float, default=d.lr, help=f"learning rate (default {d.lr})")
     p.add_argument("--gamma", type=_fraction, default=d.gamma, help=f"discount (default {d.gamma})")
-    p.add_argument("--batch-size", type=_positive(int), default=d.batch_size)
-    p.add_argument("--memory-size", type=_positive(int), default=d.memory_size)
+    p.add_argument("--batch-size", type=_positive_int, default=d.batch_size)
+    p.add_argument("--memory-size", type=_positive_int, default=d.memory_size)
     p.add_argument("--epsilon-start", type=_fraction, default=d.epsilon_start)
     p.add_argument("--epsilon-end", type=_fraction, default=d.epsilon_end)
-    p.add_argument("--epsilon-decay-steps", type=_positive(int), default=d.epsilon_decay_steps)
+    p.add_argument("--epsilon-decay-steps", type=_positive_int, default=d.epsilon_decay_steps)
     p.add_argument("--tau", type=_rate, default=d.tau, help=f"soft target update rate (default {d.tau})")
-    p.add_argument("--target-update", type=_positive(int), default=None,
+    p.add_argument("--target-update", type=_positive_int, default=None,
                    help="hard target copy every N learning steps instead of the soft update")
-    p.add_argument("--learn-start", type=_positive(int), default=d.learn_start)
-    p.add_argument("--learn-every", type=_positive(int), default=d.learn_every)
+    p.add_argument("--learn-start", type=_positive_int, default=d.learn_start)
+    p.add_argument("--learn-every", type=_positive_int, default=d.learn_every)
     return p
 
 
