@@ -64,7 +64,8 @@ def build_parser():
     p = _Parser(
         description="Train DQN or Dueling DQN with tree (prioritized) sampling on a USV grid map.",
         epilog="Checkpoints (--save/--load) hold the network, optimizer state, config and counters, "
-        "not the replay memory: a continued run refills it before learning again.",
+        "not the replay memory: a continued run refills it before learning again. With --load the "
+        "checkpoint's algorithm and hyperparameters are used and the flags for them are ignored.",
     )
     p.add_argument("--map", default="2", help="map number 1-4 or a map file (default 2)")
     p.add_argument("--algo", choices=["dueling", "dqn"], default="dueling",
@@ -82,24 +83,31 @@ def build_parser():
                    help="start from a checkpoint: evaluate it, or continue training with --steps")
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--no-early-stop", action="store_true", help="train the whole budget")
-    p.add_argument("--eval-every", type=_positive_int, default=250, help="env steps between greedy evaluations")
+    p.add_argument("--eval-every", type=_positive_int, default=250, help="env steps between greedy evaluations (default 250)")
     p.add_argument("--patience", type=_positive_int, default=8,
-                   help="stop once the greedy route is optimal this many evaluations in a row")
+                   help="stop once the greedy route is optimal this many evaluations in a row (default 8)")
     p.add_argument("--max-steps", type=_positive_int, default=None, help="episode length (default 4*H*W)")
     p.add_argument("--collision", choices=["stay", "end"], default="stay",
                    help="stay: bounce back and go on (default); end: a collision ends the episode")
     p.add_argument("--lr", type=_positive_float, default=d.lr, help=f"learning rate (default {d.lr})")
     p.add_argument("--gamma", type=_fraction, default=d.gamma, help=f"discount (default {d.gamma})")
-    p.add_argument("--batch-size", type=_positive_int, default=d.batch_size)
-    p.add_argument("--memory-size", type=_positive_int, default=d.memory_size)
-    p.add_argument("--epsilon-start", type=_fraction, default=d.epsilon_start)
-    p.add_argument("--epsilon-end", type=_fraction, default=d.epsilon_end)
-    p.add_argument("--epsilon-decay-steps", type=_positive_int, default=d.epsilon_decay_steps)
+    p.add_argument("--batch-size", type=_positive_int, default=d.batch_size,
+                   help=f"transitions per learning step (default {d.batch_size})")
+    p.add_argument("--memory-size", type=_positive_int, default=d.memory_size,
+                   help=f"replay memory capacity (default {d.memory_size})")
+    p.add_argument("--epsilon-start", type=_fraction, default=d.epsilon_start,
+                   help=f"initial probability of a random action (default {d.epsilon_start})")
+    p.add_argument("--epsilon-end", type=_fraction, default=d.epsilon_end,
+                   help=f"final probability of a random action (default {d.epsilon_end})")
+    p.add_argument("--epsilon-decay-steps", type=_positive_int, default=d.epsilon_decay_steps,
+                   help=f"env steps of the linear decay (default {d.epsilon_decay_steps})")
     p.add_argument("--tau", type=_rate, default=d.tau, help=f"soft target update rate (default {d.tau})")
     p.add_argument("--target-update", type=_positive_int, default=None,
                    help="hard target copy every N learning steps instead of the soft update")
-    p.add_argument("--learn-start", type=_positive_int, default=d.learn_start)
-    p.add_argument("--learn-every", type=_positive_int, default=d.learn_every)
+    p.add_argument("--learn-start", type=_positive_int, default=d.learn_start,
+                   help=f"transitions stored before learning begins (default {d.learn_start})")
+    p.add_argument("--learn-every", type=_positive_int, default=d.learn_every,
+                   help=f"env steps per learning step (default {d.learn_every})")
     return p
 
 
