@@ -33,7 +33,10 @@ class Config:
 
     lr: float = 1e-3  # RMSprop learning rate (paper: 1e-4; README, deviation 5)
     gamma: float = 0.9  # discount factor
-    hidden: tuple = (128, 128)  # units of the two hidden layers (paper: 50, 20; README, deviation 4)
+    hidden: tuple = (
+        128,
+        128,
+    )  # units of the two hidden layers (paper: 50, 20; README, deviation 4)
     batch_size: int = 64  # transitions per learning step
     memory_size: int = 3000  # replay memory capacity N
     epsilon_start: float = 0.5  # probability of a random action at the start
@@ -68,14 +71,24 @@ class Config:
         }
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
-            raise ValueError(f"invalid config value(s): {', '.join(f'{b}={getattr(self, b)!r}' for b in bad)}")
+            raise ValueError(
+                f"invalid config value(s): {', '.join(f'{b}={getattr(self, b)!r}' for b in bad)}"
+            )
 
 
 class DQNAgent:
     """DQN (Mnih et al. 2015) with optional dueling head, prioritized replay and double target."""
 
     def __init__(
-        self, obs_dim, n_actions, config=None, *, dueling=False, prioritized=False, double=False, seed=0
+        self,
+        obs_dim,
+        n_actions,
+        config=None,
+        *,
+        dueling=False,
+        prioritized=False,
+        double=False,
+        seed=0,
     ):
         self.config = cfg = config if config is not None else Config()
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
@@ -87,7 +100,13 @@ class DQNAgent:
         self.optimizer = RMSprop(self.online.params, cfg.lr, cfg.rms_rho, cfg.rms_eps)
         if prioritized:
             self.memory = PrioritizedReplayBuffer(
-                cfg.memory_size, obs_dim, cfg.alpha, cfg.beta, cfg.beta_increment, cfg.priority_eps, self.rng
+                cfg.memory_size,
+                obs_dim,
+                cfg.alpha,
+                cfg.beta,
+                cfg.beta_increment,
+                cfg.priority_eps,
+                self.rng,
             )
         else:
             self.memory = ReplayBuffer(cfg.memory_size, obs_dim, self.rng)
@@ -104,7 +123,9 @@ class DQNAgent:
 
     def q_values(self, obs_batch):
         """Q(s, .; theta): (B, n_actions) for obs_batch: (B, obs_dim)."""
-        return self.online.forward(np.asarray(obs_batch, dtype=np.float64).reshape(-1, self.obs_dim))
+        return self.online.forward(
+            np.asarray(obs_batch, dtype=np.float64).reshape(-1, self.obs_dim)
+        )
 
     def act(self, obs, greedy=False):
         """epsilon-greedy: a random action with probability epsilon, else argmax_a Q(s, a)."""
@@ -162,8 +183,11 @@ class DQNAgent:
         The replay memory is not saved: a loaded agent refills it before learning again.
         """
         arrays = {"format": np.array(CHECKPOINT_FORMAT)}
-        for prefix, params in (("online", self.online.params), ("target", self.target.params),
-                               ("rms_v", self.optimizer.v)):
+        for prefix, params in (
+            ("online", self.online.params),
+            ("target", self.target.params),
+            ("rms_v", self.optimizer.v),
+        ):
             for k, p in params.items():
                 arrays[f"{prefix}/{k}"] = p
         meta = {
@@ -198,10 +222,20 @@ class DQNAgent:
             config = Config(**meta["config"])
         except Exception as e:  # a zip that is not ours, a text file, a truncated file, ...
             raise ValueError(f"{path}: not a checkpoint written by DQNAgent.save ({e})") from None
-        agent = cls(meta["obs_dim"], meta["n_actions"], config, dueling=meta["dueling"],
-                    prioritized=meta["prioritized"], double=meta["double"], seed=meta["seed"])
-        for prefix, params in (("online", agent.online.params), ("target", agent.target.params),
-                               ("rms_v", agent.optimizer.v)):
+        agent = cls(
+            meta["obs_dim"],
+            meta["n_actions"],
+            config,
+            dueling=meta["dueling"],
+            prioritized=meta["prioritized"],
+            double=meta["double"],
+            seed=meta["seed"],
+        )
+        for prefix, params in (
+            ("online", agent.online.params),
+            ("target", agent.target.params),
+            ("rms_v", agent.optimizer.v),
+        ):
             for k, p in params.items():
                 saved = arrays.get(f"{prefix}/{k}")
                 if saved is None or saved.shape != p.shape:

@@ -161,7 +161,9 @@ class GridWorld:
     collision: "stay" (bounce back, episode goes on) or "end" (collision terminates the episode).
     """
 
-    def __init__(self, layout=2, max_steps=None, collision="stay", random_start=False, *, source=None):
+    def __init__(
+        self, layout=2, max_steps=None, collision="stay", random_start=False, *, source=None
+    ):
         if isinstance(layout, (int, np.integer)) and not isinstance(layout, bool):
             if layout not in MAPS:
                 raise ValueError(f"unknown map {layout}; built-in maps are {sorted(MAPS)}")
@@ -246,7 +248,9 @@ class GridWorld:
         """Apply an action in 0-3; returns (obs, reward, terminated, truncated, info)."""
         valid = isinstance(action, (int, np.integer)) and not isinstance(action, bool)
         if not valid or not 0 <= action < self.n_actions:
-            raise ValueError(f"action must be an integer 0-3 (UP, DOWN, LEFT, RIGHT), got {action!r}")
+            raise ValueError(
+                f"action must be an integer 0-3 (UP, DOWN, LEFT, RIGHT), got {action!r}"
+            )
         if self.position is None:
             raise RuntimeError("call reset() before step()")
         if self._done:

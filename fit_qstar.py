@@ -85,7 +85,9 @@ def main():
             total += checks[-1]
             marks = "".join("+" if c else "." for c in checks)
             print(f"map {spec} seed {seed}: optimal route at each 5k-step check {marks}")
-    print(f"hidden {tuple(args.hidden)}: optimal at the end in {total}/{len(args.maps) * args.seeds}")
+    print(
+        f"hidden {tuple(args.hidden)}: optimal at the end in {total}/{len(args.maps) * args.seeds}"
+    )
 
 
 if __name__ == "__main__":

@@ -82,7 +82,9 @@ class QNetwork:
         self.params = {}
         for i in range(2):
             # He initialisation for the ReLU layers (He et al. 2015), zero biases.
-            self.params[f"W{i + 1}"] = rng.normal(0, np.sqrt(2 / sizes[i]), (sizes[i], sizes[i + 1]))
+            self.params[f"W{i + 1}"] = rng.normal(
+                0, np.sqrt(2 / sizes[i]), (sizes[i], sizes[i + 1])
+            )
             self.params[f"b{i + 1}"] = np.zeros(sizes[i + 1])
         for name, n_out in heads.items():
             # Linear output layers: variance 1 / fan_in keeps initial Q values near 0.

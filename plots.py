@@ -1,7 +1,7 @@
 """Figures of a training run: learning curves and the learned route on the map (matplotlib only).
 
-    plot_learning_curves(history, "curves.png", title="map 2, dueling")
-    plot_route(env, route, "route.png")
+plot_learning_curves(history, "curves.png", title="map 2, dueling")
+plot_route(env, route, "route.png")
 """
 
 import matplotlib
@@ -27,7 +27,11 @@ def plot_learning_curves(history, path, title=""):
     steps = np.array([h["env_steps"] for h in history])
     window = max(1, len(history) // 50)
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6))
-    panels = [("return", "episode return"), ("length", "episode length (moves)"), ("loss", "mean loss")]
+    panels = [
+        ("return", "episode return"),
+        ("length", "episode length (moves)"),
+        ("loss", "mean loss"),
+    ]
     for ax, (key, label) in zip(axes, panels):
         y = np.array([np.nan if h[key] is None else h[key] for h in history], dtype=float)
         ax.plot(steps, y, color="0.8", lw=0.6, label="per episode")
@@ -48,8 +52,10 @@ def draw_map(ax, env, route=None, optimal=None, reached=True):
     """Obstacles in black, start and target point marked, routes as lines over the grid."""
     ax.imshow(env.grid, cmap="Greys", vmin=0, vmax=1.3, origin="upper")
     learned = "learned route ({} moves)" if reached else "greedy route, stuck after {} moves"
-    for cells, style, label in ((optimal, dict(color="C2", lw=5, alpha=0.45), "BFS optimum ({} moves)"),
-                                (route, dict(color="C0", lw=2), learned)):
+    for cells, style, label in (
+        (optimal, dict(color="C2", lw=5, alpha=0.45), "BFS optimum ({} moves)"),
+        (route, dict(color="C0", lw=2), learned),
+    ):
         if cells:
             rows, cols = zip(*cells)
             ax.plot(cols, rows, label=label.format(len(cells) - 1), **style)

@@ -41,8 +41,14 @@ class SumTree:
 
     def _leaf_indices(self, indices):
         idx = np.asarray(indices)
-        if idx.dtype.kind not in "iu" or idx.min(initial=0) < 0 or idx.max(initial=0) >= self.capacity:
-            raise IndexError(f"leaf indices must be integers in [0, {self.capacity}), got {indices!r}")
+        if (
+            idx.dtype.kind not in "iu"
+            or idx.min(initial=0) < 0
+            or idx.max(initial=0) >= self.capacity
+        ):
+            raise IndexError(
+                f"leaf indices must be integers in [0, {self.capacity}), got {indices!r}"
+            )
         return idx
 
     def get(self, indices):

@@ -42,7 +42,9 @@ def run_one(task):
     cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS})
     env = load_env(str(map_spec), **env_kw)
     dueling = algo == "dueling"
-    agent = DQNAgent(env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed)
+    agent = DQNAgent(
+        env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed
+    )
     t0 = time.perf_counter()
     _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)
     route, reached = greedy_route(env, agent)
@@ -68,8 +70,12 @@ def main():
         values.append([parse_value(v) for v in vals.split(",")])
     settings = [dict(zip(keys, combo)) for combo in itertools.product(*values)] or [{}]
     seeds = range(args.first_seed, args.first_seed + args.seeds)
-    tasks = [(s, m, args.algo, seed, args.steps, args.patience)
-             for s in settings for m in args.maps for seed in seeds]
+    tasks = [
+        (s, m, args.algo, seed, args.steps, args.patience)
+        for s in settings
+        for m in args.maps
+        for seed in seeds
+    ]
     results = {}
     with mp.Pool(args.jobs) as pool:
         for setting, map_spec, optimal, conv, wall in pool.imap_unordered(run_one, tasks):
@@ -82,8 +88,10 @@ def main():
         convs = [c for _, _, c, _ in rows if c is not None]
         median = f"{np.median(convs):.0f}" if convs else "-"
         label = " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"
-        print(f"{label} | {sum(o for _, o, _, _ in rows)}/{len(rows)} | {per_map} | {median} | "
-              f"{np.mean([w for *_, w in rows]):.1f}")
+        print(
+            f"{label} | {sum(o for _, o, _, _ in rows)}/{len(rows)} | {per_map} | {median} | "
+            f"{np.mean([w for *_, w in rows]):.1f}"
+        )
 
 
 if __name__ == "__main__":

@@ -59,6 +59,21 @@ _rate = _number(float, 0.0, 1.0, low_open=True, what="above 0 and at most 1")
 _seed = _number(int, 0, what="0 or more")
 
 
+# Flags that set a Config field of the same name: (flag, type, help).
+HYPERPARAMETER_FLAGS = [
+    ("--lr", _positive_float, "RMSprop learning rate"),
+    ("--gamma", _fraction, "discount factor"),
+    ("--batch-size", _positive_int, "transitions per learning step"),
+    ("--memory-size", _positive_int, "replay memory capacity"),
+    ("--epsilon-start", _fraction, "initial probability of a random action"),
+    ("--epsilon-end", _fraction, "final probability of a random action"),
+    ("--epsilon-decay-steps", _positive_int, "env steps of the linear epsilon decay"),
+    ("--tau", _rate, "soft target update rate"),
+    ("--learn-start", _positive_int, "transitions stored before learning begins"),
+    ("--learn-every", _positive_int, "env steps per learning step"),
+]
+
+
 def build_parser():
     d = Config()
     p = _Parser(
@@ -68,46 +83,74 @@ def build_parser():
         "checkpoint's algorithm and hyperparameters are used and the flags for them are ignored.",
     )
     p.add_argument("--map", default="2", help="map number 1-4 or a map file (default 2)")
-    p.add_argument("--algo", choices=["dueling", "dqn"], default="dueling",
-                   help="dueling: dueling network + prioritized replay (the paper); dqn: plain + uniform")
-    p.add_argument("--per", dest="per", action="store_true", default=None,
-                   help="prioritized replay (default: on for dueling, off for dqn)")
+    p.add_argument(
+        "--algo",
+        choices=["dueling", "dqn"],
+        default="dueling",
+        help="dueling: dueling network + prioritized replay (the paper); dqn: plain + uniform",
+    )
+    p.add_argument(
+        "--per",
+        dest="per",
+        action="store_true",
+        default=None,
+        help="prioritized replay (default: on for dueling, off for dqn)",
+    )
     p.add_argument("--no-per", dest="per", action="store_false", help="uniform replay")
-    p.add_argument("--double", action="store_true", help="double-DQN target (van Hasselt et al. 2016)")
-    p.add_argument("--steps", type=_positive_int, default=None,
-                   help=f"budget of env steps (default {DEFAULT_STEPS}; with --load: train this many more)")
+    p.add_argument(
+        "--double", action="store_true", help="double-DQN target (van Hasselt et al. 2016)"
+    )
+    p.add_argument(
+        "--steps",
+        type=_positive_int,
+        default=None,
+        help=f"budget of env steps (default {DEFAULT_STEPS}; with --load: train this many more)",
+    )
     p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
-    p.add_argument("--out", default=None, help="output directory (default results/map<N>-<algo>-seed<S>/)")
+    p.add_argument(
+        "--out", default=None, help="output directory (default results/map<N>-<algo>-seed<S>/)"
+    )
     p.add_argument("--save", default=None, metavar="FILE.npz", help="write a checkpoint at the end")
-    p.add_argument("--load", default=None, metavar="FILE.npz",
-                   help="start from a checkpoint: evaluate it, or continue training with --steps")
+    p.add_argument(
+        "--load",
+        default=None,
+        metavar="FILE.npz",
+        help="start from a checkpoint: evaluate it, or continue training with --steps",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress line")
     p.add_argument("--no-early-stop", action="store_true", help="train the whole budget")
-    p.add_argument("--eval-every", type=_positive_int, default=250, help="env steps between greedy evaluations (default 250)")
-    p.add_argument("--patience", type=_positive_int, default=8,
-                   help="stop once the greedy route is optimal this many evaluations in a row (default 8)")
-    p.add_argument("--max-steps", type=_positive_int, default=None, help="episode length (default 4*H*W)")
-    p.add_argument("--collision", choices=["stay", "end"], default="stay",
-                   help="stay: bounce back and go on (default); end: a collision ends the episode")
-    p.add_argument("--lr", type=_positive_float, default=d.lr, help=f"learning rate (default {d.lr})")
-    p.add_argument("--gamma", type=_fraction, default=d.gamma, help=f"discount (default {d.gamma})")
-    p.add_argument("--batch-size", type=_positive_int, default=d.batch_size,
-                   help=f"transitions per learning step (default {d.batch_size})")
-    p.add_argument("--memory-size", type=_positive_int, default=d.memory_size,
-                   help=f"replay memory capacity (default {d.memory_size})")
-    p.add_argument("--epsilon-start", type=_fraction, default=d.epsilon_start,
-                   help=f"initial probability of a random action (default {d.epsilon_start})")
-    p.add_argument("--epsilon-end", type=_fraction, default=d.epsilon_end,
-                   help=f"final probability of a random action (default {d.epsilon_end})")
-    p.add_argument("--epsilon-decay-steps", type=_positive_int, default=d.epsilon_decay_steps,
-                   help=f"env steps of the linear decay (default {d.epsilon_decay_steps})")
-    p.add_argument("--tau", type=_rate, default=d.tau, help=f"soft target update rate (default {d.tau})")
-    p.add_argument("--target-update", type=_positive_int, default=None,
-                   help="hard target copy every N learning steps instead of the soft update")
-    p.add_argument("--learn-start", type=_positive_int, default=d.learn_start,
-                   help=f"transitions stored before learning begins (default {d.learn_start})")
-    p.add_argument("--learn-every", type=_positive_int, default=d.learn_every,
-                   help=f"env steps per learning step (default {d.learn_every})")
+    p.add_argument(
+        "--eval-every",
+        type=_positive_int,
+        default=250,
+        help="env steps between greedy evaluations (default 250)",
+    )
+    p.add_argument(
+        "--patience",
+        type=_positive_int,
+        default=8,
+        help="stop once the greedy route is optimal this many evaluations in a row (default 8)",
+    )
+    p.add_argument(
+        "--max-steps", type=_positive_int, default=None, help="episode length (default 4*H*W)"
+    )
+    p.add_argument(
+        "--collision",
+        choices=["stay", "end"],
+        default="stay",
+        help="stay: bounce back and go on (default); end: a collision ends the episode",
+    )
+    for flag, kind, text in HYPERPARAMETER_FLAGS:
+        key = flag[2:].replace("-", "_")
+        p.add_argument(
+            flag, type=kind, default=getattr(d, key), help=f"{text} (default %(default)s)"
+        )
+    p.add_argument(
+        "--target-update",
+        type=_positive_int,
+        default=None,
+        help="hard target copy every N learning steps instead of the soft update",
+    )
     return p
 
 
@@ -116,7 +159,9 @@ def load_env(spec, **env_kwargs):
     if spec.strip().lstrip("-").isdigit():
         number = int(spec)
         if number not in MAPS:
-            raise ValueError(f"unknown map {spec}: built-in maps are {sorted(MAPS)}, or give a map file")
+            raise ValueError(
+                f"unknown map {spec}: built-in maps are {sorted(MAPS)}, or give a map file"
+            )
         return GridWorld(number, **env_kwargs)
     if not os.path.exists(spec):
         raise ValueError(f"map file {spec}: no such file (or give a map number {sorted(MAPS)})")
@@ -201,17 +246,19 @@ def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progre
             obs, ep_return = next_obs, ep_return + reward
             if terminated or truncated:
                 now = time.perf_counter()
-                history.append({
-                    "episode": len(history) + 1,
-                    "env_steps": agent.env_steps,
-                    "return": ep_return,
-                    "length": env.steps,
-                    "loss": float(np.mean(ep_losses)) if ep_losses else None,
-                    "epsilon": agent.epsilon,
-                    "beta": getattr(agent.memory, "beta", None),
-                    "seconds": now - ep_start,
-                    "reached_goal": bool(terminated and reward > 0),
-                })
+                history.append(
+                    {
+                        "episode": len(history) + 1,
+                        "env_steps": agent.env_steps,
+                        "return": ep_return,
+                        "length": env.steps,
+                        "loss": float(np.mean(ep_losses)) if ep_losses else None,
+                        "epsilon": agent.epsilon,
+                        "beta": getattr(agent.memory, "beta", None),
+                        "seconds": now - ep_start,
+                        "reached_goal": bool(terminated and reward > 0),
+                    }
+                )
                 obs, _ = env.reset()
                 ep_return, ep_losses, ep_start = 0.0, [], now
             if t % eval_every == 0:
@@ -247,8 +294,17 @@ def converged_at(evals, patience):
 
 
 # ------------------------------------------------------------------------- outputs
-HISTORY_FIELDS = ["episode", "env_steps", "return", "length", "loss", "epsilon", "beta", "seconds",
-                  "reached_goal"]
+HISTORY_FIELDS = [
+    "episode",
+    "env_steps",
+    "return",
+    "length",
+    "loss",
+    "epsilon",
+    "beta",
+    "seconds",
+    "reached_goal",
+]
 
 
 def write_outputs(out, history, summary):
@@ -277,7 +333,9 @@ def summarize(args, env, agent, history, evals, route, reached, wall_seconds):
         "optimal_path_length": env.shortest_path_length(),
         "reached_goal": reached,
         "mean_episode_steps": float(np.mean([h["length"] for h in history])) if history else None,
-        "mean_episode_seconds": float(np.mean([h["seconds"] for h in history])) if history else None,
+        "mean_episode_seconds": (
+            float(np.mean([h["seconds"] for h in history])) if history else None
+        ),
         "wall_seconds": wall_seconds,
     }
 
@@ -291,20 +349,24 @@ def main(argv=None):
         if args.load:
             agent = DQNAgent.load(args.load)
             if (agent.obs_dim, agent.n_actions) != (env.obs_dim, env.n_actions):
-                raise ValueError(f"{args.load}: checkpoint is for obs_dim={agent.obs_dim}, "
-                                 f"n_actions={agent.n_actions}; this map needs 2 and 4")
+                raise ValueError(
+                    f"{args.load}: checkpoint is for obs_dim={agent.obs_dim}, "
+                    f"n_actions={agent.n_actions}; this map needs 2 and 4"
+                )
         else:
-            config = Config(
-                lr=args.lr, gamma=args.gamma, batch_size=args.batch_size, memory_size=args.memory_size,
-                epsilon_start=args.epsilon_start, epsilon_end=args.epsilon_end,
-                epsilon_decay_steps=args.epsilon_decay_steps, tau=args.tau,
-                target_update=args.target_update, learn_start=args.learn_start,
-                learn_every=args.learn_every,
-            )
+            keys = [flag[2:].replace("-", "_") for flag, _, _ in HYPERPARAMETER_FLAGS]
+            config = Config(target_update=args.target_update, **{k: getattr(args, k) for k in keys})
             dueling = args.algo == "dueling"
             per = dueling if args.per is None else args.per
-            agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,
-                             double=args.double, seed=args.seed)
+            agent = DQNAgent(
+                env.obs_dim,
+                env.n_actions,
+                config,
+                dueling=dueling,
+                prioritized=per,
+                double=args.double,
+                seed=args.seed,
+            )
         name = algo_name(agent.dueling, agent.prioritized, agent.double)
         map_label = args.map if args.map.isdigit() else Path(args.map).stem
         out = Path(args.out or f"results/map{map_label}-{name}-seed{args.seed}")
@@ -325,9 +387,18 @@ def main(argv=None):
     if steps:
         progress = Progress(args.quiet, every_steps=max(1000, steps // 20))
         try:
-            with np.errstate(over="ignore", invalid="ignore"):  # a diverging run ends below, by name
-                history, evals, interrupted = train(env, agent, steps, args.eval_every, args.patience,
-                                                    not args.no_early_stop, progress)
+            with np.errstate(
+                over="ignore", invalid="ignore"
+            ):  # a diverging run ends below, by name
+                history, evals, interrupted = train(
+                    env,
+                    agent,
+                    steps,
+                    args.eval_every,
+                    args.patience,
+                    not args.no_early_stop,
+                    progress,
+                )
         except FloatingPointError as e:
             progress.close()
             parser.exit(1, f"{parser.prog}: error: {e}\n")
@@ -349,11 +420,18 @@ def main(argv=None):
         written += [out / "curves.png", out / "route.png"]
 
     print(env.render(route))
-    length = f"{len(route) - 1} moves" if reached else f"goal not reached ({len(route) - 1} moves, then stuck)"
+    length = (
+        f"{len(route) - 1} moves"
+        if reached
+        else f"goal not reached ({len(route) - 1} moves, then stuck)"
+    )
     print(f"greedy route: {length}; BFS optimum: {env.shortest_path_length()} moves")
     conv = summary["converged_at_step"]
-    print(f"converged at env step {conv}" if conv is not None else
-          f"not converged within {agent.env_steps} env steps")
+    print(
+        f"converged at env step {conv}"
+        if conv is not None
+        else f"not converged within {agent.env_steps} env steps"
+    )
     print(f"{agent.env_steps} env steps, {len(history)} episodes, {wall:.1f} s")
     print("wrote " + ", ".join(str(p) for p in written))
     if interrupted:

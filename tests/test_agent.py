@@ -34,7 +34,9 @@ def test_double_target_picks_the_action_with_the_online_network():
     y = agent.td_target(np.array([0.0]), np.zeros((1, 2)), np.array([0.0]))
     np.testing.assert_allclose(y, [1.0])
     agent.double = False
-    np.testing.assert_allclose(agent.td_target(np.array([0.0]), np.zeros((1, 2)), np.array([0.0])), [2.5])
+    np.testing.assert_allclose(
+        agent.td_target(np.array([0.0]), np.zeros((1, 2)), np.array([0.0])), [2.5]
+    )
 
 
 def test_learn_returns_none_before_learn_start_then_a_loss():
@@ -56,7 +58,9 @@ def test_learning_step_reduces_the_loss_on_a_fixed_batch():
     for _ in range(200):
         agent.learn()
     after = agent.q_values(s)[0, 2]
-    assert abs(after - 1.0) < 0.2 * abs(before - 1.0), f"Q(s, a) went from {before:.3f} to {after:.3f}, target 1"
+    assert abs(after - 1.0) < 0.2 * abs(
+        before - 1.0
+    ), f"Q(s, a) went from {before:.3f} to {after:.3f}, target 1"
 
 
 def test_prioritized_learning_updates_priorities():
@@ -69,7 +73,9 @@ def test_prioritized_learning_updates_priorities():
 
 
 def test_epsilon_schedule_and_greedy_act():
-    agent = DQNAgent(2, 4, Config(epsilon_start=0.5, epsilon_end=0.1, epsilon_decay_steps=100), seed=0)
+    agent = DQNAgent(
+        2, 4, Config(epsilon_start=0.5, epsilon_end=0.1, epsilon_decay_steps=100), seed=0
+    )
     assert agent.epsilon == 0.5
     agent.env_steps = 50
     assert agent.epsilon == pytest.approx(0.3)
@@ -89,7 +95,9 @@ def test_random_action_frequency_is_epsilon():
 
 
 def test_works_for_other_obs_dim_and_n_actions():
-    agent = DQNAgent(5, 7, Config(learn_start=8, batch_size=8), dueling=True, prioritized=True, double=True)
+    agent = DQNAgent(
+        5, 7, Config(learn_start=8, batch_size=8), dueling=True, prioritized=True, double=True
+    )
     rng = np.random.default_rng(0)
     for _ in range(20):
         agent.remember(rng.normal(size=5), int(rng.integers(7)), 1.0, rng.normal(size=5), False)
@@ -117,7 +125,9 @@ def test_save_load_round_trip(tmp_path):
     for k, v in agent.optimizer.v.items():
         np.testing.assert_array_equal(loaded.optimizer.v[k], v)
     assert loaded.memory.beta == agent.memory.beta
-    assert loaded.act(np.zeros(2)) == agent.act(np.zeros(2)), "the random stream continues where it was"
+    assert loaded.act(np.zeros(2)) == agent.act(
+        np.zeros(2)
+    ), "the random stream continues where it was"
 
 
 def test_load_rejects_bad_files(tmp_path):

@@ -43,7 +43,9 @@ def numeric_grad(f, x, dout, h=1e-6):
 
 def check(name, analytic, numeric):
     err = rel_error(analytic, numeric)
-    assert err < 1e-7, f"{name}: relative error {err:.2e} between backprop and finite differences (need < 1e-7)"
+    assert (
+        err < 1e-7
+    ), f"{name}: relative error {err:.2e} between backprop and finite differences (need < 1e-7)"
 
 
 def test_affine_backward_matches_finite_differences():
@@ -73,7 +75,9 @@ def test_relu_backward_matches_finite_differences_and_keeps_dout():
     _, cache = relu_forward(x)
     dx = relu_backward(dout, cache)
     check("relu dx", dx, numeric_grad(lambda: relu_forward(x)[0], x, dout))
-    np.testing.assert_array_equal(dout, dout_before, err_msg="relu_backward modified its input gradient")
+    np.testing.assert_array_equal(
+        dout, dout_before, err_msg="relu_backward modified its input gradient"
+    )
 
 
 def test_dueling_forward_subtracts_the_mean_advantage():
@@ -104,17 +108,34 @@ def test_whole_network_gradient(dueling):
     grads = net.backward(dq)
     assert set(grads) == set(net.params), "backward must return one gradient per parameter"
     for k, p in net.params.items():
-        check(f"{'dueling' if dueling else 'plain'} {k}", grads[k], numeric_grad(lambda: net.forward(x), p, dq))
+        check(
+            f"{'dueling' if dueling else 'plain'} {k}",
+            grads[k],
+            numeric_grad(lambda: net.forward(x), p, dq),
+        )
 
 
 def test_parameter_names_and_shapes():
     plain = QNetwork(2, 4, dueling=False, rng=np.random.default_rng(0))
     duel = QNetwork(2, 4, dueling=True, rng=np.random.default_rng(0))
     assert {k: v.shape for k, v in plain.params.items()} == {
-        "W1": (2, 50), "b1": (50,), "W2": (50, 20), "b2": (20,), "W3": (20, 4), "b3": (4,)}
+        "W1": (2, 50),
+        "b1": (50,),
+        "W2": (50, 20),
+        "b2": (20,),
+        "W3": (20, 4),
+        "b3": (4,),
+    }
     assert {k: v.shape for k, v in duel.params.items()} == {
-        "W1": (2, 50), "b1": (50,), "W2": (50, 20), "b2": (20,),
-        "W_v": (20, 1), "b_v": (1,), "W_a": (20, 4), "b_a": (4,)}
+        "W1": (2, 50),
+        "b1": (50,),
+        "W2": (50, 20),
+        "b2": (20,),
+        "W_v": (20, 1),
+        "b_v": (1,),
+        "W_a": (20, 4),
+        "b_a": (4,),
+    }
     assert all(v.dtype == np.float64 for v in duel.params.values())
 
 

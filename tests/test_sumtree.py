@@ -46,7 +46,10 @@ def test_zero_priority_leaves_are_never_returned():
     tree.update(np.arange(7), [0.0, 1.0, 0.0, 0.0, 2.0, 0.0, 0.0])
     values = np.linspace(0, tree.total, 1001)
     leaves = tree.find(values)
-    assert set(leaves.tolist()) == {1, 4}, f"found leaves {sorted(set(leaves.tolist()))}, only 1 and 4 have priority"
+    assert set(leaves.tolist()) == {
+        1,
+        4,
+    }, f"found leaves {sorted(set(leaves.tolist()))}, only 1 and 4 have priority"
 
 
 def test_unfilled_leaves_are_never_returned():
@@ -63,10 +66,14 @@ def test_total_does_not_drift_after_many_updates():
         idx = rng.integers(0, 1000, size=64)
         tree.update(idx, rng.exponential(size=64) * rng.choice([1e-6, 1.0, 1e6]))
     leaves = tree.get(np.arange(1000))
-    assert abs(tree.total - leaves.sum()) <= 1e-9 * leaves.sum(), "root drifted from the sum of the leaves"
+    assert (
+        abs(tree.total - leaves.sum()) <= 1e-9 * leaves.sum()
+    ), "root drifted from the sum of the leaves"
     # every inner node equals the sum of its children
     inner = np.arange(1, tree.size)
-    np.testing.assert_allclose(tree.nodes[inner], tree.nodes[2 * inner] + tree.nodes[2 * inner + 1], rtol=1e-12)
+    np.testing.assert_allclose(
+        tree.nodes[inner], tree.nodes[2 * inner] + tree.nodes[2 * inner + 1], rtol=1e-12
+    )
 
 
 def test_duplicate_indices_in_one_update():
@@ -136,7 +143,9 @@ def test_stratification_returns_every_index_once_for_equal_priorities():
         buf.add([i], 0, 0.0, [i], False)
     idx, batch, w = buf.sample(16)
     np.testing.assert_array_equal(np.sort(idx), np.arange(16))
-    np.testing.assert_array_equal(batch["obs"][:, 0], idx, err_msg="batch rows must belong to the indices")
+    np.testing.assert_array_equal(
+        batch["obs"][:, 0], idx, err_msg="batch rows must belong to the indices"
+    )
     np.testing.assert_allclose(w, 1.0)
 
 
@@ -155,8 +164,9 @@ def test_new_transitions_get_the_largest_priority_seen():
 def test_importance_weights_eq6_by_hand():
     """Two transitions, p = [1, 3], N = 2, beta = 0.5: P = [1/4, 3/4],
     w = (N P)^-beta = [sqrt(2), sqrt(2/3)], divided by the max: [1, sqrt(1/3)]."""
-    buf = PrioritizedReplayBuffer(2, 1, alpha=1.0, beta=0.5, beta_increment=0.0, epsilon=1.0,
-                                  rng=np.random.default_rng(0))
+    buf = PrioritizedReplayBuffer(
+        2, 1, alpha=1.0, beta=0.5, beta_increment=0.0, epsilon=1.0, rng=np.random.default_rng(0)
+    )
     buf.add([0], 0, 0.0, [0], False)
     buf.add([1], 0, 0.0, [1], False)
     buf.update_priorities([0, 1], [0.0, 2.0])  # p = |delta| + 1 = [1, 3]
@@ -166,7 +176,9 @@ def test_importance_weights_eq6_by_hand():
 
 
 def test_weights_finite_while_partly_full_and_beta_anneals():
-    buf = PrioritizedReplayBuffer(1000, 2, beta=0.4, beta_increment=0.25, rng=np.random.default_rng(1))
+    buf = PrioritizedReplayBuffer(
+        1000, 2, beta=0.4, beta_increment=0.25, rng=np.random.default_rng(1)
+    )
     for i in range(10):
         buf.add([i, i], 1, 0.0, [i, i], False)
     buf.update_priorities(np.arange(10), np.linspace(0, 3, 10))
@@ -176,12 +188,16 @@ def test_weights_finite_while_partly_full_and_beta_anneals():
         assert idx.max() < 10, "sampled an unfilled slot"
         assert np.all(np.isfinite(w)) and np.all(w > 0) and w.max() == 1.0, f"bad weights {w}"
         betas.append(buf.beta)
-    assert betas == pytest.approx([0.65, 0.9, 1.0, 1.0]), "beta grows per sample call and stops at 1"
+    assert betas == pytest.approx(
+        [0.65, 0.9, 1.0, 1.0]
+    ), "beta grows per sample call and stops at 1"
 
 
 def test_capacity_one_buffer():
-    for buf in (ReplayBuffer(1, 2, rng=np.random.default_rng(0)),
-                PrioritizedReplayBuffer(1, 2, rng=np.random.default_rng(0))):
+    for buf in (
+        ReplayBuffer(1, 2, rng=np.random.default_rng(0)),
+        PrioritizedReplayBuffer(1, 2, rng=np.random.default_rng(0)),
+    ):
         buf.add([1, 1], 0, 1.0, [2, 2], False)
         buf.add([3, 3], 2, -1.0, [4, 4], True)  # overwrites the first
         assert len(buf) == 1
@@ -197,7 +213,9 @@ def test_storage_is_circular():
     for i in range(5):
         buf.add([i], i % 4, float(i), [i + 1], i == 4)
     assert len(buf) == 3
-    np.testing.assert_array_equal(buf.obs[:, 0], [3, 4, 2], err_msg="the oldest transitions are overwritten first")
+    np.testing.assert_array_equal(
+        buf.obs[:, 0], [3, 4, 2], err_msg="the oldest transitions are overwritten first"
+    )
     idx, batch, w = buf.sample(50)
     assert set(batch.keys()) == {"obs", "action", "reward", "next_obs", "done"}
     assert all(len(v) == 50 for v in batch.values())

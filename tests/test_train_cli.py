@@ -9,28 +9,67 @@ import numpy as np
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-SUMMARY_KEYS = {"map", "algo", "seed", "env_steps", "episodes", "converged_at_step", "greedy_path_length",
-                "optimal_path_length", "reached_goal", "mean_episode_steps", "mean_episode_seconds",
-                "wall_seconds"}
+SUMMARY_KEYS = {
+    "map",
+    "algo",
+    "seed",
+    "env_steps",
+    "episodes",
+    "converged_at_step",
+    "greedy_path_length",
+    "optimal_path_length",
+    "reached_goal",
+    "mean_episode_steps",
+    "mean_episode_seconds",
+    "wall_seconds",
+}
 
 
 def run(*args, cwd=ROOT):
-    return subprocess.run([sys.executable, str(ROOT / "train.py"), *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, str(ROOT / "train.py"), *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
 
 
 @pytest.mark.parametrize("algo", ["dqn", "dueling"])
 def test_smoke_run_writes_every_output(tmp_path, algo):
     out = tmp_path / "run"
-    proc = run("--map", 2, "--algo", algo, "--steps", 800, "--quiet", "--out", out, "--save",
-               tmp_path / "a.npz", "--learn-start", 200)
+    proc = run(
+        "--map",
+        2,
+        "--algo",
+        algo,
+        "--steps",
+        800,
+        "--quiet",
+        "--out",
+        out,
+        "--save",
+        tmp_path / "a.npz",
+        "--learn-start",
+        200,
+    )
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) == SUMMARY_KEYS
     assert summary["map"] == 2 and summary["algo"] == algo and summary["env_steps"] == 800
     assert summary["optimal_path_length"] == 18
     header = (out / "history.csv").read_text().splitlines()[0].split(",")
-    for col in ["episode", "env_steps", "return", "length", "loss", "epsilon", "beta", "seconds", "reached_goal"]:
+    for col in [
+        "episode",
+        "env_steps",
+        "return",
+        "length",
+        "loss",
+        "epsilon",
+        "beta",
+        "seconds",
+        "reached_goal",
+    ]:
         assert col in header
     for png in ("curves.png", "route.png"):
         assert (out / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -41,7 +80,9 @@ def test_same_seed_same_history(tmp_path):
     """Times aside, two runs with the same seed and arguments agree exactly."""
     outs = []
     for name in ("a", "b"):
-        proc = run("--map", 1, "--steps", 600, "--quiet", "--out", tmp_path / name, "--learn-start", 200)
+        proc = run(
+            "--map", 1, "--steps", 600, "--quiet", "--out", tmp_path / name, "--learn-start", 200
+        )
         assert proc.returncode == 0, proc.stderr
         lines = (tmp_path / name / "history.csv").read_text().splitlines()
         outs.append([",".join(line.split(",")[:7]) + "," + line.split(",")[8] for line in lines])
@@ -50,7 +91,19 @@ def test_same_seed_same_history(tmp_path):
 
 def test_load_evaluates_and_continues(tmp_path):
     ckpt = tmp_path / "a.npz"
-    first = run("--map", 2, "--steps", 400, "--quiet", "--out", tmp_path / "r1", "--learn-start", 100, "--save", ckpt)
+    first = run(
+        "--map",
+        2,
+        "--steps",
+        400,
+        "--quiet",
+        "--out",
+        tmp_path / "r1",
+        "--learn-start",
+        100,
+        "--save",
+        ckpt,
+    )
     assert first.returncode == 0, first.stderr
     proc = run("--map", 2, "--load", ckpt, "--out", tmp_path / "r2")
     assert proc.returncode == 0, proc.stderr
@@ -99,7 +152,9 @@ def test_bad_inputs_give_one_line_and_status_2(tmp_path):
         proc = run(*args, *out)
         assert proc.returncode == 2, f"{args}: exit {proc.returncode}, stderr {proc.stderr!r}"
         lines = proc.stderr.strip().splitlines()
-        assert len(lines) == 1 and message in lines[0], f"{args}: expected one line with {message!r}, got {lines}"
+        assert (
+            len(lines) == 1 and message in lines[0]
+        ), f"{args}: expected one line with {message!r}, got {lines}"
         assert "Traceback" not in proc.stderr
 
 
@@ -125,9 +180,24 @@ def test_ctrl_c_keeps_what_was_trained(tmp_path):
     import time
 
     out = tmp_path / "run"
-    proc = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "--steps", "200000", "--quiet",
-                             "--no-early-stop", "--out", str(out), "--save", str(tmp_path / "a.npz")],
-                            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            str(ROOT / "train.py"),
+            "--steps",
+            "200000",
+            "--quiet",
+            "--no-early-stop",
+            "--out",
+            str(out),
+            "--save",
+            str(tmp_path / "a.npz"),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     deadline = time.time() + 60
     while not out.exists() and time.time() < deadline:  # the directory appears just before training
         time.sleep(0.1)
