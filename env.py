@@ -23,7 +23,6 @@ import numpy as np
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
 MOVES = np.array([(-1, 0), (1, 0), (0, -1), (0, 1)])  # (4, 2) row/col offset of each action
-ACTION_NAMES = ("up", "down", "left", "right")
 
 REWARD_GOAL = 10.0  # section III-B: "the reward value is 10"
 REWARD_COLLISION = -10.0  # section III-B: "the reward value is set to -10 as a penalty"
