@@ -18,7 +18,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from agent import Config, DQNAgent  # noqa: E402
-from train import DEFAULT_STEPS, converged_at, greedy_route, load_env, train  # noqa: E402
+from loop import converged_at, greedy_route, train  # noqa: E402
+from train import DEFAULT_STEPS, load_env  # noqa: E402
 
 ENV_KEYS = ("collision", "max_steps", "random_start")
 

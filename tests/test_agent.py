@@ -6,7 +6,7 @@ import pytest
 
 from agent import Config, DQNAgent
 from env import GridWorld
-from train import greedy_route, train
+from loop import greedy_route, train
 
 
 def agent_with_constant_target(q_value, double=False):
