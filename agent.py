@@ -41,7 +41,7 @@ class Config:
     memory_size: int = 3000  # replay memory capacity N
     epsilon_start: float = 0.5  # probability of a random action at the start
     epsilon_end: float = 0.05  # ... after epsilon_decay_steps env steps (linear decay)
-    epsilon_decay_steps: int = 10_000  # env steps over which epsilon decays
+    epsilon_decay_steps: int = 20_000  # env steps over which epsilon decays (README, deviation 2)
     alpha: float = 0.6  # PER: how much prioritisation, 0 = uniform (Eq. 5)
     beta: float = 0.4  # PER: initial importance-sampling exponent (Eq. 6)
     beta_increment: float = 0.001  # PER: beta grows by this per sample, up to 1
