@@ -44,16 +44,20 @@ class Progress:
         self.tty = sys.stderr.isatty()
         self.last_time, self.last_step = time.perf_counter(), 0
 
-    def update(self, text, step, force=False):
+    def due(self, step):
+        """Whether a line is due now: every 0.25 s on a terminal, every `every` steps otherwise."""
         if self.quiet:
-            return
-        now = time.perf_counter()
-        if self.tty and (force or now - self.last_time > 0.25):
+            return False
+        if self.tty:
+            return time.perf_counter() - self.last_time > 0.25
+        return step - self.last_step >= self.every
+
+    def write(self, text, step):
+        if self.tty:
             sys.stderr.write("\r" + text[:150].ljust(150))
-            self.last_time = now
-        elif not self.tty and (force or step - self.last_step >= self.every):
+        else:
             sys.stderr.write(text + "\n")
-            self.last_step = step
+        self.last_time, self.last_step = time.perf_counter(), step
 
     def close(self):
         if self.tty and not self.quiet:
@@ -106,15 +110,17 @@ def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progre
                 streak = streak + 1 if optimal else 0
                 if early_stop and streak >= patience:
                     break
-            if progress is not None and history:
+            step = agent.env_steps - start_step
+            if progress is not None and history and progress.due(step):  # format only when due
                 h = history[-1]
                 rate = t / (time.perf_counter() - t0)
-                progress.update(
+                beta = h["beta"] if h["beta"] is not None else "-"
+                loss = h["loss"] if h["loss"] is not None else float("nan")
+                progress.write(
                     f"episode {len(history)}  step {agent.env_steps}  eps {agent.epsilon:.3f}  "
-                    f"beta {h['beta'] if h['beta'] is not None else '-'}  return {h['return']:.0f}  "
-                    f"length {h['length']}  loss {h['loss'] if h['loss'] is not None else float('nan'):.4f}  "
-                    f"{rate:.0f} steps/s",
-                    agent.env_steps - start_step,
+                    f"beta {beta}  return {h['return']:.0f}  length {h['length']}  "
+                    f"loss {loss:.4f}  {rate:.0f} steps/s",
+                    step,
                 )
     except KeyboardInterrupt:
         interrupted = True
