@@ -52,6 +52,7 @@ class Config:
     learn_every: int = 1  # env steps per learning step (the training loop honours it)
     rms_rho: float = 0.9  # RMSprop decay of the mean square
     rms_eps: float = 1e-8  # RMSprop denominator guard
+    dtype: str = "float32"  # of network parameters and replay storage (README, Speed)
 
     def __post_init__(self):
         self.hidden = tuple(int(h) for h in self.hidden)
@@ -68,6 +69,7 @@ class Config:
             "target_update": self.target_update is None or self.target_update >= 1,
             "learn_start": self.learn_start >= 0,
             "learn_every": self.learn_every >= 1,
+            "dtype": self.dtype in ("float32", "float64"),
         }
         bad = [name for name, ok in checks.items() if not ok]
         if bad:
@@ -94,8 +96,8 @@ class DQNAgent:
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
         self.dueling, self.prioritized, self.double, self.seed = dueling, prioritized, double, seed
         self.rng = np.random.default_rng(seed)
-        self.online = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng)
-        self.target = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng)
+        self.online = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng, cfg.dtype)
+        self.target = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng, cfg.dtype)
         copy_params(self.target.params, self.online.params)
         self.optimizer = RMSprop(self.online.params, cfg.lr, cfg.rms_rho, cfg.rms_eps)
         if prioritized:
@@ -107,9 +109,10 @@ class DQNAgent:
                 cfg.beta_increment,
                 cfg.priority_eps,
                 self.rng,
+                cfg.dtype,
             )
         else:
-            self.memory = ReplayBuffer(cfg.memory_size, obs_dim, self.rng)
+            self.memory = ReplayBuffer(cfg.memory_size, obs_dim, self.rng, cfg.dtype)
         self.env_steps = 0  # transitions remembered
         self.learn_steps = 0  # learning steps taken
         self._rows = np.arange(cfg.batch_size)  # (B,) row index for picking Q(s_j, a_j)
@@ -123,9 +126,7 @@ class DQNAgent:
 
     def q_values(self, obs_batch):
         """Q(s, .; theta): (B, n_actions) for obs_batch: (B, obs_dim)."""
-        return self.online.forward(
-            np.asarray(obs_batch, dtype=np.float64).reshape(-1, self.obs_dim)
-        )
+        return self.online.forward(np.asarray(obs_batch).reshape(-1, self.obs_dim))
 
     def act(self, obs, greedy=False):
         """epsilon-greedy: a random action with probability epsilon, else argmax_a Q(s, a)."""

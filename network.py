@@ -66,16 +66,18 @@ def dueling_backward(dq, cache):
 
 
 class QNetwork:
-    """Q(s, .; theta) for a batch of observations; float64 parameters in `params`.
+    """Q(s, .; theta) for a batch of observations; parameters (float64 by default) in `params`.
 
     Weights are shaped (fan_in, fan_out) and used as x @ W + b. Names: plain W1 b1 W2 b2 W3 b3;
     dueling W1 b1 W2 b2 W_v b_v W_a b_a. `backward` uses the cache of the latest `forward`.
     """
 
-    def __init__(self, obs_dim, n_actions, hidden=(50, 20), dueling=False, rng=None):
+    def __init__(
+        self, obs_dim, n_actions, hidden=(50, 20), dueling=False, rng=None, dtype=np.float64
+    ):
         rng = rng if rng is not None else np.random.default_rng()
         self.obs_dim, self.n_actions, self.hidden = obs_dim, n_actions, tuple(hidden)
-        self.dueling = dueling
+        self.dueling, self.dtype = dueling, np.dtype(dtype)
         assert len(self.hidden) == 2, "the paper's network has two hidden layers"
         sizes = [obs_dim, *self.hidden]
         heads = {"_v": 1, "_a": n_actions} if dueling else {"3": n_actions}
@@ -90,6 +92,8 @@ class QNetwork:
             # Linear output layers: variance 1 / fan_in keeps initial Q values near 0.
             self.params[f"W{name}"] = rng.normal(0, np.sqrt(1 / sizes[2]), (sizes[2], n_out))
             self.params[f"b{name}"] = np.zeros(n_out)
+        # Drawn in float64 whatever the dtype, so float32 and float64 nets start alike.
+        self.params = {k: p.astype(self.dtype) for k, p in self.params.items()}
         self.cache = None
 
     def _features(self, x):
@@ -102,7 +106,7 @@ class QNetwork:
 
     def forward(self, x):
         """q: (B, n_actions) for x: (B, obs_dim)."""
-        x = np.asarray(x, dtype=np.float64)
+        x = np.asarray(x, dtype=self.dtype)
         z2, feats = self._features(x)
         p = self.params
         if self.dueling:
@@ -118,6 +122,7 @@ class QNetwork:
     def backward(self, dq):
         """Gradients of sum(dq * q) for every parameter; grads[k] belongs to params[k]."""
         assert self.cache is not None, "call forward() before backward()"
+        dq = np.asarray(dq, dtype=self.dtype)
         grads = {}
         if self.dueling:
             (c1, r1, c2, r2), cv, ca, cq = self.cache
@@ -137,13 +142,13 @@ class QNetwork:
     def value(self, x):
         """V(s): (B, 1), the state-value stream of the dueling network."""
         assert self.dueling, "value() exists only for the dueling network"
-        z2, _ = self._features(np.asarray(x, dtype=np.float64))
+        z2, _ = self._features(np.asarray(x, dtype=self.dtype))
         return affine_forward(z2, self.params["W_v"], self.params["b_v"])[0]
 
     def advantage(self, x):
         """A(s, a): (B, n_actions), the advantage stream before the mean is subtracted."""
         assert self.dueling, "advantage() exists only for the dueling network"
-        z2, _ = self._features(np.asarray(x, dtype=np.float64))
+        z2, _ = self._features(np.asarray(x, dtype=self.dtype))
         return affine_forward(z2, self.params["W_a"], self.params["b_a"])[0]
 
 

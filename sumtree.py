@@ -33,6 +33,9 @@ class SumTree:
         self.depth = int(np.ceil(np.log2(self.capacity))) if self.capacity > 1 else 0
         self.size = 1 << self.depth  # number of leaf slots, a power of two
         self.nodes = np.zeros(2 * self.size)  # float64; nodes[0] is unused
+        # Views of the children: left[k] is nodes[2k] and right[k] is nodes[2k + 1], so one
+        # gather per level reads the children of a whole batch of nodes (no index arithmetic).
+        self._left, self._right = self.nodes[0::2], self.nodes[1::2]
 
     @property
     def total(self):
@@ -65,6 +68,10 @@ class SumTree:
         p = np.asarray(priorities, dtype=np.float64)
         if not (np.isfinite(p).all() and (p >= 0).all()):
             raise ValueError(f"priorities must be finite and >= 0, got {priorities!r}")
+        self._set(idx, p)
+
+    def _set(self, idx, p):
+        """update() without the checks: idx valid leaf indices, p finite and >= 0."""
         if idx.ndim == 0:  # one leaf (every add): a plain walk up is cheapest
             node = int(idx) + self.size
             self.nodes[node] = p
@@ -77,31 +84,44 @@ class SumTree:
         rev_unique, rev_first = np.unique(idx[::-1], return_index=True)
         nodes = rev_unique + self.size
         self.nodes[nodes] = p[::-1][rev_first]
-        tree = self.nodes
+        tree, left, right = self.nodes, self._left, self._right
         for _ in range(self.depth):
             # Siblings share a parent; writing the same sum twice is harmless.
             nodes >>= 1
-            left = nodes << 1
-            tree[nodes] = tree.take(left) + tree.take(left + 1)
+            tree[nodes] = left[nodes] + right[nodes]  # parent = left child + right
 
     def find(self, values):
         """Leaf i with prefix(i) <= v < prefix(i) + p_i for each value v (scalar or array).
 
-        Values are clipped to [0, total]; a walk never enters a subtree whose sum is 0, so a
-        value that lands on the total after rounding still returns a leaf with p_i > 0.
+        Values are clipped to [0, total]. The result never has p_i = 0: a value that lands on
+        the upper edge of a stretch of zero priorities (the total itself, after rounding) is
+        walked again, this time never entering a subtree whose sum is 0.
         """
         if not self.nodes[1] > 0:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")
-        nodes = self.nodes
-        v = np.clip(np.asarray(values, dtype=np.float64), 0.0, nodes[1])
-        node = np.ones(v.shape, dtype=np.int64)
+        v = np.array(values, dtype=np.float64)  # a copy: the walk subtracts from it in place
+        np.clip(v, 0.0, self.nodes[1], out=v)
+        leaf = self._descend(v.copy(), skip_empty=False)
+        empty = self.nodes[self.size + leaf] == 0
+        if empty.any():  # rare: only on an edge, so the careful walk costs nothing on average
+            leaf[empty] = self._descend(v[empty], skip_empty=True)
+        return leaf if leaf.ndim else leaf[()]
+
+    def _descend(self, v, skip_empty):
+        """Walk from the root to a leaf for each v (modified in place): left if v < left sum,
+        else subtract the left sum and go right (unless skip_empty and the right sum is 0)."""
+        left, right = self._left, self._right
+        node = np.ones(v.shape, dtype=np.int64)  # start at the root
         for _ in range(self.depth):
-            node <<= 1  # the left child
-            left_sum = nodes.take(node)
-            go_right = (v >= left_sum) & (nodes.take(node + 1) > 0)
-            v -= left_sum * go_right
-            node += go_right
-        return node - self.size
+            left_sum = left[node]  # sum of the left subtree of each node
+            go_right = v >= left_sum
+            if skip_empty:
+                go_right &= right[node] > 0
+            np.subtract(v, left_sum, out=v, where=go_right)  # v -= left sum where we go right
+            node <<= 1  # the left child ...
+            node += go_right  # ... or the right one
+        node -= self.size  # leaf number (in place: a 0-d array stays an array)
+        return node
 
 
 class ReplayBuffer:
@@ -110,16 +130,17 @@ class ReplayBuffer:
     Arrays are preallocated; the oldest transition is overwritten once `capacity` are stored.
     """
 
-    def __init__(self, capacity, obs_dim, rng=None):
+    def __init__(self, capacity, obs_dim, rng=None, dtype=np.float64):
         if not isinstance(capacity, (int, np.integer)) or capacity < 1:
             raise ValueError(f"capacity must be a positive integer, got {capacity!r}")
         self.capacity = int(capacity)
         self.rng = rng if rng is not None else np.random.default_rng()
-        self.obs = np.zeros((capacity, obs_dim))  # (N, obs_dim)
+        self.dtype = np.dtype(dtype)  # of observations, rewards, done flags and weights
+        self.obs = np.zeros((capacity, obs_dim), self.dtype)  # (N, obs_dim)
         self.action = np.zeros(capacity, dtype=np.int64)  # (N,)
-        self.reward = np.zeros(capacity)  # (N,)
-        self.next_obs = np.zeros((capacity, obs_dim))  # (N, obs_dim)
-        self.done = np.zeros(capacity)  # (N,) 1.0 where the episode terminated
+        self.reward = np.zeros(capacity, self.dtype)  # (N,)
+        self.next_obs = np.zeros((capacity, obs_dim), self.dtype)  # (N, obs_dim)
+        self.done = np.zeros(capacity, self.dtype)  # (N,) 1.0 where the episode terminated
         self.position = 0  # where the next transition goes
         self.n_stored = 0
 
@@ -157,7 +178,7 @@ class ReplayBuffer:
         """Uniform sample with replacement: (indices, batch, weights), weights all 1."""
         self._check_sample(batch_size)
         indices = self.rng.integers(0, self.n_stored, size=batch_size)  # (B,)
-        return indices, self._batch(indices), np.ones(batch_size)
+        return indices, self._batch(indices), np.ones(batch_size, self.dtype)
 
     def update_priorities(self, indices, td_errors):
         """Uniform replay has no priorities: nothing to do."""
@@ -179,8 +200,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         beta_increment=0.001,
         epsilon=0.01,
         rng=None,
+        dtype=np.float64,
     ):
-        super().__init__(capacity, obs_dim, rng)
+        super().__init__(capacity, obs_dim, rng, dtype)
         if alpha < 0 or not 0 <= beta <= 1 or beta_increment < 0 or epsilon <= 0:
             raise ValueError(
                 "need alpha >= 0, 0 <= beta <= 1, beta_increment >= 0 and epsilon > 0, got "
@@ -210,17 +232,17 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         segment = total / batch_size
         values = (np.arange(batch_size) + self.rng.random(batch_size)) * segment  # (B,)
         indices = self.tree.find(values)  # (B,)
-        P = self.tree.get(indices) / total  # Eq. (5): P(j) = p_j^alpha / sum_i p_i^alpha
+        P = self.tree.nodes[self.tree.size + indices] / total  # Eq. (5): P(j) = p_j^alpha / sum_i p_i^alpha
         w = (self.n_stored * P) ** -self.beta  # Eq. (6): w_j = (N * P(j))^-beta ...
         w /= w.max()  # ... / max_i w_i, over the batch
         self.beta = min(1.0, self.beta + self.beta_increment)
-        return indices, self._batch(indices), w
+        return indices, self._batch(indices), w.astype(self.dtype, copy=False)
 
     def update_priorities(self, indices, td_errors):
         """New priorities from the TD errors of a learning step: p = (|delta| + epsilon)^alpha."""
         delta = np.asarray(td_errors, dtype=np.float64)
-        if not np.all(np.isfinite(delta)):
+        if not np.isfinite(delta).all():
             raise ValueError("TD errors must be finite to become priorities")
         p = (np.abs(delta) + self.epsilon) ** self.alpha  # p_j <- |delta_j| (section II-C)
-        self.tree.update(indices, p)
+        self.tree._set(self.tree._leaf_indices(indices), p)  # p is finite and > 0 by construction
         self.max_priority = max(self.max_priority, float(np.max(p)))

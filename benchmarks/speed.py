@@ -1,0 +1,329 @@
+"""How fast is each piece, as ratios measured in one process (absolute times on shared machines vary).
+
+    python benchmarks/speed.py            # the full table, written to benchmarks/results.json
+    python benchmarks/speed.py --quick    # tiny sizes, a few seconds (what the tests run)
+
+1. SumTree find + update of a batch of 64 at growing capacities: the cost should grow like log N.
+2. PrioritizedReplayBuffer.sample(64) + update_priorities against the per-sample Python-loop sum
+   tree of most tutorials (ReferenceSumTree below): one descent and one walk up per transition.
+3. agent.learn() against the bare network work inside it (forward of the batch through the
+   online and target networks, one backward, one RMSprop step, timed alone).
+4. Environment steps per second, alone and inside the training loop, and the wall time of
+   `python train.py --map 2 --algo dueling` to convergence.
+5. Peak memory (resource.getrusage) of a short training run, for growing replay memories.
+
+Every time is the median of `repeats` timings, each of `number` calls, after a warm-up.
+"""
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as train.py: tiny matrices, no BLAS threads
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+
+from agent import Config, DQNAgent  # noqa: E402
+from env import GridWorld  # noqa: E402
+from loop import train  # noqa: E402
+from sumtree import PrioritizedReplayBuffer, SumTree  # noqa: E402
+
+BATCH = 64
+
+
+def median_time(fn, number, repeats, warmup=3):
+    """Median seconds per call of fn() over `repeats` timings of `number` calls each."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for _ in range(number):
+            fn()
+        times.append((time.perf_counter() - t0) / number)
+    return float(np.median(times))
+
+
+# ------------------------------------------------------------------------- the reference
+class ReferenceSumTree:
+    """The sum tree of most PER tutorials: a Python loop per sample and per level.
+
+    Heap layout with the root at 0 and children 2k+1, 2k+2; an update propagates the change
+    up one node at a time, a find descends one value at a time. Same answers as SumTree.
+    """
+
+    def __init__(self, capacity):
+        self.capacity = capacity
+        self.tree = np.zeros(2 * capacity - 1)
+
+    def update(self, index, priority):
+        node = index + self.capacity - 1
+        change = priority - self.tree[node]
+        self.tree[node] = priority
+        while node != 0:
+            node = (node - 1) // 2
+            self.tree[node] += change
+
+    def find(self, value):
+        node = 0
+        while True:
+            left = 2 * node + 1
+            if left >= len(self.tree):
+                return node - (self.capacity - 1)
+            if value < self.tree[left]:
+                node = left
+            else:
+                value -= self.tree[left]
+                node = left + 1
+
+
+class ReferencePrioritizedBuffer(PrioritizedReplayBuffer):
+    """The prioritized memory of most PER tutorials, on ReferenceSumTree.
+
+    As in the widely copied tutorial code (e.g. MorvanZhou's and rlcode's): sample() loops over
+    the batch, drawing one value per segment, descending the tree for it, computing its weight
+    and copying its transition; update_priorities() loops over the batch, propagating one
+    change at a time. The weights are normalised by the batch maximum, as ours, so both
+    memories return the same kind of batch.
+    """
+
+    def __init__(self, capacity, obs_dim, **kwargs):
+        super().__init__(capacity, obs_dim, **kwargs)
+        self.ref = ReferenceSumTree(capacity)
+
+    def add(self, obs, action, reward, next_obs, done):
+        i = super().add(obs, action, reward, next_obs, done)
+        self.ref.update(i, self.max_priority)
+        return i
+
+    def sample(self, batch_size):
+        total = self.ref.tree[0]
+        segment = total / batch_size
+        indices = np.empty(batch_size, dtype=np.int64)
+        w = np.empty(batch_size)
+        fields = {"obs": self.obs, "action": self.action, "reward": self.reward,
+                  "next_obs": self.next_obs, "done": self.done}
+        batch = {k: np.empty((batch_size, *a.shape[1:]), a.dtype) for k, a in fields.items()}
+        for j in range(batch_size):
+            v = self.rng.uniform(segment * j, segment * (j + 1))
+            i = self.ref.find(v)
+            prob = self.ref.tree[i + self.capacity - 1] / total
+            w[j] = np.power(self.n_stored * prob, -self.beta)
+            indices[j] = i
+            for key, array in fields.items():
+                batch[key][j] = array[i]
+        w /= w.max()
+        self.beta = min(1.0, self.beta + self.beta_increment)
+        return indices, batch, w
+
+    def update_priorities(self, indices, td_errors):
+        p = np.power(np.abs(td_errors) + self.epsilon, self.alpha)
+        for i, pi in zip(indices, p):
+            self.ref.update(int(i), float(pi))
+        self.max_priority = max(self.max_priority, float(np.max(p)))
+
+
+# ------------------------------------------------------------------------- measurements
+def bench_sumtree(capacities, number, repeats):
+    """Seconds per find + update of a batch of 64, per capacity."""
+    rng = np.random.default_rng(0)
+    out = {}
+    for capacity in capacities:
+        tree = SumTree(capacity)
+        tree.update(np.arange(capacity), rng.random(capacity) + 0.01)
+        values = rng.random(BATCH) * tree.total
+        priorities = rng.random(BATCH) + 0.01
+
+        def step():
+            idx = tree.find(values)
+            tree.update(idx, priorities)
+
+        out[capacity] = median_time(step, number, repeats)
+    return out
+
+
+def filled(buffer, n, rng):
+    for _ in range(n):
+        buffer.add(rng.random(2), rng.integers(4), 0.0, rng.random(2), False)
+    return buffer
+
+
+def bench_replay(capacity, number, repeats):
+    """Seconds per sample(64) + update_priorities: ours and the per-sample reference."""
+    out = {}
+    for name, cls in (("ours", PrioritizedReplayBuffer), ("reference", ReferencePrioritizedBuffer)):
+        rng = np.random.default_rng(0)
+        buffer = filled(cls(capacity, 2, rng=np.random.default_rng(1)), capacity, rng)
+        deltas = rng.normal(size=BATCH)
+
+        def step():
+            indices, _, _ = buffer.sample(BATCH)
+            buffer.update_priorities(indices, deltas)
+
+        out[name] = median_time(step, number, repeats)
+    return out
+
+
+def full_agent(algo, dtype="float32", memory_size=3000):
+    paper = algo == "dueling"
+    cfg = Config(memory_size=memory_size, dtype=dtype)
+    agent = DQNAgent(2, 4, cfg, dueling=paper, prioritized=paper, seed=0)
+    env = GridWorld(2)
+    obs, _ = env.reset(seed=0)
+    while len(agent.memory) < memory_size:
+        a = agent.act(obs)
+        nxt, r, term, trunc, _ = env.step(a)
+        agent.remember(obs, a, r, nxt, term)
+        obs = env.reset()[0] if term or trunc else nxt
+    return agent
+
+
+def bench_learn(algo, dtype, number, repeats):
+    """Seconds per agent.learn() and per bare network work on the same batch."""
+    agent = full_agent(algo, dtype)
+    _, batch, _ = agent.memory.sample(BATCH)
+    obs, next_obs = batch["obs"], batch["next_obs"]
+    dq = np.zeros((BATCH, agent.n_actions), agent.online.dtype)
+    dq[np.arange(BATCH), batch["action"]] = 1e-3
+
+    def bare():
+        agent.target.forward(next_obs)
+        agent.online.forward(obs)
+        agent.optimizer.step(agent.online.backward(dq))
+
+    return {"learn": median_time(agent.learn, number, repeats), "bare": median_time(bare, number, repeats)}
+
+
+def bench_env(steps):
+    """Env steps per second: random actions alone, and act + remember + learn (train())."""
+    env = GridWorld(2)
+    rng = np.random.default_rng(0)
+    actions = rng.integers(4, size=steps)
+    env.reset(seed=0)
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = env.step(int(a))
+        if term or trunc:
+            env.reset()
+    alone = steps / (time.perf_counter() - t0)
+    rates = {}
+    for algo in ("dqn", "dueling"):
+        agent = full_agent(algo)  # learning from the first step on
+        t0 = time.perf_counter()
+        train(env, agent, steps, early_stop=False)
+        rates[algo] = steps / (time.perf_counter() - t0)
+    return alone, rates
+
+
+def bench_cli(out_dir):
+    """Wall seconds of the README's quick-start command, to convergence, and its summary."""
+    t0 = time.perf_counter()
+    cmd = [sys.executable, str(ROOT / "train.py"), "--map", "2", "--algo", "dueling"]
+    subprocess.run(cmd + ["--out", str(out_dir), "--quiet"], check=True, cwd=ROOT)
+    wall = time.perf_counter() - t0
+    summary = json.loads((Path(out_dir) / "summary.json").read_text())
+    return wall, summary
+
+
+MEMORY_PROBE = """
+import resource, sys
+sys.path.insert(0, {root!r})
+from agent import Config, DQNAgent
+from env import GridWorld
+from loop import train
+agent = DQNAgent(2, 4, Config(memory_size={m}), dueling=True, prioritized=True, seed=0)
+train(GridWorld(2), agent, {steps}, early_stop=False)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+"""
+
+
+def bench_memory(sizes, steps):
+    """Peak resident set (MiB) of a fresh process that trains `steps` steps, per memory_size."""
+    out = {}
+    for m in sizes:
+        code = MEMORY_PROBE.format(root=str(ROOT), m=m, steps=steps)
+        rss = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        kib = int(rss.stdout.split()[-1])  # ru_maxrss is in KiB on Linux
+        out[m] = kib / 1024
+    return out
+
+
+# ------------------------------------------------------------------------- report
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--quick", action="store_true", help="tiny sizes: checks that it runs")
+    p.add_argument("--out", default=str(ROOT / "benchmarks" / "results.json"))
+    args = p.parse_args()
+    q = args.quick
+    number, repeats = (5, 3) if q else (200, 7)
+    capacities = [2**10, 2**14] if q else [2**10, 2**14, 2**17, 2**20]
+    results = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}"}
+    results["numpy"] = np.__version__
+    rows = []
+
+    tree = bench_sumtree(capacities, number, repeats)
+    base = tree[capacities[0]]
+    results["sumtree_find_update_64"] = {str(c): t for c, t in tree.items()}
+    for c, t in tree.items():
+        rows.append((f"SumTree find+update, batch 64, capacity 2^{c.bit_length() - 1}",
+                     f"{t * 1e6:.0f} us", f"{t / base:.2f}x capacity 2^10 (target <= 2.5x at 2^20)"))
+
+    replay = bench_replay(3000, number, repeats)
+    replay["speedup"] = replay["reference"] / replay["ours"]
+    results["per_sample_update_64"] = replay
+    rows.append(("PER sample(64) + update_priorities, capacity 3000", f"{replay['ours'] * 1e6:.0f} us",
+                 f"per-sample loop reference {replay['reference'] * 1e6:.0f} us: "
+                 f"{replay['speedup']:.1f}x faster (target >= 8x)"))
+
+    results["learn"] = {}
+    for dtype in ("float32", "float64"):
+        for algo, label in (("dqn", "DQN, uniform"), ("dueling", "dueling + PER")):
+            r = bench_learn(algo, dtype, number, repeats)
+            r["ratio"] = r["learn"] / r["bare"]
+            results["learn"][f"{algo}_{dtype}"] = r
+            rows.append((f"agent.learn(), {label}, {dtype}", f"{r['learn'] * 1e6:.0f} us",
+                         f"bare network work {r['bare'] * 1e6:.0f} us: {r['ratio']:.2f}x (target <= 1.5x)"))
+
+    alone, rates = bench_env(500 if q else 10_000)
+    results["env_steps_per_s"] = {"alone": alone, **{f"training_{k}": v for k, v in rates.items()}}
+    rows.append(("env steps/s, random actions", f"{alone:,.0f}", ""))
+    for algo, rate in rates.items():
+        rows.append((f"env steps/s inside training ({algo}, learning every step)", f"{rate:,.0f}", ""))
+
+    if not q:
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as tmp:
+            wall, summary = bench_cli(tmp)
+        results["quickstart"] = {"wall_s": wall, "env_steps": summary["env_steps"],
+                                 "converged_at": summary["converged_at"]}
+        rows.append(("python train.py --map 2 --algo dueling", f"{wall:.1f} s wall",
+                     f"{summary['env_steps']} env steps, converged at {summary['converged_at']}"))
+
+    sizes = [3000, 30_000] if q else [3000, 30_000, 300_000]
+    memory = bench_memory(sizes, 200 if q else 2000)
+    results["peak_rss_mib"] = {str(m): v for m, v in memory.items()}
+    for m, mib in memory.items():
+        rows.append((f"peak memory, memory_size {m:,}", f"{mib:.0f} MiB", ""))
+
+    width = max(len(r[0]) for r in rows)
+    print(f"{'measurement'.ljust(width)} | value | compared with")
+    for name, value, note in rows:
+        print(f"{name.ljust(width)} | {value} | {note}")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(results, indent=2) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
