@@ -115,6 +115,7 @@ class DQNAgent:
             self.memory = ReplayBuffer(cfg.memory_size, obs_dim, self.rng, cfg.dtype)
         self.env_steps = 0  # transitions remembered
         self.learn_steps = 0  # learning steps taken
+        self.last_td_mse = None  # mean delta^2 of the latest batch, without the IS weights
         self._rows = np.arange(cfg.batch_size)  # (B,) row index for picking Q(s_j, a_j)
 
     @property
@@ -160,7 +161,9 @@ class DQNAgent:
         q = self.online.forward(batch["obs"])  # (B, n_actions)
         rows, a = self._rows, batch["action"]
         delta = y - q[rows, a]  # TD error delta_j
-        loss = float(np.mean(w * delta**2))  # Eq. (1), weighted by w_j (Eq. 6)
+        delta_sq = delta * delta
+        loss = float(np.mean(w * delta_sq))  # Eq. (1), weighted by w_j (Eq. 6)
+        self.last_td_mse = float(np.mean(delta_sq))  # unweighted: comparable across replays
         if not np.isfinite(loss):
             raise FloatingPointError(
                 f"loss became {loss} at learning step {self.learn_steps + 1} "

@@ -67,14 +67,15 @@ class Progress:
 def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progress=None):
     """Run `steps` env steps of training; returns (history, evals, interrupted).
 
-    history: one dict per finished episode. evals: (env_step, optimal) per greedy evaluation.
+    history: one dict per finished episode ("loss" is the IS-weighted loss the optimizer sees,
+    "td_mse" the plain mean delta^2, comparable between uniform and prioritized replay). evals: (env_step, optimal) per greedy evaluation.
     """
     optimal_length = env.shortest_path_length()
     history, evals = [], []
     cfg = agent.config
     start_step, t0 = agent.env_steps, time.perf_counter()
     obs, _ = env.reset(seed=agent.seed)
-    ep_return, ep_losses, ep_start = 0.0, [], time.perf_counter()
+    ep_return, ep_losses, ep_td, ep_start = 0.0, [], [], time.perf_counter()
     streak, interrupted = 0, False
     try:
         for t in range(1, steps + 1):
@@ -85,6 +86,7 @@ def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progre
                 loss = agent.learn()
                 if loss is not None:
                     ep_losses.append(loss)
+                    ep_td.append(agent.last_td_mse)
             obs, ep_return = next_obs, ep_return + reward
             if terminated or truncated:
                 now = time.perf_counter()
@@ -95,6 +97,7 @@ def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progre
                         "return": ep_return,
                         "length": env.steps,
                         "loss": float(np.mean(ep_losses)) if ep_losses else None,
+                        "td_mse": float(np.mean(ep_td)) if ep_td else None,
                         "epsilon": agent.epsilon,
                         "beta": getattr(agent.memory, "beta", None),
                         "seconds": now - ep_start,
@@ -102,7 +105,7 @@ def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progre
                     }
                 )
                 obs, _ = env.reset()
-                ep_return, ep_losses, ep_start = 0.0, [], now
+                ep_return, ep_losses, ep_td, ep_start = 0.0, [], [], now
             if t % eval_every == 0:
                 route, reached = greedy_route(env, agent)
                 optimal = reached and len(route) - 1 == optimal_length

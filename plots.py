@@ -76,3 +76,165 @@ def plot_route(env, route, path, title="", reached=True):
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+# ------------------------------------------------------------------------- the comparison
+COLORS = {
+    "dqn": "C1",
+    "dueling": "C0",
+    "dqn+per": "C4",
+    "dueling+uniform": "C2",
+    "dueling+double": "C5",
+}
+LABELS = {
+    "dqn": "DQN (uniform replay)",
+    "dueling": "Dueling DQN + tree sampling (paper)",
+    "dqn+per": "DQN + tree sampling",
+    "dueling+uniform": "Dueling DQN (uniform replay)",
+    "dueling+double": "paper's method + double target",
+}
+
+
+def _panels(n, width=4.2, height=4.0):
+    ncols = min(n, 4)
+    nrows = -(-n // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(width * ncols, height * nrows), squeeze=False)
+    for ax in axes.flat[n:]:
+        ax.set_visible(False)
+    return fig, list(axes.flat[:n])
+
+
+def _on_grid(run_dir, key, grid, read_history):
+    """One run's per-episode `key` against env steps, linearly interpolated onto `grid`."""
+    h = read_history(run_dir)
+    x, y = h["env_steps"], h[key]
+    ok = np.isfinite(y)
+    if ok.sum() < 2:
+        return np.full(grid.shape, np.nan)
+    return np.interp(grid, x[ok], y[ok], left=np.nan, right=y[ok][-1])
+
+
+def _median_band(ax, curves, color, label):
+    curves = np.asarray(curves)
+    with np.errstate(all="ignore"), __import__("warnings").catch_warnings():
+        __import__("warnings").simplefilter("ignore", RuntimeWarning)  # all-NaN columns early on
+        q1, med, q3 = np.nanpercentile(curves, [25, 50, 75], axis=0)
+    return med, q1, q3
+
+
+def comparison_figures(found, envs, variants, out, budget):
+    """fig6_maps, fig7_paths, fig8_loss, fig9_reward (and ablation with >2 variants) in `out`."""
+    from compare import read_history
+
+    labels = list(envs)
+    written = []
+
+    fig, axes = _panels(len(labels))
+    for ax, label in zip(axes, labels):
+        env = envs[label]
+        draw_map(ax, env)
+        ax.set_title(
+            f"map {label}: {env.height}x{env.width}, BFS route {env.shortest_path_length()} moves"
+        )
+    axes[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=8)
+    fig.suptitle("Fig. 6: the maps (black: obstacles)")
+    written.append(_save(fig, out / "fig6_maps.png"))
+
+    fig, axes = _panels(len(labels), height=4.5)
+    for ax, label in zip(axes, labels):
+        env, runs = envs[label], sorted(found.get(("dueling", label), []), key=lambda s: s["seed"])
+        if not runs:
+            draw_map(ax, env, optimal=env.shortest_path())
+            ax.set_title(f"map {label}: no finished run")
+            continue
+        s = runs[0]
+        route = [tuple(c) for c in s["route"]]
+        n_opt = sum(r["greedy_path_length"] == r["optimal_path_length"] for r in runs)
+        draw_map(ax, env, route, env.shortest_path(), s["reached_goal"])
+        ax.set_title(f"map {label}, seed {s['seed']} ({n_opt}/{len(runs)} seeds optimal)")
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=7)
+    fig.suptitle("Fig. 7: greedy route of the paper's method after training, and the BFS optimum")
+    written.append(_save(fig, out / "fig7_paths.png"))
+
+    grid = np.linspace(0, budget, 121)[1:]
+    for key, name, ylabel, title, log in (
+        (
+            "td_mse",
+            "fig8_loss.png",
+            "mean squared TD error per episode",
+            "Fig. 8: training loss (unweighted)",
+            True,
+        ),
+        (
+            "return",
+            "fig9_reward.png",
+            "episode return (cumulative reward)",
+            "Fig. 9: cumulative reward per episode",
+            False,
+        ),
+    ):
+        fig, axes = _panels(len(labels))
+        for ax, label in zip(axes, labels):
+            for variant in ("dqn", "dueling"):
+                runs = found.get((variant, label), [])
+                if not runs:
+                    continue
+                curves = [_on_grid(s["dir"], key, grid, read_history) for s in runs]
+                med, q1, q3 = _median_band(ax, curves, COLORS[variant], LABELS[variant])
+                c = COLORS[variant]
+                ax.plot(
+                    grid, med, color=c, lw=1.6, label=f"{LABELS[variant]}, median of {len(runs)}"
+                )
+                ax.fill_between(grid, q1, q3, color=c, alpha=0.2, lw=0)
+            ax.set_title(f"map {label}")
+            ax.set_xlabel("env steps")
+            ax.set_ylabel(ylabel)
+            if log and any(np.nanmax(line.get_ydata(), initial=0) > 0 for line in ax.lines):
+                ax.set_yscale("log")
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=7, loc="lower right" if not log else "upper right")
+        fig.suptitle(f"{title}: median across seeds, band = interquartile range")
+        written.append(_save(fig, out / name))
+
+    if len(variants) > 2:
+        fig, axes = _panels(len(labels), width=4.6, height=4.2)
+        for ax, label in zip(axes, labels):
+            for i, variant in enumerate(variants):
+                runs = found.get((variant, label), [])
+                conv = np.array(
+                    [
+                        budget * 1.05 if s["converged_at_step"] is None else s["converged_at_step"]
+                        for s in runs
+                    ],
+                    dtype=float,
+                )
+                if not runs:
+                    continue
+                jitter = np.linspace(-0.15, 0.15, len(conv)) if len(conv) > 1 else np.zeros(1)
+                never = conv > budget
+                ax.plot(
+                    i + jitter[~never], conv[~never], "o", color=COLORS[variant], ms=4, alpha=0.7
+                )
+                ax.plot(i + jitter[never], conv[never], "x", color=COLORS[variant], ms=5)
+                finite = conv[~never]
+                if never.sum() * 2 < len(conv):
+                    ax.plot([i - 0.3, i + 0.3], [np.median(conv)] * 2, color="k", lw=2)
+            ax.axhline(budget, color="0.6", lw=0.8, ls="--")
+            ax.set_xticks(range(len(variants)))
+            ax.set_xticklabels(variants, rotation=30, ha="right", fontsize=8)
+            ax.set_ylabel("convergence step (env steps)")
+            ax.set_title(f"map {label}")
+            ax.grid(alpha=0.3, axis="y")
+        fig.suptitle(
+            "Convergence step per variant (dots: seeds; x above the dashed budget line: "
+            "not converged; bar: median)"
+        )
+        written.append(_save(fig, out / "ablation.png"))
+    return written
+
+
+def _save(fig, path):
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+    return path

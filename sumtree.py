@@ -232,7 +232,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         segment = total / batch_size
         values = (np.arange(batch_size) + self.rng.random(batch_size)) * segment  # (B,)
         indices = self.tree.find(values)  # (B,)
-        P = self.tree.nodes[self.tree.size + indices] / total  # Eq. (5): P(j) = p_j^alpha / sum_i p_i^alpha
+        P = (
+            self.tree.nodes[self.tree.size + indices] / total
+        )  # Eq. (5): P(j) = p_j^alpha / sum_i p_i^alpha
         w = (self.n_stored * P) ** -self.beta  # Eq. (6): w_j = (N * P(j))^-beta ...
         w /= w.max()  # ... / max_i w_i, over the batch
         self.beta = min(1.0, self.beta + self.beta_increment)

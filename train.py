@@ -24,7 +24,12 @@ import numpy as np  # noqa: E402
 
 from agent import Config, DQNAgent  # noqa: E402
 from env import MAPS, GridWorld  # noqa: E402
-from loop import Progress, converged_at, greedy_route, train  # noqa: E402  # noqa: E402, F401 (also for importers)
+from loop import (
+    Progress,
+    converged_at,
+    greedy_route,
+    train,
+)  # noqa: E402  # noqa: E402, F401 (also for importers)
 
 DEFAULT_STEPS = 50_000  # the paper reports convergence after 12k-27k steps (section IV)
 
@@ -109,7 +114,9 @@ def build_parser():
     )
     p.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
     p.add_argument(
-        "--out", default=None, help="output directory (default results/map<N>-<algo>-seed<S>/)"
+        "--out",
+        default=None,
+        help="output directory (default results/map<N>-<algo>-seed<S>/; --compare: results/compare/)",
     )
     p.add_argument("--save", default=None, metavar="FILE.npz", help="write a checkpoint at the end")
     p.add_argument(
@@ -152,6 +159,23 @@ def build_parser():
         default=None,
         help="hard target copy every N learning steps instead of the soft update",
     )
+    g = p.add_argument_group(
+        "comparison", "python train.py --compare: DQN vs the paper's method over seeds (compare.py)"
+    )
+    g.add_argument("--compare", action="store_true", help="run the paper's comparison")
+    g.add_argument("--seeds", type=_positive_int, default=10, help="seeds 0..K-1 (default 10)")
+    g.add_argument(
+        "--maps", nargs="+", default=["1", "2", "3", "4"], help="map numbers or files (default 1-4)"
+    )
+    g.add_argument(
+        "--jobs",
+        type=_positive_int,
+        default=os.cpu_count() or 1,
+        help="worker processes (default: the number of CPU cores)",
+    )
+    g.add_argument(
+        "--ablation", action="store_true", help="add dqn+per, dueling+uniform, dueling+double"
+    )
     return p
 
 
@@ -184,6 +208,7 @@ HISTORY_FIELDS = [
     "return",
     "length",
     "loss",
+    "td_mse",
     "epsilon",
     "beta",
     "seconds",
@@ -205,14 +230,15 @@ def write_outputs(out, history, summary):
     os.replace(tmp, out / "summary.json")
 
 
-def summarize(args, env, agent, history, evals, route, reached, wall_seconds):
+def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_seconds, patience):
+    """The summary.json of one run (the keys other tools read)."""
     return {
-        "map": int(args.map) if args.map.isdigit() else args.map,
+        "map": int(spec) if str(spec).isdigit() else str(spec),
         "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
-        "seed": args.seed,
+        "seed": seed,
         "env_steps": agent.env_steps,
         "episodes": len(history),
-        "converged_at_step": converged_at(evals, args.patience),
+        "converged_at_step": converged_at(evals, patience),
         "greedy_path_length": len(route) - 1 if reached else None,
         "optimal_path_length": env.shortest_path_length(),
         "reached_goal": reached,
@@ -228,6 +254,14 @@ def summarize(args, env, agent, history, evals, route, reached, wall_seconds):
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.compare:
+        import compare
+
+        try:
+            checked = compare.check_args(args)
+        except (ValueError, OSError) as e:
+            parser.exit(2, f"{parser.prog}: error: {e}\n")
+        return compare.main(args, *checked)
     try:
         env = load_env(args.map, max_steps=args.max_steps, collision=args.collision)
         if args.load:
@@ -289,7 +323,9 @@ def main(argv=None):
         progress.close()
     wall = time.perf_counter() - t0
     route, reached = greedy_route(env, agent)
-    summary = summarize(args, env, agent, history, evals, route, reached, wall)
+    summary = summarize_run(
+        args.map, args.seed, env, agent, history, evals, route, reached, wall, args.patience
+    )
     write_outputs(out, history, summary)
     written = [out / "history.csv", out / "summary.json"]
     if args.save:

@@ -111,8 +111,13 @@ class ReferencePrioritizedBuffer(PrioritizedReplayBuffer):
         segment = total / batch_size
         indices = np.empty(batch_size, dtype=np.int64)
         w = np.empty(batch_size)
-        fields = {"obs": self.obs, "action": self.action, "reward": self.reward,
-                  "next_obs": self.next_obs, "done": self.done}
+        fields = {
+            "obs": self.obs,
+            "action": self.action,
+            "reward": self.reward,
+            "next_obs": self.next_obs,
+            "done": self.done,
+        }
         batch = {k: np.empty((batch_size, *a.shape[1:]), a.dtype) for k, a in fields.items()}
         for j in range(batch_size):
             v = self.rng.uniform(segment * j, segment * (j + 1))
@@ -201,7 +206,10 @@ def bench_learn(algo, dtype, number, repeats):
         agent.online.forward(obs)
         agent.optimizer.step(agent.online.backward(dq))
 
-    return {"learn": median_time(agent.learn, number, repeats), "bare": median_time(bare, number, repeats)}
+    return {
+        "learn": median_time(agent.learn, number, repeats),
+        "bare": median_time(bare, number, repeats),
+    }
 
 
 def bench_env(steps):
@@ -252,7 +260,9 @@ def bench_memory(sizes, steps):
     out = {}
     for m in sizes:
         code = MEMORY_PROBE.format(root=str(ROOT), m=m, steps=steps)
-        rss = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+        rss = subprocess.run(
+            [sys.executable, "-c", code], capture_output=True, text=True, check=True
+        )
         kib = int(rss.stdout.split()[-1])  # ru_maxrss is in KiB on Linux
         out[m] = kib / 1024
     return out
@@ -267,7 +277,9 @@ def main():
     q = args.quick
     number, repeats = (5, 3) if q else (200, 7)
     capacities = [2**10, 2**14] if q else [2**10, 2**14, 2**17, 2**20]
-    results = {"machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}"}
+    results = {
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}"
+    }
     results["numpy"] = np.__version__
     rows = []
 
@@ -275,15 +287,25 @@ def main():
     base = tree[capacities[0]]
     results["sumtree_find_update_64"] = {str(c): t for c, t in tree.items()}
     for c, t in tree.items():
-        rows.append((f"SumTree find+update, batch 64, capacity 2^{c.bit_length() - 1}",
-                     f"{t * 1e6:.0f} us", f"{t / base:.2f}x capacity 2^10 (target <= 2.5x at 2^20)"))
+        rows.append(
+            (
+                f"SumTree find+update, batch 64, capacity 2^{c.bit_length() - 1}",
+                f"{t * 1e6:.0f} us",
+                f"{t / base:.2f}x capacity 2^10 (target <= 2.5x at 2^20)",
+            )
+        )
 
     replay = bench_replay(3000, number, repeats)
     replay["speedup"] = replay["reference"] / replay["ours"]
     results["per_sample_update_64"] = replay
-    rows.append(("PER sample(64) + update_priorities, capacity 3000", f"{replay['ours'] * 1e6:.0f} us",
-                 f"per-sample loop reference {replay['reference'] * 1e6:.0f} us: "
-                 f"{replay['speedup']:.1f}x faster (target >= 8x)"))
+    rows.append(
+        (
+            "PER sample(64) + update_priorities, capacity 3000",
+            f"{replay['ours'] * 1e6:.0f} us",
+            f"per-sample loop reference {replay['reference'] * 1e6:.0f} us: "
+            f"{replay['speedup']:.1f}x faster (target >= 8x)",
+        )
+    )
 
     results["learn"] = {}
     for dtype in ("float32", "float64"):
@@ -291,24 +313,39 @@ def main():
             r = bench_learn(algo, dtype, number, repeats)
             r["ratio"] = r["learn"] / r["bare"]
             results["learn"][f"{algo}_{dtype}"] = r
-            rows.append((f"agent.learn(), {label}, {dtype}", f"{r['learn'] * 1e6:.0f} us",
-                         f"bare network work {r['bare'] * 1e6:.0f} us: {r['ratio']:.2f}x (target <= 1.5x)"))
+            rows.append(
+                (
+                    f"agent.learn(), {label}, {dtype}",
+                    f"{r['learn'] * 1e6:.0f} us",
+                    f"bare network work {r['bare'] * 1e6:.0f} us: {r['ratio']:.2f}x (target <= 1.5x)",
+                )
+            )
 
     alone, rates = bench_env(500 if q else 10_000)
     results["env_steps_per_s"] = {"alone": alone, **{f"training_{k}": v for k, v in rates.items()}}
     rows.append(("env steps/s, random actions", f"{alone:,.0f}", ""))
     for algo, rate in rates.items():
-        rows.append((f"env steps/s inside training ({algo}, learning every step)", f"{rate:,.0f}", ""))
+        rows.append(
+            (f"env steps/s inside training ({algo}, learning every step)", f"{rate:,.0f}", "")
+        )
 
     if not q:
         import tempfile
 
         with tempfile.TemporaryDirectory() as tmp:
             wall, summary = bench_cli(tmp)
-        results["quickstart"] = {"wall_s": wall, "env_steps": summary["env_steps"],
-                                 "converged_at": summary["converged_at"]}
-        rows.append(("python train.py --map 2 --algo dueling", f"{wall:.1f} s wall",
-                     f"{summary['env_steps']} env steps, converged at {summary['converged_at']}"))
+        results["quickstart"] = {
+            "wall_s": wall,
+            "env_steps": summary["env_steps"],
+            "converged_at": summary["converged_at"],
+        }
+        rows.append(
+            (
+                "python train.py --map 2 --algo dueling",
+                f"{wall:.1f} s wall",
+                f"{summary['env_steps']} env steps, converged at {summary['converged_at']}",
+            )
+        )
 
     sizes = [3000, 30_000] if q else [3000, 30_000, 300_000]
     memory = bench_memory(sizes, 200 if q else 2000)
