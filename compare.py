@@ -207,6 +207,9 @@ def run_all(tasks, jobs, runner=run_one, quiet=False):
     except KeyboardInterrupt:
         interrupted = True
         pool.terminate()
+    except BaseException:
+        pool.terminate()
+        raise
     finally:
         pool.join()
     return failures, interrupted, done - len(failures)
@@ -403,7 +406,9 @@ def main(args, variants, envs, budget, out):
         file=sys.stderr,
     )
     t0 = time.perf_counter()
-    failures, interrupted, ran = run_all(tasks, args.jobs, args.quiet) if tasks else ([], False, 0)
+    failures, interrupted, ran = (
+        run_all(tasks, args.jobs, quiet=args.quiet) if tasks else ([], False, 0)
+    )
     wall = time.perf_counter() - t0
 
     found = collect(runs_dir, variants, specs, seeds)
