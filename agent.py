@@ -24,7 +24,7 @@ import numpy as np
 from network import QNetwork, RMSprop, copy_params, soft_update
 from sumtree import PrioritizedReplayBuffer, ReplayBuffer
 
-CHECKPOINT_FORMAT = "usv-dqn-checkpoint-1"
+CHECKPOINT_FORMAT = "usv-dqn-checkpoint-2"  # 2: RMSprop state as one flat vector
 
 
 @dataclass
@@ -99,7 +99,9 @@ class DQNAgent:
         self.online = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng, cfg.dtype)
         self.target = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng, cfg.dtype)
         copy_params(self.target.params, self.online.params)
-        self.optimizer = RMSprop(self.online.params, cfg.lr, cfg.rms_rho, cfg.rms_eps)
+        # RMSprop and the target update work on the flat parameter vector (network.QNetwork):
+        # the same formulas, element by element, in a few NumPy calls instead of one per array.
+        self.optimizer = RMSprop({"theta": self.online.flat}, cfg.lr, cfg.rms_rho, cfg.rms_eps)
         if prioritized:
             self.memory = PrioritizedReplayBuffer(
                 cfg.memory_size,
@@ -171,11 +173,11 @@ class DQNAgent:
             )
         dq = np.zeros_like(q)  # (B, n_actions): only Q(s_j, a_j) enters the loss
         dq[rows, a] = -2.0 * w * delta / cfg.batch_size  # Eq. (2): dL/dQ(s_j, a_j)
-        self.optimizer.step(self.online.backward(dq))
+        self.optimizer.step({"theta": self.online.flatten(self.online.backward(dq))})
         self.memory.update_priorities(indices, delta)  # p_j <- |delta_j|
         self.learn_steps += 1
         if cfg.target_update is None:
-            soft_update(self.target.params, self.online.params, cfg.tau)
+            soft_update({"t": self.target.flat}, {"t": self.online.flat}, cfg.tau)
         elif self.learn_steps % cfg.target_update == 0:
             copy_params(self.target.params, self.online.params)
         return loss

@@ -48,8 +48,9 @@ def relu_backward(dout, cache):
 
 def dueling_forward(v, a):
     """Q = V + (A - mean_a A) (Wang et al. 2016, Eq. 9).  v: (B, 1), a: (B, n) -> q: (B, n)."""
-    q = v + (a - a.mean(axis=1, keepdims=True))
-    return q, a.shape[1]
+    n = a.shape[1]
+    q = v + (a - a.sum(axis=1, keepdims=True) / n)  # sum / n: np.mean costs more per call
+    return q, n
 
 
 def dueling_backward(dq, cache):
@@ -61,7 +62,7 @@ def dueling_backward(dq, cache):
     n = cache
     assert dq.shape[1] == n, f"dq has {dq.shape[1]} actions, the forward pass had {n}"
     dv = dq.sum(axis=1, keepdims=True)  # (B, 1)
-    da = dq - dq.mean(axis=1, keepdims=True)  # (B, n)
+    da = dq - dv / n  # (B, n): dq minus its mean over actions
     return dv, da
 
 
@@ -92,8 +93,14 @@ class QNetwork:
             # Linear output layers: variance 1 / fan_in keeps initial Q values near 0.
             self.params[f"W{name}"] = rng.normal(0, np.sqrt(1 / sizes[2]), (sizes[2], n_out))
             self.params[f"b{name}"] = np.zeros(n_out)
+        # All parameters live in one flat vector and `params` holds shaped views of it, so the
+        # optimizer and the target update are a few whole-vector NumPy calls (speed; README).
         # Drawn in float64 whatever the dtype, so float32 and float64 nets start alike.
-        self.params = {k: p.astype(self.dtype) for k, p in self.params.items()}
+        self.flat = np.concatenate([p.ravel() for p in self.params.values()]).astype(self.dtype)
+        offset = 0
+        for k, p in self.params.items():
+            self.params[k] = self.flat[offset : offset + p.size].reshape(p.shape)
+            offset += p.size
         self.cache = None
 
     def _features(self, x):
@@ -138,6 +145,10 @@ class QNetwork:
         dh1 = relu_backward(dz1, r1)
         _, grads["W1"], grads["b1"] = affine_backward(dh1, c1)
         return grads
+
+    def flatten(self, grads):
+        """The gradients of `backward` as one vector, in the order of `flat`."""
+        return np.concatenate([grads[k].ravel() for k in self.params])
 
     def value(self, x):
         """V(s): (B, 1), the state-value stream of the dueling network."""

@@ -79,7 +79,8 @@ class SumTree:
                 node >>= 1
                 self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1]
             return
-        p = np.broadcast_to(p, idx.shape)
+        if p.shape != idx.shape:
+            p = np.broadcast_to(p, idx.shape)  # one priority for many leaves
         # Keep the last occurrence of each index: reverse, take first occurrences.
         rev_unique, rev_first = np.unique(idx[::-1], return_index=True)
         nodes = rev_unique + self.size

@@ -1,5 +1,6 @@
 """train.py as a user runs it: subprocess smoke runs for both algorithms and every bad input."""
 
+import csv
 import json
 import subprocess
 import sys
@@ -84,8 +85,8 @@ def test_same_seed_same_history(tmp_path):
             "--map", 1, "--steps", 600, "--quiet", "--out", tmp_path / name, "--learn-start", 200
         )
         assert proc.returncode == 0, proc.stderr
-        lines = (tmp_path / name / "history.csv").read_text().splitlines()
-        outs.append([",".join(line.split(",")[:7]) + "," + line.split(",")[8] for line in lines])
+        with open(tmp_path / name / "history.csv") as f:
+            outs.append([{k: v for k, v in r.items() if k != "seconds"} for r in csv.DictReader(f)])
     assert outs[0] == outs[1]
 
 
