@@ -133,9 +133,11 @@ class DQNAgent:
 
     def act(self, obs, greedy=False):
         """epsilon-greedy: a random action with probability epsilon, else argmax_a Q(s, a)."""
+        # EXERCISE 7: epsilon-greedy action choice (paper section II-C)
         if not greedy and self.rng.random() < self.epsilon:
             return int(self.rng.integers(self.n_actions))
         return int(np.argmax(self.q_values(obs)[0]))
+        # END EXERCISE
 
     def remember(self, obs, action, reward, next_obs, terminated):
         """Store a transition. `terminated` (not truncated) marks a state that never bootstraps."""
@@ -144,6 +146,7 @@ class DQNAgent:
 
     def td_target(self, reward, next_obs, done):
         """y = r + gamma * (1 - done) * Q(s', a'; theta^-), Eq. (1); double picks a' online."""
+        # EXERCISE 8: TD target with terminal masking, and its double-DQN form (paper Eq. 1)
         q_next = self.target.forward(next_obs)  # (B, n_actions), theta^-
         if self.double:
             a_next = np.argmax(self.online.forward(next_obs), axis=1)  # a' by theta (van Hasselt)
@@ -151,6 +154,7 @@ class DQNAgent:
             a_next = np.argmax(q_next, axis=1)  # a' = argmax_a' Q(s', a'; theta^-)
         rows = np.arange(len(reward))
         return reward + self.config.gamma * (1.0 - done) * q_next[rows, a_next]  # (B,)
+        # END EXERCISE
 
     def learn(self):
         """One learning step on a sampled batch; returns the loss, or None before learn_start."""

@@ -214,6 +214,7 @@ class GridWorld:
 
     def move(self, position, action):
         """The dynamics without state: (next_position, reward, terminated) for one move."""
+        # EXERCISE 9: the environment's step and rewards (paper section III-B)
         dr, dc = MOVES[action]
         r, c = position[0] + dr, position[1] + dc
         if not (0 <= r < self.height and 0 <= c < self.width):
@@ -223,6 +224,7 @@ class GridWorld:
         if (r, c) == self.goal:
             return (r, c), REWARD_GOAL, True
         return (r, c), REWARD_STEP, False
+        # END EXERCISE
 
     def reset(self, seed=None):
         """Start an episode at S, or at a random open cell with random_start ("exploring starts").

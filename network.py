@@ -28,11 +28,13 @@ def affine_forward(x, W, b):
 
 def affine_backward(dout, cache):
     """Gradients of sum(dout * out) with respect to x, W and b: (dx, dW, db)."""
+    # EXERCISE 4: affine and ReLU backward (paper section II-A, Eq. 2; cs231n)
     x, W = cache
     dx = dout @ W.T  # (B, D)
     dW = x.T @ dout  # (D, M)
     db = dout.sum(axis=0)  # (M,)
     return dx, dW, db
+    # END EXERCISE
 
 
 def relu_forward(x):
@@ -42,15 +44,19 @@ def relu_forward(x):
 
 def relu_backward(dout, cache):
     """dx = dout where x > 0, else 0 (a new array: dout is left untouched)."""
+    # EXERCISE 4: affine and ReLU backward (paper section II-A, Eq. 2; cs231n)
     x = cache
     return dout * (x > 0)
+    # END EXERCISE
 
 
 def dueling_forward(v, a):
     """Q = V + (A - mean_a A) (Wang et al. 2016, Eq. 9).  v: (B, 1), a: (B, n) -> q: (B, n)."""
+    # EXERCISE 5: dueling aggregation, forward and backward (Wang et al. 2016 Eq. 9; paper Eq. 4)
     n = a.shape[1]
     q = v + (a - a.sum(axis=1, keepdims=True) / n)  # sum / n: np.mean costs more per call
     return q, n
+    # END EXERCISE
 
 
 def dueling_backward(dq, cache):
@@ -59,11 +65,13 @@ def dueling_backward(dq, cache):
     dQ_j/dV = 1 for every j, so dv sums dq over actions. dQ_j/dA_k = [j = k] - 1/n, so da is dq
     minus its mean over actions.
     """
+    # EXERCISE 5: dueling aggregation, forward and backward (Wang et al. 2016 Eq. 9; paper Eq. 4)
     n = cache
     assert dq.shape[1] == n, f"dq has {dq.shape[1]} actions, the forward pass had {n}"
     dv = dq.sum(axis=1, keepdims=True)  # (B, 1)
     da = dq - dv / n  # (B, n): dq minus its mean over actions
     return dv, da
+    # END EXERCISE
 
 
 class QNetwork:
@@ -174,11 +182,14 @@ class RMSprop:
         self.v = {k: np.zeros_like(p) for k, p in params.items()}
 
     def step(self, grads):
+        """One update of every parameter k from its gradient grads[k] (same shapes)."""
+        # EXERCISE 6: RMSprop step (paper section III-C; Tieleman and Hinton 2012)
         for k, g in grads.items():
             v = self.v[k]
             v *= self.rho
             v += (1 - self.rho) * g * g
             self.params[k] -= self.lr * g / (np.sqrt(v) + self.eps)
+        # END EXERCISE
 
 
 def copy_params(target, source):

@@ -17,6 +17,8 @@ runs level by level over a whole batch as NumPy operations (no Python loop per e
 
 import numpy as np
 
+JUMP_LEVELS = 8  # top tree levels (at most 2^8 nodes wide) crossed in one step; see SumTree.find
+
 
 class SumTree:
     """A binary sum tree over `capacity` leaves, stored as an array in heap order.
@@ -36,6 +38,7 @@ class SumTree:
         # Views of the children: left[k] is nodes[2k] and right[k] is nodes[2k + 1], so one
         # gather per level reads the children of a whole batch of nodes (no index arithmetic).
         self._left, self._right = self.nodes[0::2], self.nodes[1::2]
+        self.jump = min(self.depth, JUMP_LEVELS)
 
     @property
     def total(self):
@@ -70,50 +73,73 @@ class SumTree:
             raise ValueError(f"priorities must be finite and >= 0, got {priorities!r}")
         self._set(idx, p)
 
-    def _set(self, idx, p):
-        """update() without the checks: idx valid leaf indices, p finite and >= 0."""
+    def _set(self, idx, p, dedupe=True):
+        """update() without the checks: idx valid leaf indices, p finite and >= 0.
+
+        dedupe=False skips making the last of repeated indices win (a sort), for callers whose
+        repeated indices carry equal priorities.
+        """
+        # EXERCISE 1: sum tree update, leaf to root (paper section II-B, Fig. 3)
+        tree, left, right = self.nodes, self._left, self._right
         if idx.ndim == 0:  # one leaf (every add): a plain walk up is cheapest
             node = int(idx) + self.size
-            self.nodes[node] = p
+            tree[node] = p
             for _ in range(self.depth):
                 node >>= 1
-                self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1]
+                tree[node] = tree[2 * node] + tree[2 * node + 1]
             return
         if p.shape != idx.shape:
             p = np.broadcast_to(p, idx.shape)  # one priority for many leaves
-        # Keep the last occurrence of each index: reverse, take first occurrences.
-        rev_unique, rev_first = np.unique(idx[::-1], return_index=True)
-        nodes = rev_unique + self.size
-        self.nodes[nodes] = p[::-1][rev_first]
-        tree, left, right = self.nodes, self._left, self._right
-        for _ in range(self.depth):
-            # Siblings share a parent; writing the same sum twice is harmless.
+        if dedupe:  # keep the last occurrence of each index: reverse, take first occurrences
+            idx, first = np.unique(idx[::-1], return_index=True)
+            p = p[::-1][first]
+        nodes = idx + self.size
+        tree[nodes] = p
+        # Walk up level by level, recomputing each parent from its two children (siblings
+        # share a parent; writing the same sum twice is harmless) ...
+        for _ in range(self.depth - self.jump):
             nodes >>= 1
             tree[nodes] = left[nodes] + right[nodes]  # parent = left child + right
+        # ... and recompute the small top levels whole: one NumPy call per level.
+        for level in range(self.jump - 1, -1, -1):
+            lo, hi = 1 << level, 2 << level  # the nodes of this level
+            np.add(left[lo:hi], right[lo:hi], out=tree[lo:hi])
+        # END EXERCISE
 
     def find(self, values):
         """Leaf i with prefix(i) <= v < prefix(i) + p_i for each value v (scalar or array).
 
-        Values are clipped to [0, total]. The result never has p_i = 0: a value that lands on
-        the upper edge of a stretch of zero priorities (the total itself, after rounding) is
-        walked again, this time never entering a subtree whose sum is 0.
+        Values are clipped to [0, total]. The walk (_descend) goes down from the root: left if
+        v < the left sum, else subtract the left sum and go right. As a shortcut, the top
+        `jump` levels are crossed at once: a prefix sum over the at most 256 subtrees at that
+        depth and a binary search give the subtree of each v (the same answer, fewer calls).
+        The result never has p_i = 0: a value that lands on the upper edge of a stretch of zero
+        priorities (the total itself, after rounding) is walked again from the root, this time
+        never entering a subtree whose sum is 0.
         """
         if not self.nodes[1] > 0:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")
         v = np.array(values, dtype=np.float64)  # a copy: the walk subtracts from it in place
         np.clip(v, 0.0, self.nodes[1], out=v)
-        leaf = self._descend(v.copy(), skip_empty=False)
+        lo = 1 << self.jump
+        sums = self.nodes[lo : 2 * lo]  # (2^jump,) subtree sums at depth `jump`
+        upper = np.cumsum(sums)  # upper edge of each subtree on [0, total]
+        j = np.minimum(np.searchsorted(upper, v, side="right"), lo - 1)  # (B,) subtree of v
+        v_in_subtree = np.asarray(v - (upper[j] - sums[j]))  # v relative to the subtree's start
+        leaf = self._descend(v_in_subtree, np.asarray(j + lo), self.depth - self.jump, False)
         empty = self.nodes[self.size + leaf] == 0
         if empty.any():  # rare: only on an edge, so the careful walk costs nothing on average
-            leaf[empty] = self._descend(v[empty], skip_empty=True)
+            root = np.ones(int(empty.sum()), dtype=np.int64)
+            leaf[empty] = self._descend(v[empty], root, self.depth, skip_empty=True)
         return leaf if leaf.ndim else leaf[()]
 
-    def _descend(self, v, skip_empty):
-        """Walk from the root to a leaf for each v (modified in place): left if v < left sum,
-        else subtract the left sum and go right (unless skip_empty and the right sum is 0)."""
+    def _descend(self, v, node, levels, skip_empty):
+        """Walk `levels` levels down from `node` to a leaf, for each v (arrays, both modified in
+        place): left if v < left sum, else subtract the left sum and go right (unless
+        skip_empty and the right sum is 0). Returns the leaf numbers."""
+        # EXERCISE 2: sum tree find, root to leaf (paper section II-B, Fig. 3)
         left, right = self._left, self._right
-        node = np.ones(v.shape, dtype=np.int64)  # start at the root
-        for _ in range(self.depth):
+        for _ in range(levels):
             left_sum = left[node]  # sum of the left subtree of each node
             go_right = v >= left_sum
             if skip_empty:
@@ -123,6 +149,7 @@ class SumTree:
             node += go_right  # ... or the right one
         node -= self.size  # leaf number (in place: a 0-d array stays an array)
         return node
+        # END EXERCISE
 
 
 class ReplayBuffer:
@@ -233,11 +260,12 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         segment = total / batch_size
         values = (np.arange(batch_size) + self.rng.random(batch_size)) * segment  # (B,)
         indices = self.tree.find(values)  # (B,)
-        P = (
-            self.tree.nodes[self.tree.size + indices] / total
-        )  # Eq. (5): P(j) = p_j^alpha / sum_i p_i^alpha
+        # EXERCISE 3: priorities and importance-sampling weights (paper section II-B, Eqs. 5-6)
+        priority = self.tree.nodes[self.tree.size + indices]  # (B,) p_j^alpha, from the leaves
+        P = priority / total  # Eq. (5): P(j) = p_j^alpha / sum_i p_i^alpha
         w = (self.n_stored * P) ** -self.beta  # Eq. (6): w_j = (N * P(j))^-beta ...
         w /= w.max()  # ... / max_i w_i, over the batch
+        # END EXERCISE
         self.beta = min(1.0, self.beta + self.beta_increment)
         return indices, self._batch(indices), w.astype(self.dtype, copy=False)
 
@@ -246,6 +274,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         delta = np.asarray(td_errors, dtype=np.float64)
         if not np.isfinite(delta).all():
             raise ValueError("TD errors must be finite to become priorities")
+        # EXERCISE 3: priorities and importance-sampling weights (paper section II-B, Eqs. 5-6)
         p = (np.abs(delta) + self.epsilon) ** self.alpha  # p_j <- |delta_j| (section II-C)
-        self.tree._set(self.tree._leaf_indices(indices), p)  # p is finite and > 0 by construction
+        # END EXERCISE
+        # p is finite and > 0 by construction; a transition sampled twice has one TD error.
+        self.tree._set(self.tree._leaf_indices(indices), p, dedupe=False)
         self.max_priority = max(self.max_priority, float(np.max(p)))

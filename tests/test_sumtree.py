@@ -227,3 +227,27 @@ def test_sampling_an_empty_memory_is_an_error():
     for buf in (ReplayBuffer(4, 1), PrioritizedReplayBuffer(4, 1)):
         with pytest.raises(ValueError, match="empty"):
             buf.sample(2)
+
+
+def test_find_and_update_match_a_brute_force_prefix_search_on_a_deep_tree():
+    """Deeper than the jump over the top levels: random batch updates (some to 0), then every
+    inner node is the sum of its children and find agrees with searchsorted over the leaves."""
+    rng = np.random.default_rng(7)
+    capacity = 2**12 + 37
+    tree = SumTree(capacity)
+    tree.update(np.arange(capacity), rng.random(capacity))
+    for _ in range(50):
+        idx = rng.integers(0, capacity, 64)
+        p = rng.random(64) * (rng.random(64) > 0.2)  # about a fifth set to 0
+        tree.update(idx, p)
+    inner = np.arange(1, tree.size)
+    np.testing.assert_allclose(
+        tree.nodes[inner], tree.nodes[2 * inner] + tree.nodes[2 * inner + 1], rtol=1e-12
+    )
+    leaves = tree.get(np.arange(capacity))
+    values = rng.random(5000) * tree.total
+    expected = np.searchsorted(np.cumsum(leaves), values, side="right")
+    found = tree.find(values)
+    np.testing.assert_array_equal(found, expected)
+    assert (leaves[found] > 0).all()
+    assert tree.find(values[0]) == expected[0] and np.ndim(tree.find(values[0])) == 0

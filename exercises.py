@@ -1,0 +1,143 @@
+"""The lab: write a student copy of the repo with the core pieces cut out, or list the exercises.
+
+    python exercises.py list                # the exercises, in order, with file, function, paper
+    python exercises.py make ../lab         # a student copy: every exercise to do
+    python exercises.py make ../lab --only 3 5   # only exercises 3 and 5 cut out
+
+In the solution code each piece is fenced by a pair of comments:
+
+    # EXERCISE 3: priorities and importance-sampling weights (paper section II-B, Eqs. 5-6)
+    ...the solution...
+    # END EXERCISE
+
+`make` replaces every fenced body by `raise NotImplementedError("Exercise N: ... — run pytest
+-m exN")`, keeping the signature, the docstring and the comments above the fence, so the copy
+imports cleanly and only a call of an unfinished piece fails. EXERCISES.md explains each one.
+"""
+
+import argparse
+import re
+import shutil
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent
+SOURCES = ["env.py", "sumtree.py", "network.py", "agent.py"]  # where the fences are
+START = re.compile(r"^(?P<indent>\s*)# EXERCISE (?P<n>\d+): (?P<what>.*?)(?: \((?P<ref>.*)\))?$")
+END = re.compile(r"^\s*# END EXERCISE\s*$")
+DEF = re.compile(r"^\s*(?:def|class) (\w+)")
+COPY = [
+    "README.md",
+    "EXERCISES.md",
+    "requirements.txt",
+    "pytest.ini",
+    "maps",
+    "tests",
+    "docs",
+    "benchmarks",
+    ".ci",
+    ".gitignore",
+]  # plus every *.py at the top level
+
+
+def find_exercises(text, path="?"):
+    """[(n, what, reference, function, first line, last line)] of the fences in `text` (1-based
+    line numbers of the two marker comments). ValueError on an unclosed or stray fence."""
+    found, open_fence, context = [], None, []
+    for number, line in enumerate(text.splitlines(), 1):
+        d = DEF.match(line)
+        if d:
+            indent = len(line) - len(line.lstrip())
+            context = [(i, name) for i, name in context if i < indent] + [(indent, d.group(1))]
+        m = START.match(line)
+        if m:
+            if open_fence:
+                raise ValueError(
+                    f"{path}:{number}: EXERCISE inside the fence opened at line "
+                    f"{open_fence[-1]}"
+                )
+            function = ".".join(name for _, name in context)
+            open_fence = (int(m["n"]), m["what"], m["ref"] or "", function, number)
+        elif END.match(line):
+            if not open_fence:
+                raise ValueError(f"{path}:{number}: END EXERCISE without an EXERCISE")
+            found.append((*open_fence, number))
+            open_fence = None
+    if open_fence:
+        raise ValueError(f"{path}:{open_fence[-1]}: EXERCISE {open_fence[0]} is never closed")
+    return found
+
+
+def stub(text, only=None, path="?"):
+    """`text` with the fenced bodies of the exercises in `only` (all if None) cut out."""
+    lines = text.splitlines(keepends=True)
+    for n, what, _, _, first, last in reversed(find_exercises(text, path)):
+        if only is not None and n not in only:
+            continue
+        indent = START.match(lines[first - 1].rstrip("\n"))["indent"]
+        message = f"Exercise {n}: {what} \N{EM DASH} run pytest -m ex{n}"
+        lines[first - 1 : last] = [
+            lines[first - 1],
+            f'{indent}raise NotImplementedError("{message}")\n',
+            lines[last - 1],
+        ]
+    return "".join(lines)
+
+
+def all_exercises():
+    """{n: [(file, function, what, reference), ...]} over the solution sources."""
+    table = {}
+    for name in SOURCES:
+        for n, what, ref, function, _, _ in find_exercises((ROOT / name).read_text(), name):
+            table.setdefault(n, []).append((name, function, what, ref))
+    return dict(sorted(table.items()))
+
+
+def make(dest, only=None):
+    """Write the student copy into `dest` (which must not exist or be empty)."""
+    dest = Path(dest)
+    if dest.exists() and any(dest.iterdir()):
+        raise ValueError(f"{dest} exists and is not empty; give a new directory")
+    if dest.resolve() == ROOT or ROOT in dest.resolve().parents:
+        raise ValueError(f"{dest} is inside the solution repo; give a directory outside it")
+    known = all_exercises()
+    if only is not None and not set(only) <= set(known):
+        raise ValueError(f"no exercise {sorted(set(only) - set(known))}; there are {sorted(known)}")
+    dest.mkdir(parents=True, exist_ok=True)
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc", ".pytest_cache", "results.json")
+    for item in sorted(ROOT.glob("*.py")) + [ROOT / c for c in COPY]:
+        target = dest / item.name
+        if item.is_dir():
+            shutil.copytree(item, target, ignore=ignore)
+        elif item.exists():
+            text = item.read_text()
+            target.write_text(stub(text, only, item.name) if item.name in SOURCES else text)
+    return dest
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="print the exercises in order")
+    m = sub.add_parser("make", help="write a student copy of the repo")
+    m.add_argument("dir", help="new directory for the student copy")
+    m.add_argument("--only", type=int, nargs="+", metavar="N", help="cut out only these exercises")
+    args = p.parse_args(argv)
+    if args.command == "list":
+        for n, places in all_exercises().items():
+            _, _, what, ref = places[0]
+            print(f"Exercise {n}: {what}  [{ref}]  pytest -m ex{n}")
+            for file, function, _, _ in places:
+                print(f"    {file}: {function}")
+        return 0
+    try:
+        dest = make(args.dir, args.only)
+    except (ValueError, OSError) as e:
+        p.exit(2, f"{p.prog}: error: {e}\n")
+    todo = sorted(args.only) if args.only else list(all_exercises())
+    print(f"wrote a student copy to {dest} with exercises {todo} to do; start with EXERCISES.md")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

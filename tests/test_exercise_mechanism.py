@@ -1,0 +1,119 @@
+"""exercises.py: the student copy imports, each exercise's tests catch exactly its own stub, and
+putting a solution back makes its tests pass."""
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import exercises
+
+ROOT = Path(__file__).resolve().parent.parent
+ALL = list(exercises.all_exercises())
+EX_MARKERS = " or ".join(f"ex{n}" for n in ALL)
+
+
+def outcomes(copy):
+    """{test name: 'PASSED' | 'FAILED'} for the exercise tests run inside a student copy."""
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            "-q",
+            "-rA",
+            "-p",
+            "no:cacheprovider",
+            "-m",
+            EX_MARKERS,
+            "tests/test_exercises.py",
+        ],
+        cwd=copy,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    found = dict(
+        (m.group(2), m.group(1))
+        for m in re.finditer(
+            r"^(PASSED|FAILED) tests/test_exercises.py::(test_ex\d+_\w+)", proc.stdout, re.M
+        )
+    )
+    assert found, proc.stdout + proc.stderr
+    return found, proc.stdout
+
+
+def exercise_of(test_name):
+    return int(re.match(r"test_ex(\d+)_", test_name).group(1))
+
+
+def test_every_exercise_is_listed_in_order_with_its_place():
+    table = exercises.all_exercises()
+    assert ALL == list(range(1, 10)), f"exercises are numbered 1..9 in order, got {ALL}"
+    places = {n: {f"{f}:{fn}" for f, fn, _, _ in v} for n, v in table.items()}
+    assert places[1] == {"sumtree.py:SumTree._set"}
+    assert places[4] == {"network.py:affine_backward", "network.py:relu_backward"}
+    assert places[9] == {"env.py:GridWorld.move"}
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "exercises.py"), "list"], capture_output=True, text=True
+    )
+    assert (
+        proc.returncode == 0
+        and "Exercise 3: priorities and importance-sampling weights" in proc.stdout
+    )
+
+
+def test_full_student_copy_imports_and_every_exercise_test_fails(tmp_path):
+    copy = exercises.make(tmp_path / "lab")
+    stub = (copy / "network.py").read_text()
+    assert 'raise NotImplementedError("Exercise 6: RMSprop step' in stub
+    assert (
+        "def step(self, grads):" in stub and "One update of every parameter" in stub
+    ), "signature and docstring are kept"
+    proc = subprocess.run(
+        [sys.executable, "-c", "import env, sumtree, network, agent, loop, train, compare, plots"],
+        cwd=copy,
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, f"the student copy must import cleanly: {proc.stderr}"
+    found, out = outcomes(copy)
+    assert set(found.values()) == {"FAILED"}, f"every exercise test must fail on the stubs:\n{out}"
+    for n in ALL:
+        assert f"NotImplementedError: Exercise {n}:" in out, f"exercise {n}'s stub message is shown"
+
+
+@pytest.mark.parametrize("n", ALL)
+def test_only_the_missing_exercise_fails(tmp_path, n):
+    copy = exercises.make(tmp_path / "lab", only=[n])
+    found, out = outcomes(copy)
+    wrong = [t for t, o in found.items() if (o == "FAILED") != (exercise_of(t) == n)]
+    assert (
+        not wrong
+    ), f"with only exercise {n} cut out, exactly its tests should fail: {wrong}\n{out}"
+
+
+def test_putting_one_solution_back_makes_its_tests_pass(tmp_path):
+    copy = exercises.make(tmp_path / "lab", only=[n for n in ALL if n != 3])
+    found, out = outcomes(copy)
+    assert all(o == "PASSED" for t, o in found.items() if exercise_of(t) == 3), out
+    assert all(o == "FAILED" for t, o in found.items() if exercise_of(t) != 3), out
+
+
+def test_make_refuses_a_non_empty_or_inner_directory(tmp_path):
+    (tmp_path / "x").mkdir()
+    (tmp_path / "x" / "f").write_text("keep me")
+    for target, message in (
+        (tmp_path / "x", "not empty"),
+        (ROOT / "lab_inside", "inside the solution"),
+    ):
+        proc = subprocess.run(
+            [sys.executable, str(ROOT / "exercises.py"), "make", str(target)],
+            capture_output=True,
+            text=True,
+        )
+        assert proc.returncode == 2 and message in proc.stderr, proc.stderr
+    assert (tmp_path / "x" / "f").read_text() == "keep me"
+    assert not (ROOT / "lab_inside").exists()

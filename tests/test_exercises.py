@@ -1,0 +1,374 @@
+"""The lab's tests: one group per exercise (pytest -m exN), see EXERCISES.md.
+
+Each test says in words what is expected. Each group uses only its own exercise's code: where a
+piece needs another (the prioritized memory needs a sum tree), the test brings a simple
+stand-in, so the exercises can be done in order without finishing all of them.
+"""
+
+import numpy as np
+import pytest
+
+from agent import Config, DQNAgent
+from env import GridWorld
+from network import (
+    RMSprop,
+    affine_backward,
+    dueling_backward,
+    dueling_forward,
+    relu_backward,
+)
+from sumtree import PrioritizedReplayBuffer, SumTree
+
+
+def rel_error(a, b):
+    """max |a - b| / max(|a| + |b|): below 1e-6 means the two agree (cs231n's check)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b) / np.maximum(1e-12, np.abs(a) + np.abs(b))))
+
+
+def numeric_grad(f, x, h=1e-6):
+    """Centred finite differences of the scalar f() with respect to the array x (in place)."""
+    grad = np.zeros_like(x)
+    for i in np.ndindex(x.shape):
+        old = x[i]
+        x[i] = old + h
+        up = f()
+        x[i] = old - h
+        down = f()
+        x[i] = old
+        grad[i] = (up - down) / (2 * h)
+    return grad
+
+
+def tree_with(priorities):
+    """A SumTree whose leaves and inner sums are set here (not by SumTree.update)."""
+    p = np.asarray(priorities, dtype=float)
+    tree = SumTree(len(p))
+    tree.nodes[tree.size : tree.size + len(p)] = p
+    for node in range(tree.size - 1, 0, -1):
+        tree.nodes[node] = tree.nodes[2 * node] + tree.nodes[2 * node + 1]
+    return tree
+
+
+# ------------------------------------------------------------------ exercise 1: tree update
+@pytest.mark.ex1
+def test_ex1_update_sets_leaves_and_every_sum_above():
+    tree = SumTree(4)
+    tree.update(np.arange(4), np.array([1.0, 2.0, 3.0, 4.0]))
+    nodes = tree.nodes
+    assert nodes[4:8].tolist() == [1, 2, 3, 4], (
+        f"the leaves of a tree of 4 are nodes[4:8] and should hold the priorities 1, 2, 3, 4; "
+        f"they hold {nodes[4:8].tolist()}"
+    )
+    assert (nodes[2], nodes[3]) == (3, 7), (
+        f"node 2 is the sum of leaves 0-1 (1 + 2 = 3), node 3 of leaves 2-3 (3 + 4 = 7); "
+        f"got {nodes[2]} and {nodes[3]}"
+    )
+    assert (
+        tree.total == 10
+    ), f"the root nodes[1] holds the sum of all priorities, 10; got {tree.total}"
+    tree.update(2, 0.5)
+    assert (nodes[6], nodes[3], tree.total) == (0.5, 4.5, 7.5), (
+        "update(2, 0.5) with a scalar index: leaf 2 becomes 0.5, its parent 0.5 + 4 = 4.5 and "
+        f"the root 7.5; got leaf {nodes[6]}, parent {nodes[3]}, root {tree.total}"
+    )
+
+
+@pytest.mark.ex1
+def test_ex1_deep_tree_stays_consistent_after_batch_updates():
+    rng = np.random.default_rng(0)
+    tree = SumTree(3000)  # not a power of two: 4096 leaf slots, the last 1096 stay 0
+    tree.update(np.arange(3000), rng.random(3000))
+    for _ in range(20):
+        tree.update(rng.integers(0, 3000, 64), rng.random(64))
+    inner = np.arange(1, tree.size)
+    bad = np.flatnonzero(
+        ~np.isclose(tree.nodes[inner], tree.nodes[2 * inner] + tree.nodes[2 * inner + 1])
+    )
+    assert bad.size == 0, (
+        f"after batch updates every inner node k must equal nodes[2k] + nodes[2k+1]; "
+        f"{bad.size} do not, e.g. node {inner[bad[0]] if bad.size else ''}"
+    )
+    leaves = tree.nodes[tree.size : tree.size + 3000]
+    assert np.isclose(tree.total, leaves.sum()), "the root must be the sum of the leaves"
+
+
+@pytest.mark.ex1
+def test_ex1_repeated_index_takes_the_last_priority():
+    tree = SumTree(4)
+    tree.update(np.array([1, 1, 1]), np.array([5.0, 6.0, 7.0]))
+    assert tree.nodes[5] == 7.0 and tree.total == 7.0, (
+        "update([1, 1, 1], [5, 6, 7]) sets leaf 1 three times: it must end at the last value, 7, "
+        f"and the root must be 7; got leaf {tree.nodes[5]}, root {tree.total}"
+    )
+
+
+# ------------------------------------------------------------------ exercise 2: tree find
+@pytest.mark.ex2
+def test_ex2_find_by_hand():
+    tree = tree_with([1.0, 2.0, 3.0, 4.0])  # intervals [0,1) [1,3) [3,6) [6,10)
+    values = np.array([0.0, 0.99, 1.0, 2.9, 3.0, 5.9, 6.0, 9.99])
+    got = tree.find(values)
+    assert np.array_equal(got, [0, 0, 1, 1, 2, 2, 3, 3]), (
+        "with priorities 1, 2, 3, 4 the leaves own [0,1), [1,3), [3,6), [6,10): values "
+        f"{values.tolist()} must land on [0, 0, 1, 1, 2, 2, 3, 3]; got {np.asarray(got).tolist()}"
+    )
+
+
+@pytest.mark.ex2
+def test_ex2_find_matches_a_prefix_search_on_a_deep_tree():
+    rng = np.random.default_rng(1)
+    p = rng.random(3000) * (rng.random(3000) > 0.1)  # some priorities are 0
+    tree = tree_with(p)
+    values = rng.random(2000) * tree.total
+    expected = np.searchsorted(np.cumsum(p), values, side="right")
+    got = tree.find(values)
+    wrong = np.flatnonzero(got != expected)
+    assert wrong.size == 0, (
+        f"find(v) must return the leaf i with prefix(i) <= v < prefix(i) + p_i; {wrong.size} of "
+        f"2000 values land elsewhere (first: v = {values[wrong[0]] if wrong.size else ''})"
+    )
+    assert (p[got] > 0).all(), "a leaf with priority 0 must never be returned"
+
+
+# ------------------------------------------------------------------ exercise 3: PER (Eqs. 5-6)
+class StandInTree:
+    """A sum tree that is only a list of leaves (O(N) per call), for the exercise 3 tests."""
+
+    def __init__(self, capacity):
+        self.capacity, self.size = capacity, capacity
+        self.nodes = np.zeros(2 * capacity)  # leaves at nodes[size + i], as in SumTree
+
+    @property
+    def total(self):
+        return float(self.nodes[self.size :].sum())
+
+    def update(self, indices, priorities):
+        self.nodes[self.size + np.asarray(indices)] = priorities
+
+    def _set(self, idx, p, dedupe=True):
+        self.update(idx, p)
+
+    def _leaf_indices(self, indices):
+        return np.asarray(indices)
+
+    def get(self, indices):
+        return self.nodes[self.size + np.asarray(indices)]
+
+    def find(self, values):
+        return np.searchsorted(np.cumsum(self.nodes[self.size :]), values, side="right")
+
+
+def per_buffer(capacity, **kwargs):
+    buffer = PrioritizedReplayBuffer(capacity, 2, rng=np.random.default_rng(0), **kwargs)
+    buffer.tree = StandInTree(capacity)
+    for i in range(capacity):
+        buffer.add(np.zeros(2), 0, 0.0, np.zeros(2), False)
+    return buffer
+
+
+@pytest.mark.ex3
+def test_ex3_priorities_from_td_errors():
+    buffer = per_buffer(3, alpha=0.6, epsilon=0.01)
+    buffer.update_priorities(np.array([0, 1, 2]), np.array([-1.0, 0.0, 2.0]))
+    expected = (np.abs([-1.0, 0.0, 2.0]) + 0.01) ** 0.6
+    got = buffer.tree.get([0, 1, 2])
+    assert np.allclose(got, expected), (
+        "p_j = (|delta_j| + epsilon)^alpha: for delta = -1, 0, 2 with epsilon 0.01 and alpha 0.6 "
+        f"the tree must hold {np.round(expected, 4).tolist()}; it holds {np.round(got, 4).tolist()}"
+    )
+
+
+@pytest.mark.ex3
+def test_ex3_importance_weights_by_hand():
+    buffer = per_buffer(2, beta=0.5, beta_increment=0.1)
+    buffer.tree.update([0, 1], [1.0, 3.0])  # P = 1/4 and 3/4
+    indices, batch, w = buffer.sample(4)  # segments [0,1) [1,2) [2,3) [3,4): leaves 0, 1, 1, 1
+    assert np.array_equal(indices, [0, 1, 1, 1]), f"stratified sampling gave {indices}"
+    # w_j = (N * P(j))^-beta / max: (2 * 1/4)^-0.5 = 1.414 and (2 * 3/4)^-0.5 = 0.816
+    expected = np.array([1.4142, 0.8165, 0.8165, 0.8165]) / 1.4142
+    assert w.shape == (4,), f"one weight per sampled transition: shape (4,), got {np.shape(w)}"
+    assert np.allclose(w, expected, atol=1e-3), (
+        "Eq. (6): w_j = (N * P(j))^-beta divided by the largest weight of the batch; with N = 2, "
+        f"P = 1/4, 3/4, beta 0.5 expect {np.round(expected, 3).tolist()}, got {np.round(w, 3).tolist()}"
+    )
+    assert np.isclose(buffer.beta, 0.6), "beta grows by beta_increment after each sample"
+
+
+# ------------------------------------------------------------------ exercise 4: backward
+@pytest.mark.ex4
+def test_ex4_affine_backward_against_finite_differences():
+    rng = np.random.default_rng(0)
+    x, W, b = rng.normal(size=(5, 3)), rng.normal(size=(3, 4)), rng.normal(size=4)
+    dout = rng.normal(size=(5, 4))
+    dx, dW, db = affine_backward(dout, (x, W))
+    for name, got, array in (("dx", dx, x), ("dW", dW, W), ("db", db, b)):
+        num = numeric_grad(lambda: np.sum(dout * (x @ W + b)), array)
+        assert (
+            np.shape(got) == array.shape
+        ), f"{name} must have the shape {array.shape}, got {np.shape(got)}"
+        err = rel_error(got, num)
+        assert err < 1e-6, (
+            f"{name} differs from the finite-difference gradient: relative error {err:.1e} "
+            "(should be below 1e-6). Hint: out = x @ W + b, so dx = dout @ W.T, dW = x.T @ dout."
+        )
+
+
+@pytest.mark.ex4
+def test_ex4_relu_backward_by_hand():
+    x = np.array([[-1.0, 0.0, 2.0]])
+    dout = np.array([[5.0, 6.0, 7.0]])
+    dx = relu_backward(dout, x)
+    assert np.array_equal(dx, [[0.0, 0.0, 7.0]]), (
+        "ReLU passes the gradient only where its input was > 0: for x = [-1, 0, 2] and "
+        f"dout = [5, 6, 7] expect [0, 0, 7], got {np.asarray(dx).tolist()}"
+    )
+    assert np.array_equal(dout, [[5.0, 6.0, 7.0]]), "relu_backward must not change dout in place"
+
+
+# ------------------------------------------------------------------ exercise 5: dueling
+@pytest.mark.ex5
+def test_ex5_dueling_forward_by_hand():
+    q, _ = dueling_forward(np.array([[1.0]]), np.array([[1.0, 2.0, 3.0, 6.0]]))
+    assert np.allclose(q, [[-1.0, 0.0, 1.0, 4.0]]), (
+        "Q = V + (A - mean_a A): V = 1, A = [1, 2, 3, 6] (mean 3) gives Q = [-1, 0, 1, 4]; "
+        f"got {np.asarray(q).tolist()}"
+    )
+
+
+@pytest.mark.ex5
+def test_ex5_dueling_backward_against_finite_differences():
+    rng = np.random.default_rng(0)
+    v, a, dq = rng.normal(size=(3, 1)), rng.normal(size=(3, 4)), rng.normal(size=(3, 4))
+    _, cache = dueling_forward(v, a)
+    dv, da = dueling_backward(dq, cache)
+    for name, got, array in (("dv", dv, v), ("da", da, a)):
+        num = numeric_grad(lambda: np.sum(dq * dueling_forward(v, a)[0]), array)
+        assert (
+            np.shape(got) == array.shape
+        ), f"{name} must have the shape {array.shape}, got {np.shape(got)}"
+        err = rel_error(got, num)
+        assert err < 1e-6, (
+            f"{name}: relative error {err:.1e} against finite differences (should be below 1e-6). "
+            "Hint: every Q_j contains V once, and A_k enters Q_j with weight [j = k] - 1/n."
+        )
+
+
+# ------------------------------------------------------------------ exercise 6: RMSprop
+@pytest.mark.ex6
+def test_ex6_rmsprop_two_steps_by_hand():
+    params = {"w": np.array([1.0])}
+    opt = RMSprop(params, lr=0.1, rho=0.9, eps=0.0)
+    opt.step({"w": np.array([2.0])})
+    # v = 0.9 * 0 + 0.1 * 2^2 = 0.4;  w = 1 - 0.1 * 2 / sqrt(0.4) = 0.68377
+    assert np.isclose(opt.v["w"][0], 0.4) and np.isclose(params["w"][0], 0.683772), (
+        "first step: v = rho v + (1 - rho) g^2 = 0.4, w = w - lr g / (sqrt(v) + eps) = 0.68377; "
+        f"got v = {opt.v['w'][0]}, w = {params['w'][0]}"
+    )
+    opt.step({"w": np.array([-1.0])})
+    # v = 0.9 * 0.4 + 0.1 * 1 = 0.46;  w = 0.68377 + 0.1 / sqrt(0.46) = 0.83121
+    assert np.isclose(params["w"][0], 0.831214), (
+        f"second step with g = -1: v = 0.46, w = 0.83121; got w = {params['w'][0]}. "
+        "Update params in place (the network holds the same arrays)."
+    )
+
+
+# ------------------------------------------------------------------ exercise 7: epsilon-greedy
+def plain_agent(epsilon, q_row):
+    """A plain (not dueling) agent with constant epsilon whose Q is q_row in every state."""
+    cfg = Config(epsilon_start=epsilon, epsilon_end=epsilon)
+    agent = DQNAgent(2, len(q_row), cfg, seed=0)
+    for p in agent.online.params.values():
+        p[...] = 0.0
+    agent.online.params["b3"][...] = q_row
+    return agent
+
+
+@pytest.mark.ex7
+def test_ex7_greedy_picks_the_largest_q():
+    agent = plain_agent(0.0, [0.0, 1.0, 5.0, 2.0])
+    actions = {agent.act(np.zeros(2)) for _ in range(50)}
+    assert actions == {2}, f"with epsilon 0 the action is argmax Q = 2 every time; got {actions}"
+    agent = plain_agent(1.0, [0.0, 1.0, 5.0, 2.0])
+    assert agent.act(np.zeros(2), greedy=True) == 2, "greedy=True ignores epsilon"
+    assert isinstance(agent.act(np.zeros(2)), int), "act returns a Python int"
+
+
+@pytest.mark.ex7
+def test_ex7_random_actions_are_uniform_with_probability_epsilon():
+    agent = plain_agent(0.5, [0.0, 0.0, 9.0, 0.0])
+    counts = np.bincount([agent.act(np.zeros(2)) for _ in range(8000)], minlength=4)
+    # each other action: 8000 * 0.5 / 4 = 1000 (sd 29); action 2: 4000 + 1000 = 5000 (sd 39)
+    assert abs(counts[2] - 5000) < 200 and all(abs(c - 1000) < 150 for c in counts[[0, 1, 3]]), (
+        "with epsilon 0.5 half of the actions are uniform over all 4, the rest argmax Q = 2: "
+        f"expect about [1000, 1000, 5000, 1000] in 8000 calls, got {counts.tolist()}"
+    )
+
+
+# ------------------------------------------------------------------ exercise 8: TD target
+def constant_target_agent(q_next, double=False, online=None):
+    agent = DQNAgent(2, len(q_next), Config(gamma=0.9), double=double, seed=0)
+    for net, row in ((agent.target, q_next), (agent.online, online)):
+        if row is not None:
+            for p in net.params.values():
+                p[...] = 0.0
+            net.params["b3"][...] = row
+    return agent
+
+
+@pytest.mark.ex8
+def test_ex8_td_target_with_terminal_masking():
+    agent = constant_target_agent([1.0, 9.0, 2.0])
+    y = agent.td_target(np.array([1.0, 1.0]), np.zeros((2, 2)), np.array([0.0, 1.0]))
+    assert np.shape(y) == (2,), f"one target per transition: shape (2,), got {np.shape(y)}"
+    assert np.allclose(y, [1.0 + 0.9 * 9.0, 1.0]), (
+        "y = r + gamma * (1 - done) * max_a' Q(s', a'; theta^-): with r = 1, gamma 0.9 and "
+        f"max Q' = 9, expect 9.1 for a non-terminal and 1 for a terminal transition; got {y}"
+    )
+
+
+@pytest.mark.ex8
+def test_ex8_double_target_uses_the_online_argmax():
+    agent = constant_target_agent([1.0, 9.0, 2.0], double=True, online=[0.0, 0.0, 7.0])
+    y = agent.td_target(np.array([0.0]), np.zeros((1, 2)), np.array([0.0]))
+    assert np.allclose(y, [0.9 * 2.0]), (
+        "double DQN: a' = argmax of the ONLINE network (action 2 here), valued by the TARGET "
+        f"network (2.0): y = 0 + 0.9 * 2 = 1.8; got {y}"
+    )
+
+
+# ------------------------------------------------------------------ exercise 9: env step
+TINY = """
+S.#
+...
+..G
+"""
+
+
+@pytest.mark.ex9
+@pytest.mark.parametrize(
+    "position, action, expected, why",
+    [
+        ((0, 0), 3, ((0, 1), 0, False), "an open cell: move there, reward 0"),
+        ((0, 1), 3, ((0, 1), -10, False), "into an obstacle: stay, reward -10, go on"),
+        ((0, 0), 0, ((0, 0), 0, False), "off the top edge: stay in place, reward 0"),
+        ((2, 1), 3, ((2, 2), 10, True), "onto the target point: reward +10, episode ends"),
+    ],
+)
+def test_ex9_moves_and_rewards(position, action, expected, why):
+    env = GridWorld(TINY, collision="stay")
+    got = env.move(position, action)
+    assert (
+        tuple(got) == expected
+    ), f"{why}: from {position} action {action} expect {expected}, got {got}"
+
+
+@pytest.mark.ex9
+def test_ex9_collision_can_end_the_episode():
+    env = GridWorld(TINY, collision="end")
+    got = env.move((0, 1), 3)
+    assert tuple(got) == (
+        (0, 1),
+        -10,
+        True,
+    ), f'with collision="end" hitting an obstacle gives -10 and ends the episode; got {got}'
