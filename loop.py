@@ -64,8 +64,12 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progress=None):
+def train(
+    env, agent, steps, eval_every=250, patience=8, early_stop=True, progress=None, on_eval=None
+):
     """Run `steps` env steps of training; returns (history, evals, interrupted).
+
+    on_eval, if given, is called as on_eval(env_step, route, reached) at every evaluation.
 
     history: one dict per finished episode ("loss" is the IS-weighted loss the optimizer sees,
     "td_mse" the plain mean delta^2, comparable between uniform and prioritized replay). evals: (env_step, optimal) per greedy evaluation.
@@ -110,6 +114,8 @@ def train(env, agent, steps, eval_every=250, patience=8, early_stop=True, progre
                 route, reached = greedy_route(env, agent)
                 optimal = reached and len(route) - 1 == optimal_length
                 evals.append((agent.env_steps, optimal))
+                if on_eval is not None:
+                    on_eval(agent.env_steps, route, reached)
                 streak = streak + 1 if optimal else 0
                 if early_stop and streak >= patience:
                     break

@@ -238,3 +238,74 @@ def _save(fig, path):
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
+
+
+# ------------------------------------------------------------------------- what was learned
+ARROWS = {0: (0, 1), 1: (0, -1), 2: (-1, 0), 3: (1, 0)}  # action -> (right, up) on screen
+
+
+def plot_values(env, agent, path, title=""):
+    """V(s) (dueling) or max_a Q(s, a) (plain) over the grid, with the greedy action as arrows.
+
+    One batched forward pass over every open cell gives Q(s, .). For the dueling network
+    V(s) = mean_a Q(s, a), because Q = V + A - mean_a A (Wang et al. 2016 Eq. 9): the heatmap is
+    the value stream itself, read from the same pass.
+    """
+    rows, cols = env.free_cells()
+    q = agent.q_values(env.encode(rows, cols))  # (n_cells, n_actions), one forward pass
+    value = q.mean(axis=1) if agent.dueling else q.max(axis=1)
+    grid = np.full(env.grid.shape, np.nan)
+    grid[rows, cols] = value
+    fig, ax = plt.subplots(figsize=(6.2, 5.4))
+    cmap = plt.get_cmap("viridis").copy()
+    cmap.set_bad("black")  # obstacles
+    im = ax.imshow(grid, cmap=cmap, origin="upper")
+    fig.colorbar(im, ax=ax, label="V(s)" if agent.dueling else "max_a Q(s, a)", shrink=0.85)
+    greedy = np.argmax(q, axis=1)
+    u = np.array([ARROWS[a][0] for a in greedy], dtype=float)
+    v = np.array([ARROWS[a][1] for a in greedy], dtype=float)
+    away = [(r, c) != env.goal for r, c in zip(rows, cols)]  # no arrow on the target point
+    ax.quiver(
+        cols[away],
+        rows[away],
+        u[away],
+        v[away],
+        color="white",
+        pivot="middle",
+        scale=1.6,
+        scale_units="xy",
+        width=0.006,
+    )
+    ax.plot(env.start[1], env.start[0], "o", mfc="none", mec="C1", mew=2.5, ms=16, label="start")
+    ax.plot(env.goal[1], env.goal[0], "*", color="C3", ms=18, label="target point")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=8)
+    kind = "V(s) of the dueling network" if agent.dueling else "max_a Q(s, a)"
+    ax.set_title(f"{title}\n{kind}; arrows: greedy action" if title else kind)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def animate_routes(env, snapshots, path, title=""):
+    """A GIF of the greedy route at checkpoints during training: snapshots of (step, route,
+    reached), one frame each (the last frame is held longer)."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    fig, ax = plt.subplots(figsize=(5, 5.4))
+    optimum = env.shortest_path_length()
+
+    def draw(i):
+        ax.clear()
+        step, route, reached = snapshots[min(i, len(snapshots) - 1)]
+        draw_map(ax, env, route, env.shortest_path(), reached)
+        moves = len(route) - 1
+        state = f"{moves} moves (optimum {optimum})" if reached else f"stuck after {moves} moves"
+        ax.set_title(f"{title}\nenv step {step:,}: greedy route {state}", fontsize=10)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=7)
+
+    frames = len(snapshots) + 4  # hold the final route for a few frames
+    anim = FuncAnimation(fig, draw, frames=frames, interval=600)
+    anim.save(path, writer=PillowWriter(fps=2), dpi=70)
+    plt.close(fig)

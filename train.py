@@ -126,6 +126,16 @@ def build_parser():
         help="start from a checkpoint: evaluate it, or continue training with --steps",
     )
     p.add_argument("--quiet", action="store_true", help="no progress line")
+    p.add_argument(
+        "--plot-values",
+        action="store_true",
+        help="values.png: V(s) (dueling) or max Q (plain) and greedy arrows; works with --load",
+    )
+    p.add_argument(
+        "--animate",
+        action="store_true",
+        help="route.gif: the greedy route at checkpoints during training",
+    )
     p.add_argument("--no-early-stop", action="store_true", help="train the whole budget")
     p.add_argument(
         "--eval-every",
@@ -302,6 +312,12 @@ def main(argv=None):
     steps = args.steps if args.steps is not None else (0 if args.load else DEFAULT_STEPS)
     t0 = time.perf_counter()
     history, evals, interrupted = [], [], False
+    snapshots = []  # (env step, greedy route, reached) at every evaluation, for --animate
+    on_eval = (
+        (lambda step, route, reached: snapshots.append((step, route, reached)))
+        if (args.animate)
+        else None
+    )
     if steps:
         progress = Progress(args.quiet, every_steps=max(1000, steps // 20))
         try:
@@ -316,6 +332,7 @@ def main(argv=None):
                     args.patience,
                     not args.no_early_stop,
                     progress,
+                    on_eval,
                 )
         except FloatingPointError as e:
             progress.close()
@@ -331,13 +348,21 @@ def main(argv=None):
     if args.save:
         agent.save(args.save)
         written.append(Path(args.save))
-    if history:
+    title = f"map {args.map}, {name}, seed {args.seed}"
+    if history or args.plot_values:
         import plots  # matplotlib is imported only when there is something to draw
-
-        title = f"map {args.map}, {name}, seed {args.seed}"
+    if history:
         plots.plot_learning_curves(history, out / "curves.png", title)
         plots.plot_route(env, route, out / "route.png", title, reached)
         written += [out / "curves.png", out / "route.png"]
+    if args.plot_values:
+        plots.plot_values(env, agent, out / "values.png", title)
+        written.append(out / "values.png")
+    if args.animate and snapshots:
+        keep = np.unique(np.linspace(0, len(snapshots) - 1, 12).round().astype(int))
+        frames = [snapshots[i] for i in keep] + [(agent.env_steps, route, reached)]
+        plots.animate_routes(env, frames, out / "route.gif", title)
+        written.append(out / "route.gif")
 
     print(env.render(route))
     length = (

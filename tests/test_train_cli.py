@@ -210,3 +210,38 @@ def test_ctrl_c_keeps_what_was_trained(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert 0 < summary["env_steps"] < 200000
     assert (tmp_path / "a.npz").exists()
+
+
+def test_plot_values_and_animate_write_real_images(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "run"
+    ckpt = tmp_path / "a.npz"
+    proc = run(
+        "--map",
+        2,
+        "--steps",
+        1000,
+        "--quiet",
+        "--out",
+        out,
+        "--learn-start",
+        200,
+        "--plot-values",
+        "--animate",
+        "--save",
+        ckpt,
+    )
+    assert proc.returncode == 0, proc.stderr
+    with Image.open(out / "values.png") as im:
+        assert im.format == "PNG" and im.size[0] >= 400 and im.size[1] >= 400
+        assert np.asarray(im.convert("L")).std() > 10, "values.png looks blank"
+    with Image.open(out / "route.gif") as gif:
+        assert gif.format == "GIF" and gif.n_frames >= 3, "one frame per checkpoint, and more"
+        assert gif.size[0] >= 250 and np.asarray(gif.convert("L")).std() > 10
+    # the values of a finished run, from its checkpoint, without training
+    again = tmp_path / "again"
+    proc = run("--map", 2, "--load", ckpt, "--plot-values", "--out", again, "--quiet")
+    assert proc.returncode == 0, proc.stderr
+    assert (again / "values.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert not (again / "route.gif").exists()
