@@ -305,12 +305,17 @@ def build_tables(found, variants, specs, budget):
         a, b = conv_steps(ours), conv_steps(base)
         p = permutation_test(a, b)
         ma, mb = np.median(a), np.median(b)
-        faster = ma < mb
-        word = "faster" if faster else ("not faster" if ma > mb else "no faster (equal medians)")
+        na, nb = sum(map(math.isfinite, a)), sum(map(math.isfinite, b))
+        if p < 0.05:
+            word = "faster than DQN"
+        elif 1 - p < 0.05:  # the one-sided p of the other direction, roughly
+            word = "slower than DQN"
+        else:
+            word = "neither clearly faster nor slower than DQN"
         verdicts[label] = (
-            f"map {label}: the paper's method converged {word} than DQN "
-            f"(median {_fmt_step(ma, budget)} vs {_fmt_step(mb, budget)} env steps; "
-            f"one-sided permutation p = {p:.3f}, {len(a)} vs {len(b)} seeds)"
+            f"map {label}: the paper's method converged {word} (one-sided permutation test on "
+            f"the convergence steps, p = {p:.3f}; converged within the budget in {na}/{len(a)} "
+            f"vs {nb}/{len(b)} seeds; median {_fmt_step(ma, budget)} vs {_fmt_step(mb, budget)})"
         )
     return rows, verdicts
 

@@ -106,7 +106,7 @@ def test_small_comparison_writes_every_output(small):
     assert {float(r["paper_episode_steps"]) for r in rows} == {175.3, 111.3, 196.2, 170.4}
     md = (out / "table.md").read_text()
     assert md.count("| dueling |") == 2 and "map 1: the paper's method" in md
-    assert "permutation p =" in md
+    assert "permutation test on the convergence steps, p =" in md
     for name in FIGURES:
         assert_png(out / name)
     assert not (out / "ablation.png").exists(), "no ablation figure without --ablation"
@@ -216,3 +216,27 @@ def test_unwritable_out_is_one_line_and_exit_2(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert "cannot create output directory" in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_verdicts_follow_the_rank_test():
+    def runs(steps):
+        return [
+            {
+                "converged_at_step": s,
+                "mean_episode_steps": 1.0,
+                "mean_episode_seconds": 0.1,
+                "greedy_path_length": 5,
+                "optimal_path_length": 5,
+            }
+            for s in steps
+        ]
+
+    found = {
+        ("dueling", "1"): runs([1000, 2000, 3000, 4000, 5000]),
+        ("dqn", "1"): runs([None] * 5),  # never converged: inf
+        ("dueling", "2"): runs([6000, 7000, None, None, None]),
+        ("dqn", "2"): runs([5000, 6500, 8000, None, None]),
+    }
+    _, verdicts = compare.build_tables(found, ["dqn", "dueling"], ["1", "2"], 10_000)
+    assert "converged faster than DQN" in verdicts["1"] and "5/5 vs 0/5" in verdicts["1"]
+    assert "neither clearly faster nor slower" in verdicts["2"]
