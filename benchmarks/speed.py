@@ -163,20 +163,51 @@ def filled(buffer, n, rng):
     return buffer
 
 
+def interleaved(fns, number, repeats, warmup=3):
+    """median_time for several functions, timed in turn, so that machine drift hits all alike."""
+    for fn in fns.values():
+        for _ in range(warmup):
+            fn()
+    times = {name: [] for name in fns}
+    for _ in range(repeats):
+        for name, fn in fns.items():
+            t0 = time.perf_counter()
+            for _ in range(number):
+                fn()
+            times[name].append((time.perf_counter() - t0) / number)
+    return {name: float(np.median(t)) for name, t in times.items()}
+
+
 def bench_replay(capacity, number, repeats):
-    """Seconds per sample(64) + update_priorities: ours and the per-sample reference."""
-    out = {}
+    """Seconds per sample(64) + update_priorities, ours and the per-sample reference; and the
+    tree walks alone (find + update of 64), SumTree against ReferenceSumTree."""
+    rng = np.random.default_rng(0)
+    fns = {}
     for name, cls in (("ours", PrioritizedReplayBuffer), ("reference", ReferencePrioritizedBuffer)):
-        rng = np.random.default_rng(0)
         buffer = filled(cls(capacity, 2, rng=np.random.default_rng(1)), capacity, rng)
         deltas = rng.normal(size=BATCH)
 
-        def step():
+        def step(buffer=buffer, deltas=deltas):
             indices, _, _ = buffer.sample(BATCH)
             buffer.update_priorities(indices, deltas)
 
-        out[name] = median_time(step, number, repeats)
-    return out
+        fns[name] = step
+    tree, ref = SumTree(capacity), ReferenceSumTree(capacity)
+    p = rng.random(capacity) + 0.01
+    tree.update(np.arange(capacity), p)
+    for i, pi in enumerate(p):
+        ref.update(i, pi)
+    values, new = rng.random(BATCH) * tree.total * 0.999, rng.random(BATCH) + 0.01
+
+    def ours_tree():
+        tree.update(tree.find(values), new)
+
+    def ref_tree():
+        for v, pi in zip(values, new):
+            ref.update(ref.find(v), pi)
+
+    fns["tree_ours"], fns["tree_reference"] = ours_tree, ref_tree
+    return interleaved(fns, number, repeats)
 
 
 def full_agent(algo, dtype="float32", memory_size=3000):
@@ -204,12 +235,10 @@ def bench_learn(algo, dtype, number, repeats):
     def bare():
         agent.target.forward(next_obs)
         agent.online.forward(obs)
-        agent.optimizer.step(agent.online.backward(dq))
+        # one RMSprop step on the flat parameter vector, as learn() does (flatten included)
+        agent.optimizer.step({"theta": agent.online.flatten(agent.online.backward(dq))})
 
-    return {
-        "learn": median_time(agent.learn, number, repeats),
-        "bare": median_time(bare, number, repeats),
-    }
+    return interleaved({"learn": agent.learn, "bare": bare}, number, repeats)
 
 
 def bench_env(steps):
@@ -237,7 +266,9 @@ def bench_cli(out_dir):
     """Wall seconds of the README's quick-start command, to convergence, and its summary."""
     t0 = time.perf_counter()
     cmd = [sys.executable, str(ROOT / "train.py"), "--map", "2", "--algo", "dueling"]
-    subprocess.run(cmd + ["--out", str(out_dir), "--quiet"], check=True, cwd=ROOT)
+    subprocess.run(
+        cmd + ["--out", str(out_dir), "--quiet"], check=True, cwd=ROOT, capture_output=True
+    )
     wall = time.perf_counter() - t0
     summary = json.loads((Path(out_dir) / "summary.json").read_text())
     return wall, summary
@@ -245,26 +276,33 @@ def bench_cli(out_dir):
 
 MEMORY_PROBE = """
 import resource, sys
+import numpy as np
 sys.path.insert(0, {root!r})
 from agent import Config, DQNAgent
 from env import GridWorld
 from loop import train
 agent = DQNAgent(2, 4, Config(memory_size={m}), dueling=True, prioritized=True, seed=0)
+rng = np.random.default_rng(0)
+for obs in rng.uniform(-1, 1, size=({m}, 2)):  # fill the memory (np.zeros pages are lazy)
+    agent.remember(obs, 0, 0.0, obs, False)
 train(GridWorld(2), agent, {steps}, early_stop=False)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+m = agent.memory
+allocated = sum(a.nbytes for a in (m.obs, m.action, m.reward, m.next_obs, m.done, m.tree.nodes))
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, allocated)
 """
 
 
 def bench_memory(sizes, steps):
-    """Peak resident set (MiB) of a fresh process that trains `steps` steps, per memory_size."""
+    """Peak resident set and replay-memory bytes (MiB) of a fresh process that fills a memory of
+    each size and then trains `steps` steps."""
     out = {}
     for m in sizes:
         code = MEMORY_PROBE.format(root=str(ROOT), m=m, steps=steps)
-        rss = subprocess.run(
+        proc = subprocess.run(
             [sys.executable, "-c", code], capture_output=True, text=True, check=True
         )
-        kib = int(rss.stdout.split()[-1])  # ru_maxrss is in KiB on Linux
-        out[m] = kib / 1024
+        kib, allocated = map(int, proc.stdout.split()[-2:])  # ru_maxrss is in KiB on Linux
+        out[m] = {"peak_rss_mib": kib / 1024, "replay_memory_mib": allocated / 2**20}
     return out
 
 
@@ -297,6 +335,7 @@ def main():
 
     replay = bench_replay(3000, number, repeats)
     replay["speedup"] = replay["reference"] / replay["ours"]
+    replay["tree_speedup"] = replay["tree_reference"] / replay["tree_ours"]
     results["per_sample_update_64"] = replay
     rows.append(
         (
@@ -304,6 +343,14 @@ def main():
             f"{replay['ours'] * 1e6:.0f} us",
             f"per-sample loop reference {replay['reference'] * 1e6:.0f} us: "
             f"{replay['speedup']:.1f}x faster (target >= 8x)",
+        )
+    )
+    rows.append(
+        (
+            "  the tree walks alone: find + update of 64, capacity 3000",
+            f"{replay['tree_ours'] * 1e6:.0f} us",
+            f"per-sample loops {replay['tree_reference'] * 1e6:.0f} us: "
+            f"{replay['tree_speedup']:.1f}x faster",
         )
     )
 
@@ -337,21 +384,27 @@ def main():
         results["quickstart"] = {
             "wall_s": wall,
             "env_steps": summary["env_steps"],
-            "converged_at": summary["converged_at"],
+            "converged_at": summary["converged_at_step"],
         }
         rows.append(
             (
                 "python train.py --map 2 --algo dueling",
                 f"{wall:.1f} s wall",
-                f"{summary['env_steps']} env steps, converged at {summary['converged_at']}",
+                f"{summary['env_steps']} env steps, converged at {summary['converged_at_step']}",
             )
         )
 
     sizes = [3000, 30_000] if q else [3000, 30_000, 300_000]
-    memory = bench_memory(sizes, 200 if q else 2000)
-    results["peak_rss_mib"] = {str(m): v for m, v in memory.items()}
-    for m, mib in memory.items():
-        rows.append((f"peak memory, memory_size {m:,}", f"{mib:.0f} MiB", ""))
+    memory = bench_memory(sizes, 200 if q else 1000)
+    results["memory"] = {str(m): v for m, v in memory.items()}
+    for m, v in memory.items():
+        rows.append(
+            (
+                f"peak memory, memory_size {m:,} (filled)",
+                f"{v['peak_rss_mib']:.0f} MiB",
+                f"of which replay memory + sum tree {v['replay_memory_mib']:.1f} MiB",
+            )
+        )
 
     width = max(len(r[0]) for r in rows)
     print(f"{'measurement'.ljust(width)} | value | compared with")
