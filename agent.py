@@ -168,15 +168,16 @@ class DQNAgent:
         rows, a = self._rows, batch["action"]
         delta = y - q[rows, a]  # TD error delta_j
         delta_sq = delta * delta
-        loss = float(np.mean(w * delta_sq))  # Eq. (1), weighted by w_j (Eq. 6)
-        self.last_td_mse = float(np.mean(delta_sq))  # unweighted: comparable across replays
+        B = len(delta)
+        loss = float(w @ delta_sq) / B  # Eq. (1): mean_j w_j delta_j^2, weighted by Eq. (6)
+        self.last_td_mse = float(delta_sq.sum()) / B  # unweighted: comparable across replays
         if not np.isfinite(loss):
             raise FloatingPointError(
                 f"loss became {loss} at learning step {self.learn_steps + 1} "
                 f"(env step {self.env_steps}); try a smaller learning rate"
             )
         dq = np.zeros_like(q)  # (B, n_actions): only Q(s_j, a_j) enters the loss
-        dq[rows, a] = -2.0 * w * delta / cfg.batch_size  # Eq. (2): dL/dQ(s_j, a_j)
+        dq[rows, a] = (-2.0 / B) * (w * delta)  # Eq. (2): dL/dQ(s_j, a_j)
         self.optimizer.step({"theta": self.online.flatten(self.online.backward(dq))})
         self.memory.update_priorities(indices, delta)  # p_j <- |delta_j|
         self.learn_steps += 1

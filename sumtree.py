@@ -258,7 +258,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         self._check_sample(batch_size)
         total = self.tree.total
         segment = total / batch_size
-        values = (np.arange(batch_size) + self.rng.random(batch_size)) * segment  # (B,)
+        values = self.rng.random(batch_size)  # (B,) one uniform draw per segment ...
+        values += np.arange(batch_size)  # ... shifted into segment j ...
+        values *= segment  # ... and scaled to [j * segment, (j + 1) * segment)
         indices = self.tree.find(values)  # (B,)
         # EXERCISE 3: priorities and importance-sampling weights (paper section II-B, Eqs. 5-6)
         priority = self.tree.nodes[self.tree.size + indices]  # (B,) p_j^alpha, from the leaves

@@ -146,11 +146,11 @@ def bench_sumtree(capacities, number, repeats):
     for capacity in capacities:
         tree = SumTree(capacity)
         tree.update(np.arange(capacity), rng.random(capacity) + 0.01)
-        values = rng.random(BATCH) * tree.total
+        fractions = rng.random(BATCH)  # of the current total: updates change it
         priorities = rng.random(BATCH) + 0.01
 
         def step():
-            idx = tree.find(values)
+            idx = tree.find(fractions * tree.total)
             tree.update(idx, priorities)
 
         out[capacity] = median_time(step, number, repeats)
@@ -197,14 +197,15 @@ def bench_replay(capacity, number, repeats):
     tree.update(np.arange(capacity), p)
     for i, pi in enumerate(p):
         ref.update(i, pi)
-    values, new = rng.random(BATCH) * tree.total * 0.999, rng.random(BATCH) + 0.01
+    fractions, new = rng.random(BATCH), rng.random(BATCH) + 0.01  # fractions of the total
 
     def ours_tree():
-        tree.update(tree.find(values), new)
+        tree.update(tree.find(fractions * tree.total), new)
 
     def ref_tree():
-        for v, pi in zip(values, new):
-            ref.update(ref.find(v), pi)
+        total = ref.tree[0]
+        for f, pi in zip(fractions, new):
+            ref.update(ref.find(f * total), pi)
 
     fns["tree_ours"], fns["tree_reference"] = ours_tree, ref_tree
     return interleaved(fns, number, repeats)
