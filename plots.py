@@ -151,10 +151,20 @@ def comparison_figures(found, envs, variants, out, budget):
         route = [tuple(c) for c in s["route"]]
         n_opt = sum(r["greedy_path_length"] == r["optimal_path_length"] for r in runs)
         draw_map(ax, env, route, env.shortest_path(), s["reached_goal"])
-        ax.set_title(f"map {label}, seed {s['seed']} ({n_opt}/{len(runs)} seeds optimal)")
-        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=7)
+        moves = f"{len(route) - 1} moves" if s["reached_goal"] else "goal not reached"
+        ax.set_title(
+            f"map {label}, seed {s['seed']}: {moves}, BFS {env.shortest_path_length()}\n"
+            f"{n_opt}/{len(runs)} seeds end on an optimal route",
+            fontsize=10,
+        )
+    handles, names = axes[0].get_legend_handles_labels()
+    names = [
+        "learned greedy route" if "route" in text and "BFS" not in text else text.split(" (")[0]
+        for text in names
+    ]  # the lengths are in each panel's title
+    fig.legend(handles, names, loc="lower center", ncol=4, fontsize=9)
     fig.suptitle("Fig. 7: greedy route of the paper's method after training, and the BFS optimum")
-    written.append(_save(fig, out / "fig7_paths.png"))
+    written.append(_save(fig, out / "fig7_paths.png", bottom=0.07, top=0.93))
 
     grid = np.linspace(0, budget, 121)[1:]
     for key, name, ylabel, title, log in (
@@ -191,9 +201,15 @@ def comparison_figures(found, envs, variants, out, budget):
             ax.set_ylabel(ylabel)
             if log and any(np.nanmax(line.get_ydata(), initial=0) > 0 for line in ax.lines):
                 ax.set_yscale("log")
+            if not log and ax.lines:  # the first episodes' large penalties would flatten the rest
+                later = np.concatenate([line.get_ydata()[len(grid) // 10 :] for line in ax.lines])
+                if np.isfinite(later).any():
+                    low, high = np.nanmin(later), np.nanmax(later)
+                    ax.set_ylim(low - 0.15 * (high - low) - 1, high + 0.15 * (high - low) + 1)
             ax.grid(alpha=0.3)
         axes[0].legend(fontsize=7, loc="lower right" if not log else "upper right")
-        fig.suptitle(f"{title}: median across seeds, band = interquartile range")
+        note = "; y axis from 10% of the budget on" if not log else ""
+        fig.suptitle(f"{title}: median across seeds, band = interquartile range{note}")
         written.append(_save(fig, out / name))
 
     if len(variants) > 2:
@@ -233,8 +249,8 @@ def comparison_figures(found, envs, variants, out, budget):
     return written
 
 
-def _save(fig, path):
-    fig.tight_layout()
+def _save(fig, path, bottom=0.0, top=1.0):
+    fig.tight_layout(rect=(0, bottom, 1, top))
     fig.savefig(path, dpi=90)
     plt.close(fig)
     return path
