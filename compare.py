@@ -373,19 +373,13 @@ def write_table(rows, verdicts, out, budget):
 # ------------------------------------------------------------------------- main
 def check_args(args):
     """Validate the --compare flags; ValueError (one line) on bad input, before any run starts."""
-    from train import load_env
+    from train import load_env, make_output_dir
 
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
     budget = args.steps if args.steps is not None else COMPARE_STEPS
     out = Path(args.out or "results/compare")
     envs = {map_label(spec): load_env(str(spec)) for spec in args.maps}
-    runs_dir = out / "runs"
-    try:
-        runs_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise ValueError(f"cannot create output directory {out} ({e.strerror or e})") from None
-    if not os.access(runs_dir, os.W_OK):
-        raise ValueError(f"output directory {out} is not writable")
+    make_output_dir(out / "runs")
     budget_file = out / "budget.json"
     if budget_file.exists() and json.loads(budget_file.read_text())["steps"] != budget:
         raise ValueError(f"{out} holds runs of another budget; use another --out or delete it")

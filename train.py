@@ -203,6 +203,17 @@ def load_env(spec, **env_kwargs):
     return GridWorld.from_file(spec, **env_kwargs)
 
 
+def make_output_dir(out):
+    """Create the directory `out` (with parents); ValueError naming the problem if it cannot be."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"cannot create output directory {out} ({e.strerror or e})") from None
+    if not os.access(out, os.W_OK):
+        raise ValueError(f"output directory {out} is not writable")
+    return out
+
+
 def algo_name(dueling, prioritized, double):
     """'dueling' (with PER) and 'dqn' (uniform) are the paper's two; other cells get suffixes."""
     name = "dueling" if dueling else "dqn"
@@ -297,13 +308,7 @@ def main(argv=None):
             )
         name = algo_name(agent.dueling, agent.prioritized, agent.double)
         map_label = args.map if args.map.isdigit() else Path(args.map).stem
-        out = Path(args.out or f"results/map{map_label}-{name}-seed{args.seed}")
-        try:
-            out.mkdir(parents=True, exist_ok=True)
-        except OSError as e:
-            raise ValueError(f"cannot create output directory {out} ({e.strerror or e})") from None
-        if not os.access(out, os.W_OK):
-            raise ValueError(f"output directory {out} is not writable")
+        out = make_output_dir(Path(args.out or f"results/map{map_label}-{name}-seed{args.seed}"))
         if args.save and not os.access(Path(args.save).resolve().parent, os.W_OK):
             raise ValueError(f"--save {args.save}: its directory does not exist or is not writable")
     except (ValueError, OSError) as e:
