@@ -11,7 +11,7 @@ In the solution code each piece is fenced by a pair of comments:
     # END EXERCISE
 
 `make` replaces every fenced body by `raise NotImplementedError("Exercise N: ... — run pytest
--m exN")`, keeping the signature, the docstring and the comments above the fence, so the copy
+-m exN")`, keeping the signature, the docstring and the shape comments of the body, so the copy
 imports cleanly and only a call of an unfinished piece fails. EXERCISES.md explains each one.
 """
 
@@ -68,6 +68,23 @@ def find_exercises(text, path="?"):
     return found
 
 
+SHAPE = re.compile(
+    r"^\s*(?:(?P<lhs>[\w, \[\].]+?)\s*[-+*/]?=[^=].*?|return .*?)\s+#\s*(?P<shape>\([^)]*\))"
+)
+
+
+def shape_comments(body, indent):
+    """The shape comments of a fenced body, kept for the student: 'dx = ...  # (B, D)' becomes
+    '# dx: (B, D)', 'return ...  # (B,)' becomes '# returns (B,)'."""
+    kept = []
+    for line in body:
+        m = SHAPE.match(line)
+        if m:
+            name = f"{m['lhs'].strip()}:" if m["lhs"] else "returns"
+            kept.append(f"{indent}# {name} {m['shape']}\n")
+    return kept
+
+
 def stub(text, only=None, path="?"):
     """`text` with the fenced bodies of the exercises in `only` (all if None) cut out."""
     lines = text.splitlines(keepends=True)
@@ -78,6 +95,7 @@ def stub(text, only=None, path="?"):
         message = f"Exercise {n}: {what} \N{EM DASH} run pytest -m ex{n}"
         lines[first - 1 : last] = [
             lines[first - 1],
+            *shape_comments(lines[first : last - 1], indent),
             f'{indent}raise NotImplementedError("{message}")\n',
             lines[last - 1],
         ]
