@@ -72,6 +72,7 @@ def test_full_student_copy_imports_and_every_exercise_test_fails(tmp_path):
     assert (
         "def step(self, grads):" in stub and "One update of every parameter" in stub
     ), "signature and docstring are kept"
+    assert "    # dx: (B, D)\n    # dW: (D, M)\n" in stub, "shape comments of the body are kept"
     proc = subprocess.run(
         [sys.executable, "-c", "import env, sumtree, network, agent, loop, train, compare, plots"],
         cwd=copy,
