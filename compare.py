@@ -252,7 +252,7 @@ def conv_steps(summaries):
 
 
 def _fmt_step(x, budget):
-    return f">{budget // 1000}k" if not math.isfinite(x) else f"{x / 1000:.1f}k"
+    return f">{budget / 1000:g}k" if not math.isfinite(x) else f"{x / 1000:.1f}k"
 
 
 def build_tables(found, variants, specs, budget):
@@ -308,7 +308,7 @@ def build_tables(found, variants, specs, budget):
         na, nb = sum(map(math.isfinite, a)), sum(map(math.isfinite, b))
         if p < 0.05:
             word = "faster than DQN"
-        elif 1 - p < 0.05:  # the one-sided p of the other direction, roughly
+        elif permutation_test(b, a) < 0.05:  # the one-sided test the other way round
             word = "slower than DQN"
         else:
             word = "neither clearly faster nor slower than DQN"

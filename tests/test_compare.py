@@ -236,7 +236,13 @@ def test_verdicts_follow_the_rank_test():
         ("dqn", "1"): runs([None] * 5),  # never converged: inf
         ("dueling", "2"): runs([6000, 7000, None, None, None]),
         ("dqn", "2"): runs([5000, 6500, 8000, None, None]),
+        ("dueling", "3"): runs([None] * 5),  # all tied: no direction
+        ("dqn", "3"): runs([None] * 5),
+        ("dueling", "4"): runs([None] * 5),
+        ("dqn", "4"): runs([1000, 2000, 3000, 4000, 5000]),
     }
-    _, verdicts = compare.build_tables(found, ["dqn", "dueling"], ["1", "2"], 10_000)
+    _, verdicts = compare.build_tables(found, ["dqn", "dueling"], ["1", "2", "3", "4"], 10_500)
     assert "converged faster than DQN" in verdicts["1"] and "5/5 vs 0/5" in verdicts["1"]
     assert "neither clearly faster nor slower" in verdicts["2"]
+    assert "neither clearly faster nor slower" in verdicts["3"] and "median >10.5k" in verdicts["3"]
+    assert "converged slower than DQN" in verdicts["4"]
