@@ -120,7 +120,8 @@ class SumTree:
         if not self.nodes[1] > 0:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")
         v = np.array(values, dtype=np.float64)  # a copy: the walk subtracts from it in place
-        np.clip(v, 0.0, self.nodes[1], out=v)
+        np.maximum(v, 0.0, out=v)  # clip to [0, total] (two ufuncs cost less than np.clip)
+        np.minimum(v, self.nodes[1], out=v)
         lo = 1 << self.jump
         sums = self.nodes[lo : 2 * lo]  # (2^jump,) subtree sums at depth `jump`
         upper = np.cumsum(sums)  # upper edge of each subtree on [0, total]
