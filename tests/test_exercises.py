@@ -40,6 +40,19 @@ def numeric_grad(f, x, h=1e-6):
     return grad
 
 
+def assert_gradients_match(analytic, f, hint):
+    """analytic: {name: (gradient, the array it belongs to)}; f: the scalar whose gradient it is."""
+    for name, (got, array) in analytic.items():
+        assert (
+            np.shape(got) == array.shape
+        ), f"{name} must have the shape {array.shape}, got {np.shape(got)}"
+        err = rel_error(got, numeric_grad(f, array))
+        assert err < 1e-6, (
+            f"{name} differs from the finite-difference gradient: relative error {err:.1e} "
+            f"(should be below 1e-6). Hint: {hint}."
+        )
+
+
 def tree_with(priorities):
     """A SumTree whose leaves and inner sums are set here (not by SumTree.update)."""
     p = np.asarray(priorities, dtype=float)
@@ -202,16 +215,11 @@ def test_ex4_affine_backward_against_finite_differences():
     x, W, b = rng.normal(size=(5, 3)), rng.normal(size=(3, 4)), rng.normal(size=4)
     dout = rng.normal(size=(5, 4))
     dx, dW, db = affine_backward(dout, (x, W))
-    for name, got, array in (("dx", dx, x), ("dW", dW, W), ("db", db, b)):
-        num = numeric_grad(lambda: np.sum(dout * (x @ W + b)), array)
-        assert (
-            np.shape(got) == array.shape
-        ), f"{name} must have the shape {array.shape}, got {np.shape(got)}"
-        err = rel_error(got, num)
-        assert err < 1e-6, (
-            f"{name} differs from the finite-difference gradient: relative error {err:.1e} "
-            "(should be below 1e-6). Hint: out = x @ W + b, so dx = dout @ W.T, dW = x.T @ dout."
-        )
+    assert_gradients_match(
+        {"dx": (dx, x), "dW": (dW, W), "db": (db, b)},
+        lambda: np.sum(dout * (x @ W + b)),
+        "out = x @ W + b, so dx = dout @ W.T, dW = x.T @ dout",
+    )
 
 
 @pytest.mark.ex4
@@ -242,16 +250,11 @@ def test_ex5_dueling_backward_against_finite_differences():
     v, a, dq = rng.normal(size=(3, 1)), rng.normal(size=(3, 4)), rng.normal(size=(3, 4))
     _, cache = dueling_forward(v, a)
     dv, da = dueling_backward(dq, cache)
-    for name, got, array in (("dv", dv, v), ("da", da, a)):
-        num = numeric_grad(lambda: np.sum(dq * dueling_forward(v, a)[0]), array)
-        assert (
-            np.shape(got) == array.shape
-        ), f"{name} must have the shape {array.shape}, got {np.shape(got)}"
-        err = rel_error(got, num)
-        assert err < 1e-6, (
-            f"{name}: relative error {err:.1e} against finite differences (should be below 1e-6). "
-            "Hint: every Q_j contains V once, and A_k enters Q_j with weight [j = k] - 1/n."
-        )
+    assert_gradients_match(
+        {"dv": (dv, v), "da": (da, a)},
+        lambda: np.sum(dq * dueling_forward(v, a)[0]),
+        "every Q_j contains V once, and A_k enters Q_j with weight [j = k] - 1/n",
+    )
 
 
 # ------------------------------------------------------------------ exercise 6: RMSprop
