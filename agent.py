@@ -182,7 +182,7 @@ class DQNAgent:
         self.memory.update_priorities(indices, delta)  # p_j <- |delta_j|
         self.learn_steps += 1
         if cfg.target_update is None:
-            soft_update({"t": self.target.flat}, {"t": self.online.flat}, cfg.tau)
+            soft_update({"theta": self.target.flat}, {"theta": self.online.flat}, cfg.tau)
         elif self.learn_steps % cfg.target_update == 0:
             copy_params(self.target.params, self.online.params)
         return loss

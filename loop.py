@@ -72,7 +72,8 @@ def train(
     on_eval, if given, is called as on_eval(env_step, route, reached) at every evaluation.
 
     history: one dict per finished episode ("loss" is the IS-weighted loss the optimizer sees,
-    "td_mse" the plain mean delta^2, comparable between uniform and prioritized replay). evals: (env_step, optimal) per greedy evaluation.
+    "td_mse" the plain mean delta^2, comparable between uniform and prioritized replay).
+    evals: (env_step, optimal) per greedy evaluation.
     """
     optimal_length = env.shortest_path_length()
     history, evals = [], []
