@@ -29,6 +29,7 @@ import numpy as np
 
 from agent import Config, DQNAgent
 from loop import converged_at, greedy_route, train
+from train import load_env, make_output_dir, map_label, summarize_run, write_outputs
 
 # name -> (dueling, prioritized, double). The names are train.algo_name's.
 VARIANTS = {
@@ -109,20 +110,12 @@ def permutation_test(faster, slower, n_perm=20_000, seed=0):
 
 
 # ------------------------------------------------------------------------- runs
-def map_label(spec):
-    """'3' -> '3'; 'maps/heldout_a.txt' -> 'heldout_a'."""
-    spec = str(spec)
-    return spec if spec.isdigit() else Path(spec).stem
-
-
 def run_name(variant, spec, seed):
     return f"{variant}_map{map_label(spec)}_seed{seed}"
 
 
 def run_one(task):
     """Train one (variant, map, seed) for the whole budget; write its files; return a status."""
-    from train import load_env, summarize_run  # the same env loading and summary as train.py
-
     variant, spec, seed, steps, runs_dir = task
     final = Path(runs_dir) / run_name(variant, spec, seed)
     try:
@@ -156,8 +149,6 @@ def run_one(task):
         summary["route"] = [list(map(int, cell)) for cell in route]
         tmp = final.with_name(f".{final.name}.tmp{os.getpid()}")
         shutil.rmtree(tmp, ignore_errors=True)
-        from train import write_outputs
-
         write_outputs(tmp, history, summary)
         shutil.rmtree(final, ignore_errors=True)
         os.replace(tmp, final)  # the run appears complete or not at all
@@ -373,8 +364,6 @@ def write_table(rows, verdicts, out, budget):
 # ------------------------------------------------------------------------- main
 def check_args(args):
     """Validate the --compare flags; ValueError (one line) on bad input, before any run starts."""
-    from train import load_env, make_output_dir
-
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
     budget = args.steps if args.steps is not None else COMPARE_STEPS
     out = Path(args.out or "results/compare")

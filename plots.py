@@ -4,6 +4,8 @@ plot_learning_curves(history, "curves.png", title="map 2, dueling")
 plot_route(env, route, "route.png")
 """
 
+import warnings
+
 import matplotlib
 
 matplotlib.use("Agg")  # files only, no screen needed
@@ -114,11 +116,11 @@ def _on_grid(run_dir, key, grid, read_history):
     return np.interp(grid, x[ok], y[ok], left=np.nan, right=y[ok][-1])
 
 
-def _median_band(ax, curves, color, label):
-    curves = np.asarray(curves)
-    with np.errstate(all="ignore"), __import__("warnings").catch_warnings():
-        __import__("warnings").simplefilter("ignore", RuntimeWarning)  # all-NaN columns early on
-        q1, med, q3 = np.nanpercentile(curves, [25, 50, 75], axis=0)
+def _median_band(curves):
+    """Median and interquartile range across runs (rows), ignoring NaN."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns before learning starts
+        q1, med, q3 = np.nanpercentile(np.asarray(curves), [25, 50, 75], axis=0)
     return med, q1, q3
 
 
@@ -190,7 +192,7 @@ def comparison_figures(found, envs, variants, out, budget):
                 if not runs:
                     continue
                 curves = [_on_grid(s["dir"], key, grid, read_history) for s in runs]
-                med, q1, q3 = _median_band(ax, curves, COLORS[variant], LABELS[variant])
+                med, q1, q3 = _median_band(curves)
                 c = COLORS[variant]
                 ax.plot(
                     grid, med, color=c, lw=1.6, label=f"{LABELS[variant]}, median of {len(runs)}"
@@ -232,7 +234,6 @@ def comparison_figures(found, envs, variants, out, budget):
                     i + jitter[~never], conv[~never], "o", color=COLORS[variant], ms=4, alpha=0.7
                 )
                 ax.plot(i + jitter[never], conv[never], "x", color=COLORS[variant], ms=5)
-                finite = conv[~never]
                 if never.sum() * 2 < len(conv):
                     ax.plot([i - 0.3, i + 0.3], [np.median(conv)] * 2, color="k", lw=2)
             ax.axhline(budget, color="0.6", lw=0.8, ls="--")

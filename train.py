@@ -203,6 +203,12 @@ def load_env(spec, **env_kwargs):
     return GridWorld.from_file(spec, **env_kwargs)
 
 
+def map_label(spec):
+    """'3' -> '3'; 'maps/heldout_a.txt' -> 'heldout_a' (for file and directory names)."""
+    spec = str(spec)
+    return spec if spec.isdigit() else Path(spec).stem
+
+
 def make_output_dir(out):
     """Create the directory `out` (with parents); ValueError naming the problem if it cannot be."""
     try:
@@ -307,8 +313,8 @@ def main(argv=None):
                 seed=args.seed,
             )
         name = algo_name(agent.dueling, agent.prioritized, agent.double)
-        map_label = args.map if args.map.isdigit() else Path(args.map).stem
-        out = make_output_dir(Path(args.out or f"results/map{map_label}-{name}-seed{args.seed}"))
+        default_out = f"results/map{map_label(args.map)}-{name}-seed{args.seed}"
+        out = make_output_dir(Path(args.out or default_out))
         if args.save and not os.access(Path(args.save).resolve().parent, os.W_OK):
             raise ValueError(f"--save {args.save}: its directory does not exist or is not writable")
     except (ValueError, OSError) as e:
