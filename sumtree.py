@@ -17,7 +17,7 @@ runs level by level over a whole batch as NumPy operations (no Python loop per e
 
 import numpy as np
 
-JUMP_LEVELS = 8  # top tree levels (at most 2^8 nodes wide) crossed in one step; see SumTree.find
+JUMP_LEVELS = 10  # top tree levels (at most 2^10 nodes wide) crossed in one step; see SumTree.find
 
 
 class SumTree:
@@ -111,7 +111,7 @@ class SumTree:
 
         Values are clipped to [0, total]. The walk (_descend) goes down from the root: left if
         v < the left sum, else subtract the left sum and go right. As a shortcut, the top
-        `jump` levels are crossed at once: a prefix sum over the at most 256 subtrees at that
+        `jump` levels are crossed at once: a prefix sum over the at most 1024 subtrees at that
         depth and a binary search give the subtree of each v (the same answer, fewer calls).
         The result never has p_i = 0: a value that lands on the upper edge of a stretch of zero
         priorities (the total itself, after rounding) is walked again from the root, this time
@@ -125,7 +125,9 @@ class SumTree:
         lo = 1 << self.jump
         sums = self.nodes[lo : 2 * lo]  # (2^jump,) subtree sums at depth `jump`
         upper = np.cumsum(sums)  # upper edge of each subtree on [0, total]
-        j = np.minimum(np.searchsorted(upper, v, side="right"), lo - 1)  # (B,) subtree of v
+        # (B,) subtree of v: how many upper edges are <= v; the last edge (the total) is left out,
+        # so v = total lands in the last subtree
+        j = np.searchsorted(upper[:-1], v, side="right")
         v_in_subtree = np.asarray(v - (upper[j] - sums[j]))  # v relative to the subtree's start
         leaf = self._descend(v_in_subtree, np.asarray(j + lo), self.depth - self.jump, False)
         empty = self.nodes[self.size + leaf] == 0
@@ -282,4 +284,4 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         # END EXERCISE
         # p is finite and > 0 by construction; a transition sampled twice has one TD error.
         self.tree._set(self.tree._leaf_indices(indices), p, dedupe=False)
-        self.max_priority = max(self.max_priority, float(np.max(p)))
+        self.max_priority = max(self.max_priority, float(p.max(initial=0.0)))  # np.max: 2x slower
