@@ -16,6 +16,7 @@ One learning step, as the paper's algorithm lists it:
 
 import dataclasses
 import json
+import math
 import os
 from dataclasses import dataclass
 
@@ -171,7 +172,7 @@ class DQNAgent:
         B = len(delta)
         loss = float(w @ delta_sq) / B  # Eq. (1): mean_j w_j delta_j^2, weighted by Eq. (6)
         self.last_td_mse = float(delta_sq.sum()) / B  # unweighted: comparable across replays
-        if not np.isfinite(loss):
+        if not math.isfinite(loss):
             raise FloatingPointError(
                 f"loss became {loss} at learning step {self.learn_steps + 1} "
                 f"(env step {self.env_steps}); try a smaller learning rate"

@@ -184,6 +184,8 @@ class GridWorld:
         self.rng = np.random.default_rng()
         self.n_actions = 4
         self.obs_dim = 2
+        # encode() of every cell, computed once: step() looks its observation up (speed)
+        self._cell_obs = self.encode(*np.indices(self.grid.shape))  # (H, W, 2)
         self.position = None
         self.steps = 0
         self._done = True
@@ -243,7 +245,7 @@ class GridWorld:
             self.position = (int(rows[i]), int(cols[i]))
         self.steps = 0
         self._done = False
-        return self.encode(*self.position), {"position": self.position}
+        return self._cell_obs[self.position].copy(), {"position": self.position}
 
     def step(self, action):
         """Apply an action in 0-3; returns (obs, reward, terminated, truncated, info)."""
@@ -262,7 +264,7 @@ class GridWorld:
         truncated = not terminated and self.steps >= self.max_steps
         self._done = terminated or truncated
         info = {"position": self.position, "collision": reward == REWARD_COLLISION}
-        return self.encode(*self.position), reward, terminated, truncated, info
+        return self._cell_obs[self.position].copy(), reward, terminated, truncated, info
 
     def shortest_path(self):
         """The BFS-optimal route from S to G as a list of cells, S and G included."""

@@ -314,7 +314,8 @@ def main():
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results.json"))
     args = p.parse_args()
     q = args.quick
-    number, repeats = (5, 3) if q else (200, 7)
+    # many short interleaved timings: a burst of load on a shared machine moves few of them
+    number, repeats = (5, 3) if q else (50, 25)
     capacities = [2**10, 2**14] if q else [2**10, 2**14, 2**17, 2**20]
     results = {
         "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}"
