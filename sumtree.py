@@ -258,7 +258,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
     def add(self, obs, action, reward, next_obs, done):
         """Store a transition with the largest priority seen so far: replayed at least once."""
         i = super().add(obs, action, reward, next_obs, done)
-        self.tree.update(i, self.max_priority)
+        self.tree._set(np.asarray(i), self.max_priority)  # valid by construction: no checks
         return i
 
     def sample(self, batch_size):
