@@ -63,6 +63,18 @@ def test_observation_scaling():
     assert batch.shape == (len(rows), 2) and np.all(np.abs(batch) <= 1)
 
 
+def test_step_returns_a_fresh_copy_of_the_encoded_cell():
+    env = GridWorld(2)
+    obs, _ = env.reset(seed=0)
+    np.testing.assert_array_equal(obs, env.encode(*env.start))
+    obs[:] = 99.0  # changing what step or reset returned must not change later observations
+    for action in [3, 3, 1, 1, 0, 2]:
+        obs, _, _, _, info = env.step(action)
+        np.testing.assert_array_equal(obs, env.encode(*info["position"]))
+        obs[:] = 99.0
+    assert np.array_equal(env.reset()[0], env.encode(*env.start))
+
+
 @pytest.mark.parametrize("number", sorted(MAPS))
 def test_built_in_maps_need_detours(number):
     """Same size for all, 10x10 to 16x16, BFS route >= 14 moves and longer than the Manhattan distance."""

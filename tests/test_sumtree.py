@@ -84,11 +84,16 @@ def test_duplicate_indices_in_one_update():
     assert tree.total == 11.0
 
 
-@pytest.mark.parametrize("capacity", [1, 2, 3, 5, 6, 7, 100, 3000])
+# around 2^JUMP_LEVELS = 512 too: trees shallower than the jump, as deep, and one level deeper
+@pytest.mark.parametrize("capacity", [1, 2, 3, 5, 6, 7, 100, 511, 512, 513, 1025, 3000])
 def test_any_capacity_including_non_powers_of_two(capacity):
     p = np.arange(1, capacity + 1, dtype=float)
     tree = filled_tree(p)
     assert tree.total == pytest.approx(p.sum())
+    inner = np.arange(1, tree.size)
+    np.testing.assert_array_equal(
+        tree.nodes[inner], tree.nodes[2 * inner] + tree.nodes[2 * inner + 1]
+    )
     prefix = np.concatenate([[0.0], np.cumsum(p)[:-1]])
     # the start and the middle of every leaf's interval land on that leaf
     np.testing.assert_array_equal(tree.find(prefix), np.arange(capacity))
