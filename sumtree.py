@@ -133,6 +133,8 @@ class SumTree:
         v = np.array(values, dtype=np.float64)  # a copy: the walk subtracts from it in place
         np.maximum(v, 0.0, out=v)  # clip to [0, total] (two ufuncs cost less than np.clip)
         np.minimum(v, self.nodes[1], out=v)
+        if not v.max(initial=0.0) <= self.nodes[1]:  # only NaN survives the clip; max keeps it
+            raise ValueError("values to find must be numbers, not NaN")
         lo = 1 << self.jump
         sums = self._jump_sums  # (2^jump,) subtree sums at depth `jump`
         upper = np.cumsum(sums)  # upper edge of each subtree on [0, total]

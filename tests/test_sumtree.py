@@ -110,6 +110,10 @@ def test_bad_priorities_and_indices_are_rejected():
         tree.update(4, 1.0)
     with pytest.raises(ValueError, match="total priority is 0"):
         tree.find(0.0)
+    tree.update([0, 1], [1.0, 2.0])
+    for value in (np.nan, [0.5, np.nan], None):  # NaN is not clipped to anywhere: an error
+        with pytest.raises(ValueError, match="NaN"):
+            tree.find(value)
     with pytest.raises(ValueError, match="capacity"):
         SumTree(0)
 
