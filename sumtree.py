@@ -120,10 +120,11 @@ class SumTree:
     def find(self, values):
         """Leaf i with prefix(i) <= v < prefix(i) + p_i for each value v (scalar or array).
 
-        Values are clipped to [0, total]. The walk (_descend) goes down from the root: left if
-        v < the left sum, else subtract the left sum and go right. As a shortcut, the top
-        `jump` levels are crossed at once: a prefix sum over the at most 512 subtrees at that
-        depth and a binary search give the subtree of each v (the same answer, fewer calls).
+        Values are clipped to [0, total] (NaN is an error). The walk (_descend) goes down from
+        the root: left if v < the left sum, else subtract the left sum and go right. As a
+        shortcut, the top `jump` levels are crossed at once: a prefix sum over the at most 512
+        subtrees at that depth and a binary search give the subtree of each v (the same answer,
+        fewer calls).
         The result never has p_i = 0: a value that lands on the upper edge of a stretch of zero
         priorities (the total itself, after rounding) is walked again from the root, this time
         never entering a subtree whose sum is 0.
