@@ -13,6 +13,8 @@ import time
 
 import numpy as np
 
+DEFAULT_STEPS = 50_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
+
 
 # ------------------------------------------------------------------------- greedy route
 def greedy_route(env, agent):

@@ -106,10 +106,11 @@ def _panels(n, width=4.2, height=4.0):
     return fig, list(axes.flat[:n])
 
 
-def _on_grid(run_dir, key, grid, read_history):
-    """One run's per-episode `key` against env steps, linearly interpolated onto `grid`."""
-    h = read_history(run_dir)
-    x, y = h["env_steps"], h[key]
+def _on_grid(history, key, grid):
+    """One run's per-episode `key` against env steps, linearly interpolated onto `grid`.
+
+    history: a dict of per-episode arrays, as runs.read_history gives it."""
+    x, y = history["env_steps"], history[key]
     ok = np.isfinite(y)
     if ok.sum() < 2:
         return np.full(grid.shape, np.nan)
@@ -125,9 +126,11 @@ def _median_band(curves):
 
 
 def comparison_figures(found, envs, variants, out, budget):
-    """fig6_maps, fig7_paths, fig8_loss, fig9_reward (and ablation with >2 variants) in `out`."""
-    from compare import read_history
+    """fig6_maps, fig7_paths, fig8_loss, fig9_reward (and ablation with >2 variants) in `out`.
 
+    found: {(variant, map label): [summary, ...]}, each summary with its run's "history" and
+    "route" (compare.collect); envs: {map label: GridWorld}.
+    """
     labels = list(envs)
     written = []
 
@@ -191,7 +194,7 @@ def comparison_figures(found, envs, variants, out, budget):
                 runs = found.get((variant, label), [])
                 if not runs:
                     continue
-                curves = [_on_grid(s["dir"], key, grid, read_history) for s in runs]
+                curves = [_on_grid(s["history"], key, grid) for s in runs]
                 med, q1, q3 = _median_band(curves)
                 c = COLORS[variant]
                 ax.plot(

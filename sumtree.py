@@ -17,11 +17,9 @@ runs level by level over a whole batch as NumPy operations (no Python loop per e
 
 import numpy as np
 
-JUMP_LEVELS = 9  # top tree levels (at most 2^9 nodes wide) crossed in one step; see SumTree.find
-
 
 class SumTree:
-    """A binary sum tree over `capacity` leaves, stored as an array in heap order.
+    """A binary sum tree over `capacity` leaves, stored as an array in heap order (Fig. 3).
 
     nodes[1] is the root, the children of node k are 2k and 2k+1, and leaf i sits at node
     size + i, where size is the smallest power of two >= capacity (leaves past `capacity` stay 0,
@@ -34,23 +32,10 @@ class SumTree:
         self.capacity = int(capacity)
         self.depth = int(np.ceil(np.log2(self.capacity))) if self.capacity > 1 else 0
         self.size = 1 << self.depth  # number of leaf slots, a power of two
-        self.nodes = np.zeros(2 * self.size)  # float64; nodes[0] is unused
-        # Views of the children: left[k] is nodes[2k] and right[k] is nodes[2k + 1], so one
-        # gather per level reads the children of a whole batch of nodes (no index arithmetic).
+        self.nodes = np.zeros(2 * self.size)  # (2 * size,) float64; nodes[0] is unused
+        # Views of the children: left[k] is nodes[2k] and right[k] is nodes[2k + 1], so the
+        # children of a whole batch of nodes are read with one index each.
         self._left, self._right = self.nodes[0::2], self.nodes[1::2]
-        self.jump = min(self.depth, JUMP_LEVELS)
-        # The top `jump` levels as views (left children, right children, the level itself),
-        # deepest first, which _set recomputes whole, and the subtree sums just below them, which
-        # find searches. Made once: slicing on every call cost as much as the additions.
-        self._top_levels = [
-            (
-                self._left[1 << level : 2 << level],
-                self._right[1 << level : 2 << level],
-                self.nodes[1 << level : 2 << level],
-            )
-            for level in reversed(range(self.jump))
-        ]
-        self._jump_sums = self.nodes[1 << self.jump : 2 << self.jump]  # subtree sums at `jump`
 
     @property
     def total(self):
@@ -93,11 +78,11 @@ class SumTree:
         """
         # EXERCISE 1: sum tree update, leaf to root (paper section II-B, Fig. 3)
         tree, left, right = self.nodes, self._left, self._right
-        if idx.ndim == 0:  # one leaf (every add): a plain walk up is cheapest
+        if idx.ndim == 0:  # one leaf (every add): the same walk up, on a Python int
             node = int(idx) + self.size
             tree[node] = p
             for _ in range(self.depth):
-                node >>= 1
+                node //= 2
                 tree[node] = tree[2 * node] + tree[2 * node + 1]
             return
         if p.shape != idx.shape:
@@ -105,63 +90,51 @@ class SumTree:
         if dedupe:  # keep the last occurrence of each index: reverse, take first occurrences
             idx, first = np.unique(idx[::-1], return_index=True)
             p = p[::-1][first]
-        nodes = idx + self.size
+        nodes = idx + self.size  # (B,) the leaves' node numbers
         tree[nodes] = p
         # Walk up level by level, recomputing each parent from its two children (siblings
-        # share a parent; writing the same sum twice is harmless) ...
-        for _ in range(self.depth - self.jump):
-            nodes >>= 1
-            tree[nodes] = left[nodes] + right[nodes]  # parent = left child + right
-        # ... and recompute the small top levels whole, deepest first: one NumPy call per level.
-        for left_children, right_children, level in self._top_levels:
-            np.add(left_children, right_children, out=level)
+        # share a parent; writing the same sum twice is harmless).
+        for _ in range(self.depth):
+            nodes //= 2  # the parents
+            tree[nodes] = left[nodes] + right[nodes]  # parent = left child + right child
         # END EXERCISE
 
     def find(self, values):
         """Leaf i with prefix(i) <= v < prefix(i) + p_i for each value v (scalar or array).
 
-        Values are clipped to [0, total] (NaN is an error). The walk (_descend) goes down from
-        the root: left if v < the left sum, else subtract the left sum and go right. As a
-        shortcut, the top `jump` levels are crossed at once: a prefix sum over the at most 512
-        subtrees at that depth and a binary search give the subtree of each v (the same answer,
-        fewer calls).
+        Values are clipped to [0, total] (NaN is an error), then each walks down from the root
+        (_descend): left if v < the left sum, else subtract the left sum and go right.
         The result never has p_i = 0: a value that lands on the upper edge of a stretch of zero
         priorities (the total itself, after rounding) is walked again from the root, this time
         never entering a subtree whose sum is 0.
         """
         if not self.nodes[1] > 0:
             raise ValueError("cannot sample from a sum tree whose total priority is 0")
-        v = np.array(values, dtype=np.float64)  # a copy: the walk subtracts from it in place
-        np.maximum(v, 0.0, out=v)  # clip to [0, total] (two ufuncs cost less than np.clip)
-        np.minimum(v, self.nodes[1], out=v)
-        if not v.max(initial=0.0) <= self.nodes[1]:  # only NaN survives the clip; max keeps it
+        v = np.clip(np.asarray(values, dtype=np.float64), 0.0, self.nodes[1])
+        if np.isnan(v).any():
             raise ValueError("values to find must be numbers, not NaN")
-        lo = 1 << self.jump
-        sums = self._jump_sums  # (2^jump,) subtree sums at depth `jump`
-        upper = np.cumsum(sums)  # upper edge of each subtree on [0, total]
-        # (B,) subtree of v: how many upper edges are <= v; the last edge (the total) is left out,
-        # so v = total lands in the last subtree
-        j = np.searchsorted(upper[:-1], v, side="right")
-        v_in_subtree = np.asarray(v - (upper[j] - sums[j]))  # v relative to the subtree's start
-        leaf = self._descend(v_in_subtree, np.asarray(j + lo), self.depth - self.jump, False)
+        leaf = self._descend(v)
         empty = self.nodes[self.size + leaf] == 0
         if empty.any():  # rare: only on an edge, so the careful walk costs nothing on average
-            root = np.ones(int(empty.sum()), dtype=np.int64)
-            leaf[empty] = self._descend(v[empty], root, self.depth, skip_empty=True)
+            leaf[empty] = self._descend(v[empty], skip_empty=True)
         return leaf if leaf.ndim else leaf[()]
 
-    def _descend(self, v, node, levels, skip_empty):
-        """Walk `levels` levels down from `node` to a leaf, for each v (arrays; v is modified in
-        place): left if v < left sum, else subtract the left sum and go right (unless
-        skip_empty and the right sum is 0). Returns the leaf numbers."""
+    def _descend(self, v, skip_empty=False):
+        """Walk from the root down to a leaf for each v, all at once, level by level (Fig. 3).
+
+        v: (B,) or () values in [0, total]. At each node: left if v < the left
+        sum, else subtract the left sum and go right (unless skip_empty and the right sum is 0).
+        Returns the leaf numbers, of v's shape.
+        """
         # EXERCISE 2: sum tree find, root to leaf (paper section II-B, Fig. 3)
         left, right = self._left, self._right
-        for _ in range(levels):
+        node = np.ones(v.shape, dtype=np.int64)  # every walk starts at the root, node 1
+        for _ in range(self.depth):
             left_sum = left[node]  # sum of the left subtree of each node
             go_right = v >= left_sum
             if skip_empty:
                 go_right &= right[node] > 0
-            v -= left_sum * go_right  # subtract the left sum where we go right
+            v = v - left_sum * go_right  # subtract the left sum where we go right
             node = 2 * node + go_right  # the left child, or the right one
         return np.asarray(node - self.size)  # leaf numbers (a 0-d input stays a 0-d array)
         # END EXERCISE
@@ -204,7 +177,7 @@ class ReplayBuffer:
 
     def _batch(self, indices):
         return {
-            "obs": self.obs.take(indices, axis=0),  # (B, obs_dim); take: 5x faster than [] here
+            "obs": self.obs.take(indices, axis=0),  # (B, obs_dim)
             "action": self.action[indices],  # (B,)
             "reward": self.reward[indices],  # (B,)
             "next_obs": self.next_obs.take(indices, axis=0),  # (B, obs_dim)
@@ -296,4 +269,4 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         # END EXERCISE
         # p is finite and > 0 by construction; a transition sampled twice has one TD error.
         self.tree._set(self.tree._leaf_indices(indices), p, dedupe=False)
-        self.max_priority = max(self.max_priority, float(p.max(initial=0.0)))  # np.max: 2x slower
+        self.max_priority = max(self.max_priority, float(p.max(initial=0.0)))

@@ -13,6 +13,9 @@ import numpy as np
 import pytest
 
 import compare
+import runs
+import stats
+import tables
 
 ROOT = Path(__file__).resolve().parent.parent
 FIGURES = ["fig6_maps.png", "fig7_paths.png", "fig8_loss.png", "fig9_reward.png"]
@@ -41,36 +44,36 @@ def assert_png(path, min_size=(300, 300)):
 
 # ------------------------------------------------------------------------- statistics
 def test_average_ranks_share_ties():
-    np.testing.assert_array_equal(compare.average_ranks([3, 1, 2, 2]), [4, 1, 2.5, 2.5])
+    np.testing.assert_array_equal(stats.average_ranks([3, 1, 2, 2]), [4, 1, 2.5, 2.5])
     np.testing.assert_array_equal(
-        compare.average_ranks([math.inf, 5, math.inf]), [2.5, 1, 2.5]
+        stats.average_ranks([math.inf, 5, math.inf]), [2.5, 1, 2.5]
     ), "runs that never converged (inf) tie with each other, above every finite value"
 
 
 def test_bootstrap_ci_of_constant_and_spread_samples():
-    assert compare.bootstrap_ci([7, 7, 7]) == (7.0, 7.0), "no spread, no interval"
-    low, high = compare.bootstrap_ci([1, 2, 3, 4, 100])
+    assert stats.bootstrap_ci([7, 7, 7]) == (7.0, 7.0), "no spread, no interval"
+    low, high = stats.bootstrap_ci([1, 2, 3, 4, 100])
     # The bootstrap median of 5 values is always one of the values, and with 10k resamples
     # both 1 (all draws <= 1 ... needs >= 3 of 5 draws equal to 1: P = 0.058) and 100 are rare
     # enough that the 95% interval is [1 or 2, 4 or 100]; it must contain the sample median 3.
     assert low in (1.0, 2.0) and high in (4.0, 100.0) and low <= 3 <= high
-    assert compare.bootstrap_ci([1, 2, 3], seed=5) == compare.bootstrap_ci([1, 2, 3], seed=5)
+    assert stats.bootstrap_ci([1, 2, 3], seed=5) == stats.bootstrap_ci([1, 2, 3], seed=5)
 
 
 def test_bootstrap_ci_keeps_inf_for_runs_that_did_not_converge():
-    low, high = compare.bootstrap_ci([1000, math.inf, math.inf, math.inf])
+    low, high = stats.bootstrap_ci([1000, math.inf, math.inf, math.inf])
     assert high == math.inf, "most runs never converged: the upper bound cannot be finite"
     assert low == 1000.0 or low == math.inf
 
 
 def test_permutation_test_on_separated_and_equal_samples():
     # Exact one-sided p for complete separation of 5 vs 5 is 1 / C(10, 5) = 1/252 = 0.00397.
-    p = compare.permutation_test([1, 2, 3, 4, 5], [6, 7, 8, 9, 10])
+    p = stats.permutation_test([1, 2, 3, 4, 5], [6, 7, 8, 9, 10])
     assert 0.002 < p < 0.007, f"p = {p}, expected about 1/252 = 0.004"
-    assert compare.permutation_test([6, 7, 8, 9, 10], [1, 2, 3, 4, 5]) > 0.99
-    assert compare.permutation_test([5, 5, 5], [5, 5, 5]) == 1.0, "no difference: p = 1"
+    assert stats.permutation_test([6, 7, 8, 9, 10], [1, 2, 3, 4, 5]) > 0.99
+    assert stats.permutation_test([5, 5, 5], [5, 5, 5]) == 1.0, "no difference: p = 1"
     # Censored runs: the 'slower' group never converged, the other always did.
-    p = compare.permutation_test([9000, 11000, 12000], [math.inf] * 3)
+    p = stats.permutation_test([9000, 11000, 12000], [math.inf] * 3)
     assert 0.03 < p < 0.07, f"p = {p}, expected about 1/C(6,3) = 0.05"
 
 
@@ -148,8 +151,8 @@ def test_a_run_that_raises_does_not_lose_the_others(tmp_path):
     assert not interrupted and ran == 2
     assert [name for name, _ in failures] == ["no-such-variant_map1_seed0"]
     assert "no-such-variant" in failures[0][1], "the error names what went wrong"
-    assert compare.is_complete(tmp_path / "dqn_map1_seed0")
-    assert compare.is_complete(tmp_path / "dueling_map1_seed0")
+    assert runs.is_complete(tmp_path / "dqn_map1_seed0")
+    assert runs.is_complete(tmp_path / "dueling_map1_seed0")
     assert not list(tmp_path.glob(".*tmp*")), "no half-written run is left behind"
 
 
@@ -189,7 +192,7 @@ def test_ctrl_c_keeps_finished_runs_and_still_writes_the_table(tmp_path):
     stdout, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, stderr
     assert "rerun the same command to resume" in stderr
-    finished = [d for d in (tmp_path / "runs").iterdir() if compare.is_complete(d)]
+    finished = [d for d in (tmp_path / "runs").iterdir() if runs.is_complete(d)]
     assert 1 <= len(finished) < 8
     assert (tmp_path / "table.md").exists() and (tmp_path / "table.csv").exists()
 
@@ -219,7 +222,7 @@ def test_unwritable_out_is_one_line_and_exit_2(tmp_path):
 
 
 def test_verdicts_follow_the_rank_test():
-    def runs(steps):
+    def summaries(steps):
         return [
             {
                 "converged_at_step": s,
@@ -232,16 +235,16 @@ def test_verdicts_follow_the_rank_test():
         ]
 
     found = {
-        ("dueling", "1"): runs([1000, 2000, 3000, 4000, 5000]),
-        ("dqn", "1"): runs([None] * 5),  # never converged: inf
-        ("dueling", "2"): runs([6000, 7000, None, None, None]),
-        ("dqn", "2"): runs([5000, 6500, 8000, None, None]),
-        ("dueling", "3"): runs([None] * 5),  # all tied: no direction
-        ("dqn", "3"): runs([None] * 5),
-        ("dueling", "4"): runs([None] * 5),
-        ("dqn", "4"): runs([1000, 2000, 3000, 4000, 5000]),
+        ("dueling", "1"): summaries([1000, 2000, 3000, 4000, 5000]),
+        ("dqn", "1"): summaries([None] * 5),  # never converged: inf
+        ("dueling", "2"): summaries([6000, 7000, None, None, None]),
+        ("dqn", "2"): summaries([5000, 6500, 8000, None, None]),
+        ("dueling", "3"): summaries([None] * 5),  # all tied: no direction
+        ("dqn", "3"): summaries([None] * 5),
+        ("dueling", "4"): summaries([None] * 5),
+        ("dqn", "4"): summaries([1000, 2000, 3000, 4000, 5000]),
     }
-    _, verdicts = compare.build_tables(found, ["dqn", "dueling"], ["1", "2", "3", "4"], 10_500)
+    _, verdicts = tables.build_tables(found, ["dqn", "dueling"], ["1", "2", "3", "4"], 10_500)
     assert "converged faster than DQN" in verdicts["1"] and "5/5 vs 0/5" in verdicts["1"]
     assert "neither clearly faster nor slower" in verdicts["2"]
     assert "neither clearly faster nor slower" in verdicts["3"] and "median >10.5k" in verdicts["3"]

@@ -1,25 +1,29 @@
 """A small settings sweep: seeds x maps x values of one or more settings, in parallel.
 
-Used to choose the shared settings that replace paper values which do not work (README,
-"Deviations and choices"). Each cell reports how many runs end on the BFS-optimal greedy route.
+Used to choose the shared settings that replace paper values which do not work
+(docs/deviations.md). Each cell reports how many runs end on the BFS-optimal greedy route.
 
-    python sweep.py --algo dueling --maps 1 2 3 4 --seeds 4 --set lr=1e-4,1e-3 --set collision=stay,end
+    python experiments/sweep.py --algo dueling --maps 1 2 3 4 --seeds 4 --set lr=1e-4,1e-3 --set collision=stay,end
 """
 
 import argparse
 import itertools
 import multiprocessing as mp
 import os
+import sys
 import time
+from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # tiny matrices: threads only contend
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
+
 from agent import Config, DQNAgent  # noqa: E402
-from loop import converged_at, greedy_route, train  # noqa: E402
-from train import DEFAULT_STEPS, load_env  # noqa: E402
+from loop import DEFAULT_STEPS, converged_at, greedy_route, train  # noqa: E402
+from runs import load_env  # noqa: E402
 
 ENV_KEYS = ("collision", "max_steps", "random_start")
 

@@ -4,20 +4,24 @@ Value iteration gives the exact Q*(s, a) of a map (the paper's rewards, gamma). 
 then trained by plain regression on it (random batches of (cell, action) pairs, RMSprop), with no
 reinforcement learning in the way. If the greedy route of the fitted network is not the BFS
 optimum, no RL setting can make it so: the network is too small for the map. This decided the
-hidden sizes (README, "Deviations and choices").
+hidden sizes (docs/deviations.md).
 
-    python fit_qstar.py --hidden 50 20 --maps 1 2 3 4 --seeds 3
+    python experiments/fit_qstar.py --hidden 50 20 --maps 1 2 3 4 --seeds 3
 """
 
 import argparse
 import os
+import sys
+from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
+
 from network import QNetwork, RMSprop  # noqa: E402
-from train import load_env  # noqa: E402
+from runs import load_env  # noqa: E402
 
 
 def q_star(env, gamma, sweeps=300):

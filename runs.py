@@ -1,0 +1,125 @@
+"""A run's inputs and files: the map it trains on, its name, and history.csv / summary.json.
+
+What train.py (one run) and compare.py (many runs) share. Every file is written under a
+temporary name and then renamed, so an interrupted run never leaves half a file behind.
+
+    env = load_env("maps/heldout_a.txt")           # or a built-in map number, "1"-"4"
+    write_outputs(Path("out"), history, summarize_run("2", 0, env, agent, history, evals, ...))
+"""
+
+import csv
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from env import MAPS, GridWorld
+from loop import converged_at
+
+# The columns of history.csv, one row per episode (loop.train's history dicts).
+HISTORY_FIELDS = [
+    "episode",
+    "env_steps",
+    "return",
+    "length",
+    "loss",
+    "td_mse",
+    "epsilon",
+    "beta",
+    "seconds",
+    "reached_goal",
+]
+
+
+def load_env(spec, **env_kwargs):
+    """A GridWorld from a map number ('1'-'4') or a map file path; ValueError naming the problem."""
+    if spec.strip().lstrip("-").isdigit():
+        number = int(spec)
+        if number not in MAPS:
+            raise ValueError(
+                f"unknown map {spec}: built-in maps are {sorted(MAPS)}, or give a map file"
+            )
+        return GridWorld(number, **env_kwargs)
+    if not os.path.exists(spec):
+        raise ValueError(f"map file {spec}: no such file (or give a map number {sorted(MAPS)})")
+    return GridWorld.from_file(spec, **env_kwargs)
+
+
+def map_label(spec):
+    """'3' -> '3'; 'maps/heldout_a.txt' -> 'heldout_a' (for file and directory names)."""
+    spec = str(spec)
+    return spec if spec.isdigit() else Path(spec).stem
+
+
+def algo_name(dueling, prioritized, double):
+    """'dueling' (with PER) and 'dqn' (uniform) are the paper's two; other cells get suffixes."""
+    name = "dueling" if dueling else "dqn"
+    if prioritized != dueling:
+        name += "+per" if prioritized else "+uniform"
+    return name + ("+double" if double else "")
+
+
+def make_output_dir(out):
+    """Create the directory `out` (with parents); ValueError naming the problem if it cannot be."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise ValueError(f"cannot create output directory {out} ({e.strerror or e})") from None
+    if not os.access(out, os.W_OK):
+        raise ValueError(f"output directory {out} is not writable")
+    return out
+
+
+def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_seconds, patience):
+    """The summary.json of one run (the keys other tools read)."""
+    return {
+        "map": int(spec) if str(spec).isdigit() else str(spec),
+        "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
+        "seed": seed,
+        "env_steps": agent.env_steps,
+        "episodes": len(history),
+        "converged_at_step": converged_at(evals, patience),
+        "greedy_path_length": len(route) - 1 if reached else None,
+        "optimal_path_length": env.shortest_path_length(),
+        "reached_goal": reached,
+        "mean_episode_steps": float(np.mean([h["length"] for h in history])) if history else None,
+        "mean_episode_seconds": (
+            float(np.mean([h["seconds"] for h in history])) if history else None
+        ),
+        "wall_seconds": wall_seconds,
+    }
+
+
+def write_outputs(out, history, summary):
+    """history.csv and summary.json, each written to a temporary name and then renamed."""
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = out / "history.csv.tmp"
+    with open(tmp, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=HISTORY_FIELDS)
+        writer.writeheader()
+        writer.writerows({k: ("" if v is None else v) for k, v in h.items()} for h in history)
+    os.replace(tmp, out / "history.csv")
+    tmp = out / "summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    os.replace(tmp, out / "summary.json")
+
+
+def is_complete(run_dir):
+    """Whether a run directory holds both of its files (a run appears whole or not at all)."""
+    return (run_dir / "summary.json").is_file() and (run_dir / "history.csv").is_file()
+
+
+def read_history(run_dir):
+    """history.csv as a dict of arrays: floats (empty cells -> nan), reached_goal as bools."""
+    lines = (run_dir / "history.csv").read_text().splitlines()
+    header, rows = lines[0].split(","), [line.split(",") for line in lines[1:]]
+    cols = {}
+    for i, key in enumerate(header):
+        values = [r[i] for r in rows]
+        if key == "reached_goal":
+            cols[key] = np.array([v == "True" for v in values])
+        else:
+            cols[key] = np.array([float(v) if v else math.nan for v in values])
+    return cols
