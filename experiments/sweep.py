@@ -29,7 +29,7 @@ ENV_KEYS = ("collision", "max_steps", "random_start")
 
 
 def parse_value(text):
-    """'3' -> 3, '1e-3' -> 0.001, '128x64' -> (128, 64), 'None' -> None, else the text."""
+    """'3' -> 3, '1e-3' -> 0.001, '128x64' -> (128, 64), 'None', 'True', 'False', else the text."""
     if "x" in text and text.replace("x", "").isdigit():
         return tuple(int(t) for t in text.split("x"))
     for kind in (int, float):
@@ -37,7 +37,7 @@ def parse_value(text):
             return kind(text)
         except ValueError:
             pass
-    return None if text == "None" else text
+    return {"None": None, "True": True, "False": False}.get(text, text)
 
 
 def run_one(task):
