@@ -18,7 +18,14 @@ import dataclasses
 import json
 import math
 import os
+import sys
 from dataclasses import dataclass
+
+if sys.version_info < (3, 10):  # Config's `int | None` would fail with a TypeError below
+    version = ".".join(map(str, sys.version_info[:3]))
+    sys.exit(
+        f"this code needs Python 3.10 or later (it uses `int | None`); this is Python {version}"
+    )
 
 import numpy as np
 
@@ -30,19 +37,16 @@ CHECKPOINT_FORMAT = "usv-dqn-checkpoint-2"  # 2: RMSprop state as one flat vecto
 
 @dataclass
 class Config:
-    """Every hyperparameter. Paper values (section III-C) unless the README lists a deviation."""
+    """Every hyperparameter. Paper values (section III-C) unless docs/deviations.md lists one."""
 
-    lr: float = 1e-3  # RMSprop learning rate (paper: 1e-4; README, deviation 5)
+    lr: float = 1e-3  # RMSprop learning rate (paper: 1e-4; deviations, 5)
     gamma: float = 0.9  # discount factor
-    hidden: tuple = (
-        128,
-        128,
-    )  # units of the two hidden layers (paper: 50, 20; README, deviation 4)
+    hidden: tuple = (128, 128)  # units of the two hidden layers (paper: 50, 20; deviations, 4)
     batch_size: int = 64  # transitions per learning step
     memory_size: int = 3000  # replay memory capacity N
     epsilon_start: float = 0.5  # probability of a random action at the start
     epsilon_end: float = 0.05  # ... after epsilon_decay_steps env steps (linear decay)
-    epsilon_decay_steps: int = 20_000  # env steps over which epsilon decays (README, deviation 2)
+    epsilon_decay_steps: int = 20_000  # env steps over which epsilon decays (deviations, 2)
     alpha: float = 0.6  # PER: how much prioritisation, 0 = uniform (Eq. 5)
     beta: float = 0.4  # PER: initial importance-sampling exponent (Eq. 6)
     beta_increment: float = 0.001  # PER: beta grows by this per sample, up to 1
@@ -53,7 +57,7 @@ class Config:
     learn_every: int = 1  # env steps per learning step (the training loop honours it)
     rms_rho: float = 0.9  # RMSprop decay of the mean square
     rms_eps: float = 1e-8  # RMSprop denominator guard
-    dtype: str = "float32"  # of network parameters and replay storage (README, Speed)
+    dtype: str = "float32"  # of network parameters and replay storage (deviations, 16)
 
     def __post_init__(self):
         self.hidden = tuple(int(h) for h in self.hidden)

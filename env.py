@@ -6,7 +6,7 @@ Rewards are the paper's (section III-B): +10 on reaching the target point (the e
 -10 for a collision with an obstacle, 0 otherwise. The observation is the USV's location only,
 scaled to [-1, 1], as in the paper ("the current USV location information as input").
 
-Two choices the paper leaves open (README, "Deviations and choices"):
+Two choices the paper leaves open (docs/deviations.md, items 6 and 7):
 - collision="stay" (default): the USV bounces back to the cell it came from and the episode goes
   on; collision="end" terminates the episode, as in the classic maze.
 - a move off the edge of the map keeps the USV in place with reward 0.
@@ -156,7 +156,7 @@ class GridWorld:
     """The USV grid world.
 
     layout: a map number (1-4, see MAPS) or a layout string in the same format.
-    max_steps: episode length after which `truncated` is True; default 4 * H * W (README).
+    max_steps: episode length after which `truncated` is True; default 4 * H * W (docs/deviations.md, item 7).
     collision: "stay" (bounce back, episode goes on) or "end" (collision terminates the episode).
     """
 
@@ -184,7 +184,7 @@ class GridWorld:
         self.rng = np.random.default_rng()
         self.n_actions = 4
         self.obs_dim = 2
-        # encode() of every cell, computed once: step() looks its observation up (speed)
+        # encode() of every cell, computed once, so that step() looks its observation up
         self._cell_obs = self.encode(*np.indices(self.grid.shape))  # (H, W, 2)
         self.position = None
         self.steps = 0

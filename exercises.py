@@ -35,6 +35,7 @@ COPY = [
     "tests",
     "docs",
     "benchmarks",
+    "experiments",
     ".ci",
     ".gitignore",
 ]  # plus every *.py at the top level

@@ -54,7 +54,7 @@ def dueling_forward(v, a):
     """Q = V + (A - mean_a A) (Wang et al. 2016, Eq. 9).  v: (B, 1), a: (B, n) -> q: (B, n)."""
     # EXERCISE 5: dueling aggregation, forward and backward (Wang et al. 2016 Eq. 9; paper Eq. 4)
     n = a.shape[1]
-    q = v + (a - a.sum(axis=1, keepdims=True) / n)  # sum / n: np.mean costs more per call
+    q = v + (a - a.mean(axis=1, keepdims=True))  # (B, n)
     return q, n
     # END EXERCISE
 
@@ -101,8 +101,8 @@ class QNetwork:
             # Linear output layers: variance 1 / fan_in keeps initial Q values near 0.
             self.params[f"W{name}"] = rng.normal(0, np.sqrt(1 / sizes[2]), (sizes[2], n_out))
             self.params[f"b{name}"] = np.zeros(n_out)
-        # All parameters live in one flat vector and `params` holds shaped views of it, so the
-        # optimizer and the target update are a few whole-vector NumPy calls (speed; README).
+        # All parameters live in one flat vector and `params` holds shaped views of it, so that
+        # RMSprop and the target update are each one formula over one vector.
         # Drawn in float64 whatever the dtype, so float32 and float64 nets start alike.
         self.flat = np.concatenate([p.ravel() for p in self.params.values()]).astype(self.dtype)
         offset = 0

@@ -11,7 +11,10 @@ The training loop itself is in loop.py, a run's files in runs.py.
 import sys
 
 if sys.version_info < (3, 10):
-    sys.exit(f"this code needs Python 3.10 or later (it uses `int | None`); this is {sys.version}")
+    version = ".".join(map(str, sys.version_info[:3]))
+    sys.exit(
+        f"this code needs Python 3.10 or later (it uses `int | None`); this is Python {version}"
+    )
 
 import os  # noqa: E402
 import time  # noqa: E402

@@ -38,7 +38,7 @@ def test_reference_sum_tree_agrees_with_ours():
     """The benchmark's per-sample reference must compute the same thing, or the ratio is void."""
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import numpy as np
-    from speed import ReferenceSumTree
+    from reference import ReferenceSumTree
 
     from sumtree import SumTree
 

@@ -74,7 +74,11 @@ def test_full_student_copy_imports_and_every_exercise_test_fails(tmp_path):
     ), "signature and docstring are kept"
     assert "    # dx: (B, D)\n    # dW: (D, M)\n" in stub, "shape comments of the body are kept"
     proc = subprocess.run(
-        [sys.executable, "-c", "import env, sumtree, network, agent, loop, runs, stats, tables, cli, train, compare, plots"],
+        [
+            sys.executable,
+            "-c",
+            "import env, sumtree, network, agent, loop, runs, stats, tables, cli, train, compare, plots",
+        ],
         cwd=copy,
         capture_output=True,
         text=True,

@@ -245,3 +245,19 @@ def test_plot_values_and_animate_write_real_images(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert (again / "values.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert not (again / "route.gif").exists()
+
+
+@pytest.mark.parametrize(
+    "entry", ["exec(compile(open('train.py').read(), 'train.py', 'exec'))", "import agent"]
+)
+def test_older_python_gets_one_sentence_not_a_traceback(entry):
+    """On Python 3.9 `int | None` in Config would be a TypeError at import; instead train.py and
+    agent.py stop with one sentence that names the version needed (3.9 is simulated here)."""
+    code = f"import sys; sys.version_info = (3, 9, 7); sys.argv = ['train.py']; {entry}"
+    proc = subprocess.run(
+        [sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60
+    )
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.strip() == (
+        "this code needs Python 3.10 or later (it uses `int | None`); this is Python 3.9.7"
+    )
