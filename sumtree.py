@@ -122,9 +122,9 @@ class SumTree:
     def _descend(self, v, skip_empty=False):
         """Walk from the root down to a leaf for each v, all at once, level by level (Fig. 3).
 
-        v: (B,) or () values in [0, total]. At each node: left if v < the left
-        sum, else subtract the left sum and go right (unless skip_empty and the right sum is 0).
-        Returns the leaf numbers, of v's shape.
+        v: (B,) or () values in [0, total]. At each node: left if v < the left sum, else subtract
+        the left sum and go right (unless skip_empty and the right sum is 0). Returns the leaf
+        numbers, of v's shape.
         """
         # EXERCISE 2: sum tree find, root to leaf (paper section II-B, Fig. 3)
         left, right = self._left, self._right
