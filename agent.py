@@ -124,6 +124,7 @@ class DQNAgent:
         self.learn_steps = 0  # learning steps taken
         self.last_td_mse = None  # mean delta^2 of the latest batch, without the IS weights
         self._rows = np.arange(cfg.batch_size)  # (B,) row index for picking Q(s_j, a_j)
+        self.env_info = None  # what a loaded checkpoint says of its observations (save)
 
     @property
     def epsilon(self):
@@ -193,10 +194,13 @@ class DQNAgent:
         return loss
 
     # ---------------------------------------------------------------- checkpoints
-    def save(self, path):
+    def save(self, path, env_info=None):
         """Write parameters, optimizer state, config, flags and counters to an .npz file.
 
-        The replay memory is not saved: a loaded agent refills it before learning again.
+        env_info: what the observations were (e.g. {"obs": "onehot", "height": 12, "width": 12}),
+        kept so that a loaded agent can be checked against the map it is used on; it comes back
+        as `agent.env_info`. The replay memory is not saved: a loaded agent refills it before
+        learning again.
         """
         arrays = {"format": np.array(CHECKPOINT_FORMAT)}
         for prefix, params in (
@@ -218,6 +222,7 @@ class DQNAgent:
             "learn_steps": self.learn_steps,
             "beta": getattr(self.memory, "beta", None),
             "rng_state": self.rng.bit_generator.state,
+            "env": env_info,
         }
         arrays["meta"] = np.array(json.dumps(meta))
         tmp = f"{path}.tmp.npz"
@@ -262,4 +267,5 @@ class DQNAgent:
         if meta["beta"] is not None and agent.prioritized:
             agent.memory.beta = meta["beta"]
         agent.rng.bit_generator.state = meta["rng_state"]
+        agent.env_info = meta.get("env")  # None in a checkpoint written without it
         return agent

@@ -61,10 +61,10 @@ def run_name(variant, spec, seed):
 
 def run_one(task):
     """Train one (variant, map, seed) for the whole budget; write its files; return a status."""
-    variant, spec, seed, steps, runs_dir = task
+    variant, spec, seed, steps, runs_dir, obs = task
     final = Path(runs_dir) / run_name(variant, spec, seed)
     try:
-        env = load_env(str(spec))
+        env = load_env(str(spec), obs=obs)
         dueling, prioritized, double = VARIANTS[variant]
         agent = DQNAgent(
             env.obs_dim,
@@ -191,10 +191,15 @@ def check_args(args):
     out = Path(args.out or "results/compare")
     envs = {map_label(spec): load_env(str(spec)) for spec in args.maps}
     make_output_dir(out / "runs")
-    budget_file = out / "budget.json"
-    if budget_file.exists() and json.loads(budget_file.read_text())["steps"] != budget:
-        raise ValueError(f"{out} holds runs of another budget; use another --out or delete it")
-    budget_file.write_text(json.dumps({"steps": budget}) + "\n")
+    budget_file, setting = out / "budget.json", {"steps": budget, "obs": args.obs}
+    if budget_file.exists():
+        held = {"obs": "xy", **json.loads(budget_file.read_text())}  # older files: xy only
+        if held != setting:
+            raise ValueError(
+                f"{out} holds runs of another budget or encoding ({held}, not {setting}); "
+                "use another --out or delete it"
+            )
+    budget_file.write_text(json.dumps(setting) + "\n")
     return variants, envs, budget, out
 
 
@@ -202,7 +207,7 @@ def main(args, variants, envs, budget, out):
     """The --compare command of train.py (after check_args). Returns the exit status."""
     specs, seeds, runs_dir = args.maps, range(args.seeds), out / "runs"
     tasks = [
-        (v, spec, seed, budget, str(runs_dir))
+        (v, spec, seed, budget, str(runs_dir), args.obs)
         for v in variants
         for spec in specs
         for seed in seeds

@@ -3,8 +3,10 @@
 The unmanned surface vessel (USV) moves one cell UP, DOWN, LEFT or RIGHT on a grid of open water
 ('.') and obstacles ('#', the paper's black blocks), from a start 'S' to a target point 'G'.
 Rewards are the paper's (section III-B): +10 on reaching the target point (the episode ends),
--10 for a collision with an obstacle, 0 otherwise. The observation is the USV's location only,
-scaled to [-1, 1], as in the paper ("the current USV location information as input").
+-10 for a collision with an obstacle, 0 otherwise. The observation is the USV's location only, as in
+the paper ("the current USV location information as input"), in one of three encodings (`obs`):
+its (row, column) scaled to [-1, 1] ("xy", the paper's literal reading), a one-hot vector of the
+cell ("onehot"), or a one-hot row beside a one-hot column ("rowcol").
 
 Two choices the paper leaves open (docs/deviations.md, items 6 and 7):
 - collision="stay" (default): the USV bounces back to the cell it came from and the episode goes
@@ -29,6 +31,7 @@ REWARD_COLLISION = -10.0  # section III-B: "the reward value is set to -10 as a 
 REWARD_STEP = 0.0  # section III-B: no collision, no arrival
 
 COLLISION_MODES = ("stay", "end")
+OBS_ENCODINGS = ("xy", "onehot", "rowcol")  # how the location is given to the network
 MAP_CHARS = set("SG#.")
 
 # Four 10 x 10 maps with distinct target points. Each needs detours: its BFS route is longer than
@@ -158,10 +161,18 @@ class GridWorld:
     layout: a map number (1-4, see MAPS) or a layout string in the same format.
     max_steps: episode length after which `truncated` is True; default 4 * H * W (docs/deviations.md, item 7).
     collision: "stay" (bounce back, episode goes on) or "end" (collision terminates the episode).
+    obs: the location encoding, one of OBS_ENCODINGS (see encode); obs_dim follows from it.
     """
 
     def __init__(
-        self, layout=2, max_steps=None, collision="stay", random_start=False, *, source=None
+        self,
+        layout=2,
+        max_steps=None,
+        collision="stay",
+        random_start=False,
+        obs="xy",
+        *,
+        source=None,
     ):
         if isinstance(layout, (int, np.integer)) and not isinstance(layout, bool):
             if layout not in MAPS:
@@ -172,6 +183,8 @@ class GridWorld:
             raise ValueError(f"layout must be a map number {sorted(MAPS)} or a layout string")
         if collision not in COLLISION_MODES:
             raise ValueError(f"collision must be one of {COLLISION_MODES}, got {collision!r}")
+        if obs not in OBS_ENCODINGS:
+            raise ValueError(f"obs must be one of {OBS_ENCODINGS}, got {obs!r}")
         self.grid, self.start, self.goal = parse_layout(layout, source or "layout")
         self.height, self.width = self.grid.shape
         if max_steps is None:
@@ -183,9 +196,14 @@ class GridWorld:
         self.random_start = bool(random_start)
         self.rng = np.random.default_rng()
         self.n_actions = 4
-        self.obs_dim = 2
+        self.obs = obs
+        self.obs_dim = {
+            "xy": 2,
+            "onehot": self.height * self.width,
+            "rowcol": self.height + self.width,
+        }[obs]
         # encode() of every cell, computed once, so that step() looks its observation up
-        self._cell_obs = self.encode(*np.indices(self.grid.shape))  # (H, W, 2)
+        self._cell_obs = self.encode(*np.indices(self.grid.shape))  # (H, W, obs_dim)
         self.position = None
         self.steps = 0
         self._done = True
@@ -207,12 +225,23 @@ class GridWorld:
         return cls(text, source=str(path), **kwargs)
 
     def encode(self, row, col):
-        """Observation of a cell: (row, col) scaled to [-1, 1]. Arrays give (..., 2)."""
-        row = np.asarray(row, dtype=np.float64)
-        col = np.asarray(col, dtype=np.float64)
-        y = 2.0 * row / max(self.height - 1, 1) - 1.0
-        x = 2.0 * col / max(self.width - 1, 1) - 1.0
-        return np.stack([y, x], axis=-1)  # (..., 2)
+        """Observation of cells (row, col), in the encoding `self.obs`; arrays give (..., obs_dim).
+
+        xy: (row, col) scaled to [-1, 1], 2 inputs: the network must carve every wall out of
+            the plane with its ReLU kinks.
+        onehot: 1 at input row * W + col, H * W inputs: each cell gets its own first-layer weights.
+        rowcol: a one-hot row followed by a one-hot column, H + W inputs.
+        """
+        if self.obs == "xy":
+            row = np.asarray(row, dtype=np.float64)
+            col = np.asarray(col, dtype=np.float64)
+            y = 2.0 * row / max(self.height - 1, 1) - 1.0
+            x = 2.0 * col / max(self.width - 1, 1) - 1.0
+            return np.stack([y, x], axis=-1)  # (..., 2)
+        row, col = np.asarray(row, dtype=np.int64), np.asarray(col, dtype=np.int64)
+        if self.obs == "onehot":
+            return np.eye(self.height * self.width)[row * self.width + col]  # (..., H * W)
+        return np.concatenate([np.eye(self.height)[row], np.eye(self.width)[col]], axis=-1)
 
     def move(self, position, action):
         """The dynamics without state: (next_position, reward, terminated) for one move."""

@@ -125,6 +125,21 @@ def _median_band(curves):
     return med, q1, q3
 
 
+def plot_maps(envs, path, title, optimal=False):
+    """Every map of {label: GridWorld} in a panel (Fig. 6), with its BFS route if `optimal`."""
+    fig, axes = _panels(len(envs))
+    for ax, (label, env) in zip(axes, envs.items()):
+        draw_map(ax, env, optimal=env.shortest_path() if optimal else None)
+        small = {"fontsize": 10} if len(label) > 2 else {}  # room for file names
+        ax.set_title(
+            f"map {label}: {env.height}x{env.width}, BFS route {env.shortest_path_length()} moves",
+            **small,
+        )
+    axes[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=8)
+    fig.suptitle(title)
+    return _save(fig, path)
+
+
 def comparison_figures(found, envs, variants, out, budget):
     """fig6_maps, fig7_paths, fig8_loss, fig9_reward (and ablation with >2 variants) in `out`.
 
@@ -132,18 +147,7 @@ def comparison_figures(found, envs, variants, out, budget):
     "route" (compare.collect); envs: {map label: GridWorld}.
     """
     labels = list(envs)
-    written = []
-
-    fig, axes = _panels(len(labels))
-    for ax, label in zip(axes, labels):
-        env = envs[label]
-        draw_map(ax, env)
-        ax.set_title(
-            f"map {label}: {env.height}x{env.width}, BFS route {env.shortest_path_length()} moves"
-        )
-    axes[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=8)
-    fig.suptitle("Fig. 6: the maps (black: obstacles)")
-    written.append(_save(fig, out / "fig6_maps.png"))
+    written = [plot_maps(envs, out / "fig6_maps.png", "Fig. 6: the maps (black: obstacles)")]
 
     fig, axes = _panels(len(labels), height=4.5)
     for ax, label in zip(axes, labels):

@@ -72,12 +72,36 @@ def make_output_dir(out):
     return out
 
 
+def env_info(env):
+    """What a checkpoint records of the observations it was trained on."""
+    return {"obs": env.obs, "height": env.height, "width": env.width}
+
+
+def check_fits(agent, env, path):
+    """ValueError (one line) if a loaded agent does not fit this map and encoding."""
+    saved = agent.env_info or {"obs": "xy"}  # checkpoints before encodings were all xy
+    if saved["obs"] != env.obs:
+        raise ValueError(f"{path}: checkpoint is for --obs {saved['obs']}, not --obs {env.obs}")
+    shape = (saved.get("height"), saved.get("width"))
+    if env.obs != "xy" and shape != (env.height, env.width):
+        raise ValueError(
+            f"{path}: checkpoint is for a {shape[0]}x{shape[1]} map, this map is "
+            f"{env.height}x{env.width} (the {env.obs} encoding has one input per row/cell)"
+        )
+    if (agent.obs_dim, agent.n_actions) != (env.obs_dim, env.n_actions):
+        raise ValueError(
+            f"{path}: checkpoint is for obs_dim={agent.obs_dim}, n_actions={agent.n_actions}; "
+            f"this map needs {env.obs_dim} and {env.n_actions}"
+        )
+
+
 def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_seconds, patience):
     """The summary.json of one run (the keys other tools read)."""
     return {
         "map": int(spec) if str(spec).isdigit() else str(spec),
         "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
         "seed": seed,
+        "obs": env.obs,
         "env_steps": agent.env_steps,
         "episodes": len(history),
         "converged_at_step": converged_at(evals, patience),

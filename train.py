@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 import compare  # noqa: E402
 import plots  # noqa: E402
 from agent import Config, DQNAgent  # noqa: E402
+from env import OBS_ENCODINGS  # noqa: E402
 from cli import Parser, count, fraction, positive, rate, seed  # noqa: E402
 from loop import DEFAULT_STEPS, Progress, greedy_route, train  # noqa: E402
 import runs  # noqa: E402
@@ -75,6 +76,7 @@ def build_parser():
     add("--patience", type=count, default=8, help="stop after this many optimal evaluations")
     add("--max-steps", type=count, help="episode length (default 4*H*W)")
     add("--collision", choices=["stay", "end"], default="stay", help="bounce back, or end")
+    add("--obs", choices=OBS_ENCODINGS, default="xy", help="location encoding (default xy)")
     defaults = Config()
     for flag, kind, text in HYPERPARAMETER_FLAGS:
         default = getattr(defaults, flag[2:].replace("-", "_"))
@@ -87,14 +89,10 @@ def build_parser():
 # ------------------------------------------------------------------------- env and agent
 def build(args):
     """The env, the agent (new, or from --load) and the output directory; ValueError if bad."""
-    env = runs.load_env(args.map, max_steps=args.max_steps, collision=args.collision)
+    env = runs.load_env(args.map, max_steps=args.max_steps, collision=args.collision, obs=args.obs)
     if args.load:
         agent = DQNAgent.load(args.load)
-        if (agent.obs_dim, agent.n_actions) != (env.obs_dim, env.n_actions):
-            raise ValueError(
-                f"{args.load}: checkpoint is for obs_dim={agent.obs_dim}, "
-                f"n_actions={agent.n_actions}; this map needs {env.obs_dim} and {env.n_actions}"
-            )
+        runs.check_fits(agent, env, args.load)
     else:
         keys = [flag[2:].replace("-", "_") for flag, _, _ in HYPERPARAMETER_FLAGS]
         config = Config(target_update=args.target_update, **{k: getattr(args, k) for k in keys})
@@ -157,7 +155,7 @@ def main(argv=None):
     runs.write_outputs(out, history, summary)
     written = [out / "history.csv", out / "summary.json"]
     if args.save:
-        agent.save(args.save)
+        agent.save(args.save, runs.env_info(env))
         written.append(Path(args.save))
     title = f"map {args.map}, {summary['algo']}, seed {args.seed}"
     if history:

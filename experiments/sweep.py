@@ -25,7 +25,7 @@ from agent import Config, DQNAgent  # noqa: E402
 from loop import DEFAULT_STEPS, converged_at, greedy_route, train  # noqa: E402
 from runs import load_env  # noqa: E402
 
-ENV_KEYS = ("collision", "max_steps", "random_start")
+ENV_KEYS = ("collision", "max_steps", "random_start", "obs")
 
 
 def parse_value(text):
@@ -65,6 +65,7 @@ def main():
     p.add_argument("--first-seed", type=int, default=100, help="sweep seeds differ from test seeds")
     p.add_argument("--steps", type=int, default=DEFAULT_STEPS)
     p.add_argument("--patience", type=int, default=8)
+    p.add_argument("--obs", default="xy", help="location encoding, unless --set obs=...")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2")
     p.add_argument("--jobs", type=int, default=os.cpu_count())
     args = p.parse_args()
@@ -74,6 +75,8 @@ def main():
         keys.append(key)
         values.append([parse_value(v) for v in vals.split(",")])
     settings = [dict(zip(keys, combo)) for combo in itertools.product(*values)] or [{}]
+    if "obs" not in keys and args.obs != "xy":
+        settings = [{"obs": args.obs, **s} for s in settings]
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     tasks = [
         (s, m, args.algo, seed, args.steps, args.patience)

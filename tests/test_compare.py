@@ -143,9 +143,9 @@ def test_same_seeds_give_the_same_table_apart_from_times(small, tmp_path):
 
 def test_a_run_that_raises_does_not_lose_the_others(tmp_path):
     tasks = [
-        ("dqn", "1", 0, 300, str(tmp_path)),
-        ("no-such-variant", "1", 0, 300, str(tmp_path)),
-        ("dueling", "1", 0, 300, str(tmp_path)),
+        ("dqn", "1", 0, 300, str(tmp_path), "xy"),
+        ("no-such-variant", "1", 0, 300, str(tmp_path), "xy"),
+        ("dueling", "1", 0, 300, str(tmp_path), "xy"),
     ]
     failures, interrupted, ran = compare.run_all(tasks, jobs=2, quiet=True)
     assert not interrupted and ran == 2

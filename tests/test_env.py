@@ -1,9 +1,13 @@
 """The USV grid world: dynamics, the paper's rewards (section III-B), the maps and bad input."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from env import DOWN, LEFT, MAPS, RIGHT, UP, GridWorld
+
+ROOT = Path(__file__).resolve().parent.parent
 
 TINY = """
 S.#
@@ -188,3 +192,42 @@ def test_random_start_is_an_open_cell_and_seeded():
     assert len(set(starts)) == 6, "all six open non-goal cells of TINY should occur"
     again = [env.reset(seed=3)[1]["position"]] + [env.reset()[1]["position"] for _ in range(200)]
     assert again == starts
+
+
+# ------------------------------------------------------------------ location encodings
+def test_xy_encoding_scales_the_corners_to_plus_minus_one():
+    env = GridWorld(3, obs="xy")
+    assert env.obs_dim == 2
+    np.testing.assert_array_equal(env.encode([0, 9, 0], [0, 9, 9]), [[-1, -1], [1, 1], [-1, 1]])
+
+
+def test_onehot_encoding_has_a_single_one_at_row_times_width_plus_col():
+    env = GridWorld.from_file(ROOT / "maps" / "heldout_c.txt", obs="onehot")  # 12 x 12
+    assert env.obs_dim == 144
+    x = env.encode(np.array([0, 2, 11]), np.array([0, 5, 11]))  # (3, 144)
+    assert x.shape == (3, 144) and (x.sum(axis=1) == 1).all(), "exactly one 1 per cell"
+    assert x[0, 0] == 1 and x[1, 2 * 12 + 5] == 1 and x[2, 143] == 1
+
+
+def test_rowcol_encoding_is_a_onehot_row_then_a_onehot_column():
+    env = GridWorld(2, obs="rowcol")
+    assert env.obs_dim == 20
+    x = env.encode(3, 7)
+    assert x.shape == (20,) and x.sum() == 2 and x[3] == 1 and x[10 + 7] == 1
+
+
+@pytest.mark.parametrize("obs", ["xy", "onehot", "rowcol"])
+def test_every_cell_gets_its_own_observation_and_step_returns_it(obs):
+    env = GridWorld(4, obs=obs)
+    rows, cols = np.indices(env.grid.shape)
+    table = env.encode(rows.ravel(), cols.ravel())  # (H * W, obs_dim)
+    assert table.shape == (100, env.obs_dim) and len(np.unique(table, axis=0)) == 100
+    obs0, _ = env.reset()
+    np.testing.assert_array_equal(obs0, env.encode(*env.start))
+    obs1, *_ = env.step(DOWN)
+    np.testing.assert_array_equal(obs1, env.encode(*env.position))
+
+
+def test_unknown_encoding_is_an_error_naming_the_choices():
+    with pytest.raises(ValueError, match="obs must be one of"):
+        GridWorld(1, obs="polar")

@@ -14,6 +14,7 @@ SUMMARY_KEYS = {
     "map",
     "algo",
     "seed",
+    "obs",
     "env_steps",
     "episodes",
     "converged_at_step",
@@ -261,3 +262,22 @@ def test_older_python_gets_one_sentence_not_a_traceback(entry):
     assert proc.stderr.strip() == (
         "this code needs Python 3.10 or later (it uses `int | None`); this is Python 3.9.7"
     )
+
+
+def test_checkpoint_remembers_its_encoding_and_map_size(tmp_path):
+    """A one-hot checkpoint has one input per cell of its map: loading it with another encoding,
+    or on a map of another size, is a one-line error (status 2); on its own map it evaluates."""
+    ckpt = tmp_path / "onehot.npz"
+    proc = run("--map", 2, "--obs", "onehot", "--steps", 300, "--quiet", "--out", tmp_path / "a",
+               "--save", ckpt, "--learn-start", 100)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "a" / "summary.json").read_text())["obs"] == "onehot"
+    proc = run("--map", 3, "--obs", "onehot", "--load", ckpt, "--out", tmp_path / "b")
+    assert proc.returncode == 0, f"same size (10x10), same encoding: fits. {proc.stderr}"
+    for args, message in (
+        (["--map", 2, "--obs", "xy"], "checkpoint is for --obs onehot, not --obs xy"),
+        (["--map", "maps/heldout_c.txt", "--obs", "onehot"], "is for a 10x10 map, this map is 12x12"),
+    ):  # fmt: skip
+        proc = run(*args, "--load", ckpt, "--out", tmp_path / "c")
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1 and message in lines[0], proc.stderr

@@ -1,0 +1,123 @@
+"""Seeded random cluttered maps, solvable by construction, for held-out tests of a planner.
+
+    python maps/generate.py --size 16 --density 0.25 --seed 3 > m.txt     # islands and piers
+    python maps/generate.py --size 15 --kind maze --loops 0.1 --seed 1     # channels, several routes
+
+islands: rectangles of obstacles (1-3 x 1-4 cells, like islands, piers and breakwaters) are
+dropped until `density` of the cells are obstacles; S and G are then two open cells at least
+`size` moves apart along the shortest route. maze: a random depth-first maze of corridors one cell
+wide, with a fraction `loops` of its inner walls knocked out so that there are several routes;
+S and G in opposite corners. A draw that does not fit (no route, too short) is drawn again from
+the same generator, so one seed always gives the same map.
+"""
+
+import argparse
+import sys
+from collections import deque
+
+import numpy as np
+
+MOVES = ((-1, 0), (1, 0), (0, -1), (0, 1))
+
+
+def distances(grid, start):
+    """BFS distance from `start` to every cell ((H, W) int array, -1 = unreachable)."""
+    dist = np.full(grid.shape, -1)
+    dist[start] = 0
+    queue = deque([start])
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in MOVES:
+            n = (r + dr, c + dc)
+            if 0 <= n[0] < grid.shape[0] and 0 <= n[1] < grid.shape[1]:
+                if not grid[n] and dist[n] < 0:
+                    dist[n] = dist[r, c] + 1
+                    queue.append(n)
+    return dist
+
+
+def render(grid, start, goal):
+    chars = np.where(grid, "#", ".")
+    chars[start], chars[goal] = "S", "G"
+    return "\n".join("".join(row) for row in chars) + "\n"
+
+
+def islands(size, density, rng, tries=1000):
+    """An islands-and-piers map as text (see the module docstring)."""
+    for _ in range(tries):
+        grid = np.zeros((size, size), dtype=bool)
+        while grid.mean() < density:
+            h, w = rng.integers(1, 4), rng.integers(1, 5)
+            if rng.random() < 0.5:
+                h, w = w, h
+            r, c = rng.integers(0, size - h + 1), rng.integers(0, size - w + 1)
+            grid[r : r + h, c : c + w] = True
+        open_cells = np.argwhere(~grid)
+        start = tuple(open_cells[rng.integers(len(open_cells))])
+        dist = distances(grid, start)
+        far = np.argwhere(dist >= size)
+        if len(far):
+            goal = tuple(far[rng.integers(len(far))])
+            return render(grid, start, goal)
+    raise ValueError(f"no solvable {size}x{size} map at density {density} in {tries} draws")
+
+
+def maze(size, loops, rng):
+    """A maze of one-cell corridors with `loops` of its inner walls removed (several routes)."""
+    n = (size + 1) // 2  # maze cells per side; cell (i, j) sits at grid (2i, 2j)
+    grid = np.ones((size, size), dtype=bool)
+    seen = np.zeros((n, n), dtype=bool)
+    stack = [(0, 0)]
+    seen[0, 0] = True
+    grid[0, 0] = False
+    while stack:  # randomized depth-first search carves a spanning tree of corridors
+        i, j = stack[-1]
+        options = [
+            (i + di, j + dj)
+            for di, dj in MOVES
+            if 0 <= i + di < n and 0 <= j + dj < n and not seen[i + di, j + dj]
+        ]
+        if not options:
+            stack.pop()
+            continue
+        a, b = options[rng.integers(len(options))]
+        grid[2 * a, 2 * b] = grid[i + a, j + b] = False  # the cell and the wall between
+        seen[a, b] = True
+        stack.append((a, b))
+    walls = [
+        (r, c)
+        for r in range(2 * n - 1)
+        for c in range(2 * n - 1)
+        if grid[r, c] and (r % 2) != (c % 2)  # a wall between two maze cells
+    ]
+    for k in rng.permutation(len(walls))[: int(loops * len(walls))]:
+        grid[walls[k]] = False
+    goal = (2 * (n - 1), 2 * (n - 1))
+    return render(grid, (0, 0), goal)
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--size", type=int, default=16, help="cells per side (default 16)")
+    p.add_argument("--kind", choices=["islands", "maze"], default="islands")
+    p.add_argument("--density", type=float, default=0.25, help="islands: obstacle fraction")
+    p.add_argument("--loops", type=float, default=0.1, help="maze: fraction of walls removed")
+    p.add_argument("--seed", type=int, default=0)
+    args = p.parse_args(argv)
+    if not 4 <= args.size <= 100:
+        p.exit(2, f"{p.prog}: error: --size must be 4-100, got {args.size}\n")
+    if not 0 <= args.density < 0.6 or not 0 <= args.loops <= 1:
+        p.exit(2, f"{p.prog}: error: --density must be in [0, 0.6) and --loops in [0, 1]\n")
+    rng = np.random.default_rng(args.seed)
+    try:
+        if args.kind == "islands":
+            text = islands(args.size, args.density, rng)
+        else:
+            text = maze(args.size, args.loops, rng)
+    except ValueError as e:
+        p.exit(2, f"{p.prog}: error: {e}\n")
+    sys.stdout.write(text)
+
+
+if __name__ == "__main__":
+    main()

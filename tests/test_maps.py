@@ -1,0 +1,80 @@
+"""The cluttered suite in maps/ and the seeded generator of random cluttered maps."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from env import GridWorld
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT / "maps"))
+import generate  # noqa: E402
+
+SUITE = sorted(p for p in (ROOT / "maps").glob("*.txt") if not p.stem.startswith("heldout"))
+
+
+def manhattan(env):
+    return abs(env.start[0] - env.goal[0]) + abs(env.start[1] - env.goal[1])
+
+
+def test_the_suite_covers_each_kind_of_water_and_both_sizes():
+    kinds = {p.stem.split("_")[0] for p in SUITE}
+    assert {"harbour", "strait", "channels", "archipelago"} <= kinds, kinds
+    sizes = [GridWorld.from_file(p).grid.shape for p in SUITE]
+    assert len(SUITE) >= 6 and (12, 12) in sizes and (20, 20) in sizes, sizes
+
+
+@pytest.mark.parametrize("path", SUITE, ids=lambda p: p.stem)
+def test_suite_map_needs_a_long_detour(path):
+    """12 x 12 to 20 x 20, a BFS route of 20-45 moves, at least 4 moves longer than the straight
+    (Manhattan) way: heading for the target point fails."""
+    env = GridWorld.from_file(path)
+    assert 12 <= env.height <= 20 and env.height == env.width
+    n = env.shortest_path_length()
+    assert 20 <= n <= 45, f"{path.name}: BFS route {n} moves"
+    assert n >= manhattan(env) + 4, f"{path.name}: BFS {n}, Manhattan {manhattan(env)}"
+
+
+def test_bfs_distances_by_hand():
+    grid = np.array([[0, 1, 0], [0, 1, 0], [0, 0, 0]], dtype=bool)  # a wall in the middle column
+    d = generate.distances(grid, (0, 0))
+    assert d.tolist() == [[0, -1, 6], [1, -1, 5], [2, 3, 4]]
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_islands_are_seeded_solvable_and_as_dense_as_asked(seed):
+    text = generate.islands(16, 0.25, np.random.default_rng(seed))
+    assert text == generate.islands(16, 0.25, np.random.default_rng(seed)), "same seed, same map"
+    env = GridWorld(text)  # parses and checks that G is reachable from S
+    assert 0.25 <= env.grid.mean() <= 0.25 + 12 / 256, "stops at the first rectangle past 25%"
+    assert env.shortest_path_length() >= 16, "S and G at least `size` moves apart"
+
+
+def test_islands_differ_between_seeds():
+    maps = {generate.islands(12, 0.2, np.random.default_rng(s)) for s in range(5)}
+    assert len(maps) == 5
+
+
+@pytest.mark.parametrize("size", [7, 12, 15])
+def test_a_maze_without_loops_is_a_tree_of_corridors(size):
+    """loops=0: the corridors form a spanning tree, so open cells - 1 = adjacent open pairs, and
+    every open cell is reachable; loops > 0 adds cycles (several routes)."""
+    env = GridWorld(generate.maze(size, 0.0, np.random.default_rng(1)))
+    open_ = ~env.grid
+    pairs = (open_[1:] & open_[:-1]).sum() + (open_[:, 1:] & open_[:, :-1]).sum()
+    assert pairs == open_.sum() - 1
+    assert (generate.distances(env.grid, env.start)[open_] >= 0).all()
+    looped = ~GridWorld(generate.maze(size, 0.3, np.random.default_rng(1))).grid
+    extra = (looped[1:] & looped[:-1]).sum() + (looped[:, 1:] & looped[:, :-1]).sum()
+    assert extra > looped.sum() - 1, "loops make more adjacent pairs than a tree has"
+
+
+def test_generator_command_line(tmp_path):
+    cmd = [sys.executable, str(ROOT / "maps" / "generate.py")]
+    proc = subprocess.run(cmd + ["--size", "12", "--seed", "3"], capture_output=True, text=True)
+    assert proc.returncode == 0 and GridWorld(proc.stdout).height == 12, proc.stderr
+    proc = subprocess.run(cmd + ["--density", "0.9"], capture_output=True, text=True)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
