@@ -1,8 +1,10 @@
-"""The lab: write a student copy of the repo with the core pieces cut out, or list the exercises.
+"""The lab: write a student copy of the repo with the core pieces cut out, list the exercises, or
+grade a copy.
 
     python exercises.py list                # the exercises, in order, with file, function, paper
     python exercises.py make ../lab         # a student copy: every exercise to do
     python exercises.py make ../lab --only 3 5   # only exercises 3 and 5 cut out
+    python exercises.py check ../lab        # for a teacher: one line per exercise, pass or fail
 
 In the solution code each piece is fenced by a pair of comments:
 
@@ -18,6 +20,7 @@ imports cleanly and only a call of an unfinished piece fails. EXERCISES.md expla
 import argparse
 import re
 import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -134,6 +137,26 @@ def make(dest, only=None):
     return dest
 
 
+def first_failure(output):
+    """The first failure's message in pytest's output ('E   AssertionError: ...'), or ''."""
+    m = re.search(r"^E\s+(\w*Error|Failed): (.+)$", output, flags=re.M)
+    return f"{m.group(1)}: {m.group(2).strip()}" if m else ""
+
+
+def check(dest):
+    """Run each exercise's tests in the copy at `dest`: [(n, passed, first failure message)]."""
+    results = []
+    for n in all_exercises():
+        proc = subprocess.run(
+            [sys.executable, "-m", "pytest", "-m", f"ex{n}", "-q", "-x", "-p", "no:cacheprovider"],
+            cwd=dest,
+            capture_output=True,
+            text=True,
+        )
+        results.append((n, proc.returncode == 0, first_failure(proc.stdout)))
+    return results
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -141,7 +164,18 @@ def main(argv=None):
     m = sub.add_parser("make", help="write a student copy of the repo")
     m.add_argument("dir", help="new directory for the student copy")
     m.add_argument("--only", type=int, nargs="+", metavar="N", help="cut out only these exercises")
+    c = sub.add_parser("check", help="run each exercise's tests in a copy: one line each")
+    c.add_argument("dir", nargs="?", default=".", help="the student copy (default: here)")
     args = p.parse_args(argv)
+    if args.command == "check":
+        if not (Path(args.dir) / "pytest.ini").is_file():
+            p.exit(2, f"{p.prog}: error: {args.dir} is not a copy of this repository\n")
+        results = check(args.dir)
+        for n, passed, message in results:
+            print(f"exercise {n}: " + ("passed" if passed else f"FAILED  {message}"[:200]))
+        done = sum(passed for _, passed, _ in results)
+        print(f"{done}/{len(results)} exercises pass")
+        return 0 if done == len(results) else 1
     if args.command == "list":
         for n, places in all_exercises().items():
             _, _, what, ref = places[0]

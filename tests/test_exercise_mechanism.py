@@ -122,3 +122,21 @@ def test_make_refuses_a_non_empty_or_inner_directory(tmp_path):
         assert proc.returncode == 2 and message in proc.stderr, proc.stderr
     assert (tmp_path / "x" / "f").read_text() == "keep me"
     assert not (ROOT / "lab_inside").exists()
+
+
+def test_check_grades_a_copy_one_line_per_exercise(tmp_path):
+    """`exercises.py check` in a copy with exercise 3 cut out: exercise 3 fails with its stub's
+    message, the other eight pass, exit status 1; with nothing cut out, all pass, status 0."""
+    copy = exercises.make(tmp_path / "lab", only=[3])
+    proc = subprocess.run(
+        [sys.executable, "exercises.py", "check"], cwd=copy, capture_output=True, text=True
+    )
+    lines = proc.stdout.strip().splitlines()
+    assert proc.returncode == 1 and lines[-1] == "8/9 exercises pass", proc.stdout
+    assert lines[2].startswith("exercise 3: FAILED  NotImplementedError: Exercise 3:"), lines[2]
+    assert all(line.endswith("passed") for i, line in enumerate(lines[:9]) if i != 2), lines
+    full = exercises.make(tmp_path / "full", only=[])
+    proc = subprocess.run(
+        [sys.executable, "exercises.py", "check"], cwd=full, capture_output=True, text=True
+    )
+    assert proc.returncode == 0 and proc.stdout.strip().endswith("9/9 exercises pass"), proc.stdout

@@ -118,6 +118,37 @@ def test_ex1_repeated_index_takes_the_last_priority():
 
 # ------------------------------------------------------------------ exercise 2: tree find
 @pytest.mark.ex2
+def test_ex2_walk_by_hand():
+    """_descend itself, before find's clipping and edge handling: priorities 1, 2, 3, 4."""
+    tree = tree_with([1.0, 2.0, 3.0, 4.0])  # intervals [0,1) [1,3) [3,6) [6,10)
+    values = np.array([0.0, 0.99, 1.0, 2.9, 3.0, 5.9, 6.0, 9.99])
+    got = np.asarray(tree._descend(values.copy())).tolist()
+    assert got == [0, 0, 1, 1, 2, 2, 3, 3], (
+        "walking down from the root (left if v < the left sum, else subtract it and go right), "
+        f"values {values.tolist()} must reach leaves [0, 0, 1, 1, 2, 2, 3, 3] (a value on a "
+        f"boundary, like 1.0, belongs to the leaf on its right); got leaves {got}"
+    )
+
+
+@pytest.mark.ex2
+def test_ex2_never_walks_into_an_empty_subtree():
+    """The empty-leaf pitfall: v = 0 with leading zero priorities, and v = total with trailing
+    zeros (find walks such a value again with skip_empty=True)."""
+    tree = tree_with([0.0, 0.0, 3.0, 1.0])
+    got = int(tree.find(0.0))
+    assert got == 2, (
+        "priorities 0, 0, 3, 1: v = 0 lies in [0, 3), the interval of leaf 2 (leaves 0 and 1 own "
+        f"nothing: go right when v >= the left sum, also when both are 0); got leaf {got}"
+    )
+    tree = tree_with([1.0, 2.0, 0.0, 0.0])
+    got = int(tree.find(3.0))
+    assert got == 1, (
+        "priorities 1, 2, 0, 0 and v = 3.0, the total: the last leaf with a priority, 1, must be "
+        f"returned; with skip_empty the walk must not go right into a subtree of sum 0; got {got}"
+    )
+
+
+@pytest.mark.ex2
 def test_ex2_find_by_hand():
     tree = tree_with([1.0, 2.0, 3.0, 4.0])  # intervals [0,1) [1,3) [3,6) [6,10)
     values = np.array([0.0, 0.99, 1.0, 2.9, 3.0, 5.9, 6.0, 9.99])
@@ -208,6 +239,21 @@ def test_ex3_importance_weights_by_hand():
     assert np.isclose(buffer.beta, 0.6), "beta grows by beta_increment after each sample"
 
 
+@pytest.mark.ex3
+def test_ex3_weights_are_divided_by_the_largest_weight_of_the_batch():
+    """Not of the whole memory: a batch without the memory's rarest transition still has max w = 1
+    (Schaul et al. 2016, Algorithm 1; the code commits to this form, see EXERCISES.md)."""
+    buffer = per_buffer(3, beta=0.5)
+    buffer.tree.update([0, 1, 2], [0.001, 4.0, 4.0])  # leaf 0 is almost never drawn
+    indices, _, w = buffer.sample(2)
+    assert 0 not in indices, f"this seeded draw should not pick leaf 0; got {indices}"
+    assert np.allclose(w, [1.0, 1.0]), (
+        "both sampled transitions have P = 4 / 8.001, so each weight divided by the batch's "
+        f"largest weight is 1; got {np.round(w, 4).tolist()} (dividing by the largest weight of "
+        "the whole memory, from its smallest priority, is a different, not the documented, form)"
+    )
+
+
 # ------------------------------------------------------------------ exercise 4: backward
 @pytest.mark.ex4
 def test_ex4_affine_backward_against_finite_differences():
@@ -260,7 +306,8 @@ def test_ex5_dueling_backward_against_finite_differences():
 # ------------------------------------------------------------------ exercise 6: RMSprop
 @pytest.mark.ex6
 def test_ex6_rmsprop_two_steps_by_hand():
-    params = {"w": np.array([1.0])}
+    w = np.array([1.0])
+    params = {"w": w}
     opt = RMSprop(params, lr=0.1, rho=0.9, eps=0.0)
     opt.step({"w": np.array([2.0])})
     # v = 0.9 * 0 + 0.1 * 2^2 = 0.4;  w = 1 - 0.1 * 2 / sqrt(0.4) = 0.68377
@@ -273,6 +320,23 @@ def test_ex6_rmsprop_two_steps_by_hand():
     assert np.isclose(params["w"][0], 0.831214), (
         f"second step with g = -1: v = 0.46, w = 0.83121; got w = {params['w'][0]}. "
         "Update params in place (the network holds the same arrays)."
+    )
+    assert params["w"] is w and np.isclose(w[0], 0.831214), (
+        "update the parameter arrays in place (-=): the network holds these same arrays, so "
+        f"a new array in params leaves it unchanged; the original array holds {w[0]}"
+    )
+
+
+@pytest.mark.ex6
+def test_ex6_eps_goes_outside_the_square_root():
+    params = {"w": np.array([0.0])}
+    opt = RMSprop(params, lr=1.0, rho=0.9, eps=0.1)
+    opt.step({"w": np.array([1.0])})
+    # v = 0.1; w = 0 - 1 * 1 / (sqrt(0.1) + 0.1) = -2.40253
+    assert np.isclose(params["w"][0], -2.402532), (
+        "theta <- theta - lr g / (sqrt(v) + eps), eps outside the square root (Tieleman and "
+        "Hinton; TensorFlow puts it inside, which gives -2.23607 here): with lr 1, eps 0.1, g 1, "
+        f"v = 0.1, expect w = -2.40253; got {params['w'][0]}"
     )
 
 
@@ -293,7 +357,9 @@ def test_ex7_greedy_picks_the_largest_q():
     actions = {agent.act(np.zeros(2)) for _ in range(50)}
     assert actions == {2}, f"with epsilon 0 the action is argmax Q = 2 every time; got {actions}"
     agent = plain_agent(1.0, [0.0, 1.0, 5.0, 2.0])
-    assert agent.act(np.zeros(2), greedy=True) == 2, "greedy=True ignores epsilon"
+    assert (
+        agent.act(np.zeros(2), greedy=True) == 2
+    ), "with greedy=True the action is argmax Q = 2 whatever epsilon is (here 1)"
     assert isinstance(agent.act(np.zeros(2)), int), "act returns a Python int"
 
 

@@ -1,0 +1,59 @@
+"""Every classic mistake of tests/mistakes.py is caught by its exercise's tests, with a message.
+
+For each mistake: a solution copy of the repository (exercises.make with nothing cut out), the
+mistake pasted into that exercise's fenced body, and `pytest -m exN` run in the copy. It must
+fail, on an assertion whose message says in words what was expected. The mutation score
+(caught / catalogued) is printed at the end of the run (tests/conftest.py).
+"""
+
+import subprocess
+import sys
+
+import pytest
+
+import exercises
+from mistakes import MISTAKES
+
+
+def apply_mistake(path, n, old, new):
+    """Replace `old` by `new` inside exercise n's fenced body(ies) of the file at `path`."""
+    text = path.read_text()
+    lines = text.splitlines(keepends=True)
+    changed = 0
+    for number, _, _, _, first, last in reversed(exercises.find_exercises(text, path.name)):
+        if number != n:
+            continue
+        body = "".join(lines[first : last - 1])
+        changed += body.count(old)
+        lines[first : last - 1] = [body.replace(old, new)]
+    assert changed, f"{old!r} is not in exercise {n}'s fence of {path.name}: the catalogue is stale"
+    path.write_text("".join(lines))
+
+
+@pytest.mark.parametrize(
+    "n, file, old, new, what", MISTAKES, ids=[f"ex{m[0]}-{i}" for i, m in enumerate(MISTAKES)]
+)
+def test_mistake_is_caught(tmp_path, n, file, old, new, what):
+    copy = exercises.make(tmp_path / "lab", only=[])  # the full solution
+    apply_mistake(copy / file, n, old, new)
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "-m", f"ex{n}", "-q", "-x", "-p", "no:cacheprovider"],
+        cwd=copy,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 1, (
+        f"exercise {n} with the mistake '{what}' should fail its tests (status 1), got status "
+        f"{proc.returncode}:\n{proc.stdout[-1500:]}"
+    )
+    message = exercises.first_failure(proc.stdout)
+    assert message.startswith("AssertionError: ") and len(message.split()) >= 5, (
+        f"exercise {n} with the mistake '{what}' fails, but not with a message a student can act "
+        f"on (an assertion saying what was expected):\n{proc.stdout[-1500:]}"
+    )
+
+
+def test_catalogue_has_three_mistakes_per_exercise():
+    counts = {n: sum(m[0] == n for m in MISTAKES) for n in exercises.all_exercises()}
+    assert min(counts.values()) >= 3, counts
