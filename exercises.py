@@ -44,6 +44,9 @@ COPY = [
 ]  # plus every *.py at the top level
 
 
+MARKER = ".student-copy"  # in a copy's root: tests written against the solution's text skip
+
+
 def find_exercises(text, path="?"):
     """[(n, what, reference, function, first line, last line)] of the fences in `text` (1-based
     line numbers of the two marker comments). ValueError on an unclosed or stray fence."""
@@ -134,6 +137,7 @@ def make(dest, only=None):
         elif item.exists():
             text = item.read_text()
             target.write_text(stub(text, only, item.name) if item.name in SOURCES else text)
+    (dest / MARKER).write_text("a student copy written by exercises.py make\n")
     return dest
 
 

@@ -14,6 +14,11 @@ import pytest
 import exercises
 from mistakes import MISTAKES
 
+pytestmark = pytest.mark.skipif(
+    (exercises.ROOT / exercises.MARKER).exists(),
+    reason="a student copy: the catalogue patches the solution's text, not the student's",
+)
+
 
 def apply_mistake(path, n, old, new):
     """Replace `old` by `new` inside exercise n's fenced body(ies) of the file at `path`."""
