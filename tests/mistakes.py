@@ -234,6 +234,13 @@ MISTAKES = [
         "self.rng.integers(self.n_actions - 1)",
         "the last action is never chosen at random",
     ),
+    (
+        7,
+        "agent.py",
+        "self.rng.random() < self.epsilon",
+        "np.random.random() < self.epsilon",
+        "the exploration coin drawn from NumPy's global generator, not the agent's seeded one",
+    ),
     # ------------------------------------------------------------ 8: TD target
     (
         8,

@@ -374,6 +374,17 @@ def test_ex7_random_actions_are_uniform_with_probability_epsilon():
     )
 
 
+@pytest.mark.ex7
+def test_ex7_exploration_draws_from_the_agents_own_generator():
+    """Reproducible runs: two agents with the same seed choose the same actions."""
+    a, b = (plain_agent(0.5, [0.0, 0.0, 9.0, 0.0]) for _ in "ab")
+    runs = [[agent.act(np.zeros(2)) for _ in range(100)] for agent in (a, b)]
+    assert runs[0] == runs[1], (
+        "two agents with the same seed must choose the same 100 actions: draw the coin and the "
+        "random action from self.rng, never from np.random's global state"
+    )
+
+
 # ------------------------------------------------------------------ exercise 8: TD target
 def constant_target_agent(q_next, double=False, online=None):
     agent = DQNAgent(2, len(q_next), Config(gamma=0.9), double=double, seed=0)
