@@ -26,7 +26,6 @@ from pathlib import Path
 
 import numpy as np
 
-import plots
 from agent import Config, DQNAgent
 from cli import count
 from loop import greedy_route, train
@@ -231,6 +230,8 @@ def main(args, variants, envs, budget, out):
     write_table(rows, verdicts, out, budget)
     written = [out / "table.md", out / "table.csv"]
     if found:
+        import plots  # matplotlib only when there is something to draw
+
         written += plots.comparison_figures(found, envs, variants, out, budget)
     print(markdown(rows, verdicts, budget))
     n_done = sum(len(v) for v in found.values())

@@ -8,17 +8,10 @@ Reads top to bottom: the flags, building the env and the agent, training, writin
 The training loop itself is in loop.py, a run's files in runs.py.
 """
 
+import os
 import sys
-
-if sys.version_info < (3, 10):
-    version = ".".join(map(str, sys.version_info[:3]))
-    sys.exit(
-        f"this code needs Python 3.10 or later (it uses `int | None`); this is Python {version}"
-    )
-
-import os  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import time
+from pathlib import Path
 
 # The matrices here are tiny (batch 64): BLAS threads only add contention. Must precede numpy.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -27,12 +20,11 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 import compare  # noqa: E402
-import plots  # noqa: E402
-from agent import Config, DQNAgent  # noqa: E402
-from env import OBS_ENCODINGS  # noqa: E402
-from cli import Parser, count, fraction, positive, rate, seed  # noqa: E402
-from loop import DEFAULT_STEPS, Progress, greedy_route, train  # noqa: E402
 import runs  # noqa: E402
+from agent import Config, DQNAgent  # noqa: E402
+from cli import Parser, count, fraction, positive, rate, seed  # noqa: E402
+from env import OBS_ENCODINGS  # noqa: E402
+from loop import DEFAULT_STEPS, Progress, greedy_route, train  # noqa: E402
 
 # ------------------------------------------------------------------------- the flags
 # Flags that set the Config field of the same name: (flag, type, help).
@@ -158,6 +150,8 @@ def main(argv=None):
         agent.save(args.save, runs.env_info(env))
         written.append(Path(args.save))
     title = f"map {args.map}, {summary['algo']}, seed {args.seed}"
+    if history or args.plot_values:
+        import plots  # matplotlib only when there is something to draw
     if history:
         plots.plot_learning_curves(history, out / "curves.png", title)
         plots.plot_route(env, route, out / "route.png", title, reached)

@@ -377,7 +377,7 @@ def test_ex7_random_actions_are_uniform_with_probability_epsilon():
 @pytest.mark.ex7
 def test_ex7_exploration_draws_from_the_agents_own_generator():
     """Reproducible runs: two agents with the same seed choose the same actions."""
-    a, b = (plain_agent(0.5, [0.0, 0.0, 9.0, 0.0]) for _ in "ab")
+    a, b = (plain_agent(0.5, [0.0, 0.0, 9.0, 0.0]) for _ in range(2))
     runs = [[agent.act(np.zeros(2)) for _ in range(100)] for agent in (a, b)]
     assert runs[0] == runs[1], (
         "two agents with the same seed must choose the same 100 actions: draw the coin and the "
