@@ -81,6 +81,11 @@ class Config:
             raise ValueError(
                 f"invalid config value(s): {', '.join(f'{b}={getattr(self, b)!r}' for b in bad)}"
             )
+        if self.learn_start > self.memory_size:  # the memory would never hold enough to learn
+            raise ValueError(
+                f"learn_start={self.learn_start} exceeds memory_size={self.memory_size}: "
+                "learning would never begin"
+            )
 
 
 class DQNAgent:

@@ -33,6 +33,7 @@ REWARD_STEP = 0.0  # section III-B: no collision, no arrival
 COLLISION_MODES = ("stay", "end")
 OBS_ENCODINGS = ("xy", "onehot", "rowcol")  # how the location is given to the network
 MAP_CHARS = set("SG#.")
+MAX_SIDE = 64  # largest supported map side: a 64 x 64 one-hot input is already 4096 wide
 
 # Four 10 x 10 maps with distinct target points. Each needs detours: its BFS route is longer than
 # the Manhattan distance from S to G, so heading straight for the target fails. Map 3 has the
@@ -106,6 +107,11 @@ def parse_layout(text, source="layout"):
     if not rows:
         raise ValueError(f"{source}: the map is empty (expected rows of 'S', 'G', '#', '.')")
     width = len(rows[0])
+    if len(rows) > MAX_SIDE or width > MAX_SIDE:
+        raise ValueError(
+            f"{source}: the map is {len(rows)} x {width}; the largest supported is "
+            f"{MAX_SIDE} x {MAX_SIDE}"
+        )
     starts, goals = [], []
     for r, row in enumerate(rows):
         where = f"{source}, line {first + r + 1}"

@@ -127,6 +127,7 @@ def bad_inputs(tmp_path):
     (tmp_path / "binary.txt").write_bytes(b"\x00\xff\x10")
     (tmp_path / "ragged.txt").write_text("S..\n.G\n")
     (tmp_path / "not_ckpt.npz").write_text("nope")
+    (tmp_path / "huge.txt").write_text("S" + "." * 64 + "\n" + "." * 64 + "G\n")  # 2 x 65
     return [
         (["--map", 9], "unknown map 9"),
         (["--map", tmp_path / "missing.txt"], "no such file"),
@@ -145,6 +146,9 @@ def bad_inputs(tmp_path):
         (["--tau", 0], "must be above 0 and at most 1"),
         (["--save", tmp_path / "no_dir" / "a.npz"], "not writable"),
         (["--out", "/proc/no_such_dir"], "cannot create output directory"),
+        (["--obs", "polar"], "invalid choice"),
+        (["--memory-size", 100, "--learn-start", 500], "learning would never begin"),
+        (["--map", tmp_path / "huge.txt"], "largest supported is 64 x 64"),
     ]
 
 
