@@ -3,6 +3,7 @@
 One learning step, as the paper's algorithm lists it:
   1. sample a batch from the replay memory (uniform, or by priority from the sum tree, Eq. 5);
   2. TD target y_j = r_j + gamma * (1 - done_j) * Q(s'_j, a'; theta^-), a' = argmax Q(s'_j, .; theta^-)
+     (with n-step returns r_j is a sum of n discounted rewards and gamma becomes gamma^n)
      (Eq. 1, Mnih et al. 2015), or a' = argmax Q(s'_j, .; theta) with double=True
      (van Hasselt et al. 2016; the form of the paper's TD error in section II-C);
   3. TD error delta_j = y_j - Q(s_j, a_j; theta); loss = mean_j w_j * delta_j^2, where w_j are
@@ -19,6 +20,7 @@ import json
 import math
 import os
 import sys
+from collections import deque
 from dataclasses import dataclass
 
 if sys.version_info < (3, 10):  # Config's `int | None` would fail with a TypeError below
@@ -41,6 +43,7 @@ class Config:
 
     lr: float = 1e-3  # RMSprop learning rate (paper: 1e-4; deviations, 5)
     gamma: float = 0.9  # discount factor
+    n_step: int = 1  # rewards summed before bootstrapping: 1 is the paper's Eq. (1)
     hidden: tuple = (128, 128)  # units of the two hidden layers (paper: 50, 20; deviations, 4)
     batch_size: int = 64  # transitions per learning step
     memory_size: int = 3000  # replay memory capacity N
@@ -64,6 +67,7 @@ class Config:
         checks = {
             "lr": self.lr > 0,
             "gamma": 0 <= self.gamma <= 1,
+            "n_step": self.n_step >= 1,
             "hidden": len(self.hidden) == 2 and min(self.hidden) > 0,
             "batch_size": self.batch_size >= 1,
             "memory_size": self.memory_size >= 1,
@@ -125,6 +129,7 @@ class DQNAgent:
             )
         else:
             self.memory = ReplayBuffer(cfg.memory_size, obs_dim, self.rng, cfg.dtype)
+        self._recent = deque()  # (obs, action, reward) of the steps not yet stored (n-step)
         self.env_steps = 0  # transitions remembered
         self.learn_steps = 0  # learning steps taken
         self.last_td_mse = None  # mean delta^2 of the latest batch, without the IS weights
@@ -150,10 +155,30 @@ class DQNAgent:
         return int(np.argmax(self.q_values(obs)[0]))
         # END EXERCISE
 
-    def remember(self, obs, action, reward, next_obs, terminated):
-        """Store a transition. `terminated` (not truncated) marks a state that never bootstraps."""
-        self.memory.add(obs, action, reward, next_obs, terminated)
+    def remember(self, obs, action, reward, next_obs, terminated, truncated=False):
+        """Store a transition. `terminated` (not truncated) marks a state that never bootstraps.
+
+        With n_step = n > 1 the stored transition is (s_t, a_t, R_t, s_t+n, done), where
+        R_t = r_t + gamma r_t+1 + ... + gamma^(n-1) r_t+n-1 (n-step returns, Sutton & Barto
+        section 7.1; Rainbow, Hessel et al. 2018): a step waits until n steps have followed it.
+        At a terminal state the waiting steps are stored with their shorter returns (nothing
+        follows to bootstrap from); at a truncation they are dropped, having no s_t+n.
+        """
         self.env_steps += 1
+        self._recent.append((obs, action, reward))
+        if len(self._recent) == self.config.n_step:
+            self._store_oldest(next_obs, terminated)
+        while terminated and self._recent:
+            self._store_oldest(next_obs, True)
+        if truncated:
+            self._recent.clear()
+
+    def _store_oldest(self, next_obs, done):
+        """Store the oldest waiting step with the discounted sum of the rewards after it."""
+        obs, action, _ = self._recent[0]
+        ret = sum(self.config.gamma**k * r for k, (_, _, r) in enumerate(self._recent))
+        self.memory.add(obs, action, ret, next_obs, done)
+        self._recent.popleft()
 
     def td_target(self, reward, next_obs, done):
         """y = r + gamma * (1 - done) * Q(s', a'; theta^-), Eq. (1); double picks a' online."""
@@ -164,7 +189,8 @@ class DQNAgent:
         else:
             a_next = np.argmax(q_next, axis=1)  # a' = argmax_a' Q(s', a'; theta^-)
         rows = np.arange(len(reward))
-        return reward + self.config.gamma * (1.0 - done) * q_next[rows, a_next]  # (B,)
+        gamma_n = self.config.gamma**self.config.n_step  # gamma, or gamma^n after n rewards
+        return reward + gamma_n * (1.0 - done) * q_next[rows, a_next]  # (B,)
         # END EXERCISE
 
     def learn(self):

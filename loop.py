@@ -88,7 +88,7 @@ def train(
         for t in range(1, steps + 1):
             action = agent.act(obs)
             next_obs, reward, terminated, truncated, _ = env.step(action)
-            agent.remember(obs, action, reward, next_obs, terminated)
+            agent.remember(obs, action, reward, next_obs, terminated, truncated)
             if agent.env_steps % cfg.learn_every == 0:
                 loss = agent.learn()
                 if loss is not None:

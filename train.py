@@ -31,6 +31,7 @@ from loop import DEFAULT_STEPS, Progress, greedy_route, train  # noqa: E402
 HYPERPARAMETER_FLAGS = [
     ("--lr", positive, "RMSprop learning rate"),
     ("--gamma", fraction, "discount factor"),
+    ("--n-step", count, "rewards summed before bootstrapping (1: the paper's one-step target)"),
     ("--batch-size", count, "transitions per learning step"),
     ("--memory-size", count, "replay memory capacity"),
     ("--epsilon-start", fraction, "initial probability of a random action"),

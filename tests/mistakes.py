@@ -263,7 +263,7 @@ MISTAKES = [
         "q_next = self.online.forward(next_obs)",
         "the target evaluated with the online network",
     ),
-    (8, "agent.py", "self.config.gamma * ", "", "no discount"),
+    (8, "agent.py", "gamma_n * ", "", "no discount"),
     # ------------------------------------------------------------ 9: the environment's step
     (
         9,

@@ -187,3 +187,67 @@ def test_learns_the_optimal_route_on_a_small_maze(dueling):
     train(env, agent, 15_000, early_stop=True)
     route, reached = greedy_route(env, agent)
     assert reached and len(route) - 1 == env.shortest_path_length() == 8, env.render(route)
+
+
+# ------------------------------------------------------------------------- n-step returns
+def stored(agent):
+    """The transitions in the (uniform) memory, oldest first: (obs[0], action, reward, next[0], done)."""
+    m = agent.memory
+    return [
+        (m.obs[i, 0], m.action[i], m.reward[i], m.next_obs[i, 0], m.done[i]) for i in range(len(m))
+    ]
+
+
+def feed(agent, rewards, terminated_at=None, truncated_at=None):
+    """Remember steps t = 0, 1, ... with obs [t, 0], action t % 4 and the given rewards."""
+    for t, r in enumerate(rewards):
+        agent.remember(
+            np.array([t, 0.0]),
+            t % 4,
+            r,
+            np.array([t + 1, 0.0]),
+            t == terminated_at,
+            t == truncated_at,
+        )
+
+
+def test_n_step_returns_by_hand():
+    agent = DQNAgent(2, 4, Config(gamma=0.5, n_step=3, learn_start=1), seed=0)
+    feed(agent, [1.0, 2.0, 4.0, 8.0])
+    # step 0: 1 + 0.5*2 + 0.25*4 = 3, bootstraps from s_3; step 1: 2 + 0.5*4 + 0.25*8 = 6, from s_4
+    assert stored(agent) == [(0, 0, 3.0, 3, 0.0), (1, 1, 6.0, 4, 0.0)]
+    assert agent.env_steps == 4  # every step counts, stored or still waiting
+
+
+def test_n_step_terminal_stores_the_waiting_steps_with_shorter_returns():
+    agent = DQNAgent(2, 4, Config(gamma=0.5, n_step=3, learn_start=1), seed=0)
+    feed(agent, [0.0, 0.0, 0.0, 10.0], terminated_at=3)
+    assert stored(agent) == [
+        (0, 0, 0.0, 3, 0.0),
+        (1, 1, 2.5, 4, 1.0),  # 0 + 0.5*0 + 0.25*10, then the terminal state: no bootstrap
+        (2, 2, 5.0, 4, 1.0),
+        (3, 3, 10.0, 4, 1.0),
+    ]
+    feed(agent, [1.0, 1.0, 1.0])  # a new episode starts with nothing waiting from the last one
+    assert stored(agent)[-1] == (0, 0, 1.75, 3, 0.0)
+
+
+def test_n_step_truncation_drops_the_steps_without_an_nth_successor():
+    agent = DQNAgent(2, 4, Config(gamma=0.5, n_step=3, learn_start=1), seed=0)
+    feed(agent, [1.0, 0.0, 0.0, 0.0, 0.0], truncated_at=3)
+    # step 0 (successor s_3) and step 1 (s_4, the state at the cut) are stored; steps 2 and 3 are
+    # dropped; step 4 belongs to the next episode and waits
+    assert [(o, r, nx) for o, _, r, nx, _ in stored(agent)] == [(0, 1.0, 3), (1, 0.0, 4)]
+
+
+def test_one_step_is_the_plain_transition_and_the_target_discounts_by_gamma_to_the_n():
+    agent = DQNAgent(2, 4, Config(gamma=0.5, learn_start=1), seed=0)
+    feed(agent, [1.0, -10.0, 10.0], terminated_at=2)
+    assert stored(agent) == [(0, 0, 1.0, 1, 0.0), (1, 1, -10.0, 2, 0.0), (2, 2, 10.0, 3, 1.0)]
+    for n, expected in ((1, 1.0 + 0.5 * 4.0), (3, 1.0 + 0.125 * 4.0)):
+        agent = DQNAgent(2, 3, Config(gamma=0.5, n_step=n), seed=0)
+        for p in agent.target.params.values():
+            p[...] = 0.0
+        agent.target.params["b3"][...] = 4.0  # Q(s', .; theta^-) = 4 everywhere
+        y = agent.td_target(np.array([1.0]), np.zeros((1, 2)), np.array([0.0]))
+        np.testing.assert_allclose(y, [expected])
