@@ -159,6 +159,19 @@ def bench_learn(algo, dtype, number, repeats):
     return interleaved({"learn": agent.learn, "bare": bare}, number, repeats)
 
 
+def bench_obs_dim(dims, number, repeats):
+    """Seconds per agent.learn() of the paper's method, per input width (obs_dim of an encoding)."""
+    rng = np.random.default_rng(0)
+    fns = {}
+    for d in dims:
+        agent = DQNAgent(d, 4, Config(), dueling=True, prioritized=True, seed=0)
+        cells = np.eye(d)[rng.integers(d, size=agent.config.memory_size)]  # one-hot-like inputs
+        for obs in cells:
+            agent.remember(obs, int(rng.integers(4)), 0.0, obs, False)
+        fns[d] = agent.learn
+    return interleaved(fns, number, repeats)
+
+
 def bench_env(steps):
     """Env steps per second: random actions alone, and act + remember + learn (train())."""
     env = GridWorld(2)
@@ -286,6 +299,18 @@ def main():
                     f"bare network work {r['bare'] * 1e6:.0f} us: {r['ratio']:.2f}x (target <= 1.5x)",
                 )
             )
+
+    # obs_dim of: xy; rowcol 10 x 10; rowcol 20 x 20; onehot 10 x 10; onehot 20 x 20
+    widths = bench_obs_dim([2, 20, 40, 100, 400], number, repeats)
+    results["learn_by_obs_dim"] = {str(d): t for d, t in widths.items()}
+    for d, t in widths.items():
+        rows.append(
+            (
+                f"agent.learn(), dueling + PER, obs_dim {d}",
+                f"{t * 1e6:.0f} us",
+                f"{t / widths[2]:.2f}x obs_dim 2 (xy)",
+            )
+        )
 
     alone, rates = bench_env(500 if q else 10_000)
     results["env_steps_per_s"] = {"alone": alone, **{f"training_{k}": v for k, v in rates.items()}}
