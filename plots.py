@@ -273,7 +273,8 @@ def plot_values(env, agent, path, title=""):
 
     One batched forward pass over every open cell gives Q(s, .). For the dueling network
     V(s) = mean_a Q(s, a), because Q = V + A - mean_a A (Wang et al. 2016 Eq. 9): the heatmap is
-    the value stream itself, read from the same pass.
+    the value stream itself, read from the same pass. Returns the (H, W) values drawn (NaN on
+    obstacles).
     """
     rows, cols = env.free_cells()
     q = agent.q_values(env.encode(rows, cols))  # (n_cells, n_actions), one forward pass
@@ -281,8 +282,7 @@ def plot_values(env, agent, path, title=""):
     grid = np.full(env.grid.shape, np.nan)
     grid[rows, cols] = value
     fig, ax = plt.subplots(figsize=(6.2, 5.4))
-    cmap = plt.get_cmap("viridis").copy()
-    cmap.set_bad("black")  # obstacles
+    cmap = plt.get_cmap("viridis").with_extremes(bad="black")  # obstacles
     im = ax.imshow(grid, cmap=cmap, origin="upper")
     fig.colorbar(im, ax=ax, label="V(s)" if agent.dueling else "max_a Q(s, a)", shrink=0.85)
     greedy = np.argmax(q, axis=1)
@@ -310,6 +310,7 @@ def plot_values(env, agent, path, title=""):
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
+    return grid
 
 
 def animate_routes(env, snapshots, path, title=""):

@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from env import GridWorld
+
 ROOT = Path(__file__).resolve().parent.parent
 SUMMARY_KEYS = {
     "map",
@@ -276,8 +278,10 @@ def test_checkpoint_remembers_its_encoding_and_map_size(tmp_path):
                "--save", ckpt, "--learn-start", 100)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert json.loads((tmp_path / "a" / "summary.json").read_text())["obs"] == "onehot"
-    proc = run("--map", 3, "--obs", "onehot", "--load", ckpt, "--out", tmp_path / "b")
+    proc = run("--map", 3, "--obs", "onehot", "--load", ckpt, "--out", tmp_path / "b",
+               "--plot-values")  # fmt: skip
     assert proc.returncode == 0, f"same size (10x10), same encoding: fits. {proc.stderr}"
+    assert (tmp_path / "b" / "values.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for args, message in (
         (["--map", 2, "--obs", "xy"], "checkpoint is for --obs onehot, not --obs xy"),
         (["--map", "maps/heldout_c.txt", "--obs", "onehot"], "is for a 10x10 map, this map is 12x12"),
@@ -285,3 +289,29 @@ def test_checkpoint_remembers_its_encoding_and_map_size(tmp_path):
         proc = run(*args, "--load", ckpt, "--out", tmp_path / "c")
         lines = proc.stderr.strip().splitlines()
         assert proc.returncode == 2 and len(lines) == 1 and message in lines[0], proc.stderr
+
+
+@pytest.mark.parametrize("obs", ["xy", "onehot", "rowcol"])
+def test_value_map_reads_every_cell_in_its_encoding(tmp_path, obs):
+    """plot_values draws Q of each open cell, whatever the encoding: a stand-in network whose
+    Q is the row number it reads from its input must give a map of row numbers."""
+    from PIL import Image
+
+    import plots
+
+    env = GridWorld(3, obs=obs)
+
+    class RowValue:  # a stand-in agent: Q(s, a) = row of s, read back from the encoding
+        dueling = False
+
+        def q_values(self, x):
+            row = {"xy": lambda: (x[:, 0] + 1) / 2 * (env.height - 1),
+                   "onehot": lambda: np.argmax(x, axis=1) // env.width,
+                   "rowcol": lambda: np.argmax(x[:, : env.height], axis=1)}[obs]()  # fmt: skip
+            return np.repeat(np.asarray(row, float)[:, None], 4, axis=1)
+
+    drawn = plots.plot_values(env, RowValue(), tmp_path / "v.png")
+    expected = np.where(env.grid, np.nan, np.arange(env.height)[:, None] * np.ones(env.width))
+    np.testing.assert_allclose(drawn, expected, atol=1e-6)
+    with Image.open(tmp_path / "v.png") as im:
+        assert np.asarray(im.convert("L"), float).std() > 10, "the value map looks blank"
