@@ -60,10 +60,10 @@ def run_name(variant, spec, seed):
 
 def run_one(task):
     """Train one (variant, map, seed) for the whole budget; write its files; return a status."""
-    variant, spec, seed, steps, runs_dir, obs = task
+    variant, spec, seed, steps, runs_dir, env_kw = task
     final = Path(runs_dir) / run_name(variant, spec, seed)
     try:
-        env = load_env(str(spec), obs=obs)
+        env = load_env(str(spec), **env_kw)
         dueling, prioritized, double = VARIANTS[variant]
         agent = DQNAgent(
             env.obs_dim,
@@ -190,23 +190,29 @@ def check_args(args):
     out = Path(args.out or "results/compare")
     envs = {map_label(spec): load_env(str(spec)) for spec in args.maps}
     make_output_dir(out / "runs")
-    budget_file, setting = out / "budget.json", {"steps": budget, "obs": args.obs}
+    budget_file = out / "budget.json"
+    setting = {"steps": budget, "obs": args.obs, "start": args.start}
     if budget_file.exists():
-        held = {"obs": "xy", **json.loads(budget_file.read_text())}  # older files: xy only
+        held = {"obs": "xy", "start": "fixed", **json.loads(budget_file.read_text())}  # older
         if held != setting:
             raise ValueError(
-                f"{out} holds runs of another budget or encoding ({held}, not {setting}); "
+                f"{out} holds runs of another budget, encoding or start ({held}, not {setting}); "
                 "use another --out or delete it"
             )
     budget_file.write_text(json.dumps(setting) + "\n")
     return variants, envs, budget, out
 
 
+def env_kwargs(args):
+    """The GridWorld settings of every run of a comparison: the encoding and the start."""
+    return {"obs": args.obs, "random_start": args.start == "random"}
+
+
 def main(args, variants, envs, budget, out):
     """The --compare command of train.py (after check_args). Returns the exit status."""
     specs, seeds, runs_dir = args.maps, range(args.seeds), out / "runs"
     tasks = [
-        (v, spec, seed, budget, str(runs_dir), args.obs)
+        (v, spec, seed, budget, str(runs_dir), env_kwargs(args))
         for v in variants
         for spec in specs
         for seed in seeds

@@ -102,6 +102,7 @@ def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_s
         "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
         "seed": seed,
         "obs": env.obs,
+        "start": "random" if env.random_start else "fixed",
         "env_steps": agent.env_steps,
         "episodes": len(history),
         "converged_at_step": converged_at(evals, patience),

@@ -70,6 +70,8 @@ def build_parser():
     add("--max-steps", type=count, help="episode length (default 4*H*W)")
     add("--collision", choices=["stay", "end"], default="stay", help="bounce back, or end")
     add("--obs", choices=OBS_ENCODINGS, default="xy", help="location encoding (default xy)")
+    add("--start", choices=["fixed", "random"], default="fixed",
+        help="episodes start at S, or at a random open cell (exploring starts; default fixed)")  # fmt: skip
     defaults = Config()
     for flag, kind, text in HYPERPARAMETER_FLAGS:
         default = getattr(defaults, flag[2:].replace("-", "_"))
@@ -82,7 +84,13 @@ def build_parser():
 # ------------------------------------------------------------------------- env and agent
 def build(args):
     """The env, the agent (new, or from --load) and the output directory; ValueError if bad."""
-    env = runs.load_env(args.map, max_steps=args.max_steps, collision=args.collision, obs=args.obs)
+    env = runs.load_env(
+        args.map,
+        max_steps=args.max_steps,
+        collision=args.collision,
+        obs=args.obs,
+        random_start=args.start == "random",
+    )
     if args.load:
         agent = DQNAgent.load(args.load)
         runs.check_fits(agent, env, args.load)

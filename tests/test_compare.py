@@ -127,6 +127,19 @@ def test_rerun_skips_finished_runs_and_gives_the_same_table(small):
     assert (out / "table.csv").read_text() == table, "same runs, same table"
 
 
+@pytest.mark.parametrize(
+    "change", [["--steps", 900], ["--obs", "rowcol"], ["--start", "random"]], ids=str
+)
+def test_a_folder_of_other_runs_is_refused_not_mixed(small, change):
+    """Runs of another budget, encoding or start in the same --out would mix in one table."""
+    out, first = small
+    assert first.returncode == 0, first.stderr
+    args = {"--steps": 800, **dict([change])}
+    proc = run("--seeds", 2, "--maps", 1, 3, *[x for kv in args.items() for x in kv], "--out", out)
+    assert proc.returncode == 2 and "holds runs of another budget" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
 def test_same_seeds_give_the_same_table_apart_from_times(small, tmp_path):
     out, _ = small
     proc = run("--seeds", 2, "--maps", 1, 3, "--steps", 800, "--out", tmp_path)
@@ -143,9 +156,9 @@ def test_same_seeds_give_the_same_table_apart_from_times(small, tmp_path):
 
 def test_a_run_that_raises_does_not_lose_the_others(tmp_path):
     tasks = [
-        ("dqn", "1", 0, 300, str(tmp_path), "xy"),
-        ("no-such-variant", "1", 0, 300, str(tmp_path), "xy"),
-        ("dueling", "1", 0, 300, str(tmp_path), "xy"),
+        ("dqn", "1", 0, 300, str(tmp_path), {"obs": "xy"}),
+        ("no-such-variant", "1", 0, 300, str(tmp_path), {"obs": "xy"}),
+        ("dueling", "1", 0, 300, str(tmp_path), {"obs": "xy"}),
     ]
     failures, interrupted, ran = compare.run_all(tasks, jobs=2, quiet=True)
     assert not interrupted and ran == 2

@@ -17,6 +17,7 @@ SUMMARY_KEYS = {
     "algo",
     "seed",
     "obs",
+    "start",
     "env_steps",
     "episodes",
     "converged_at_step",
@@ -315,3 +316,21 @@ def test_value_map_reads_every_cell_in_its_encoding(tmp_path, obs):
     np.testing.assert_allclose(drawn, expected, atol=1e-6)
     with Image.open(tmp_path / "v.png") as im:
         assert np.asarray(im.convert("L"), float).std() > 10, "the value map looks blank"
+
+
+def test_exploring_starts_flag_reaches_the_env_and_the_summary(tmp_path):
+    """A corridor whose goal is 9 moves from S, with 5-step episodes: from S no episode can end
+    early; from random cells some start within reach of the goal and do."""
+    corridor = tmp_path / "corridor.txt"
+    corridor.write_text("S........G\n")
+    lengths = {}
+    for start in ("fixed", "random"):
+        out = tmp_path / start
+        proc = run("--map", corridor, "--start", start, "--max-steps", 5, "--steps", 600,
+                   "--learn-start", 100, "--quiet", "--out", out)  # fmt: skip
+        assert proc.returncode == 0, proc.stderr
+        assert json.loads((out / "summary.json").read_text())["start"] == start
+        with open(out / "history.csv") as f:
+            lengths[start] = [int(r["length"]) for r in csv.DictReader(f)]
+    assert set(lengths["fixed"]) == {5}
+    assert min(lengths["random"]) < 5
