@@ -14,6 +14,7 @@ summary.json; written under a temporary name, then renamed), so a rerun of the s
 it. The tables and figures are rebuilt from whatever runs are complete.
 """
 
+import dataclasses
 import json
 import multiprocessing as mp
 import os
@@ -60,7 +61,7 @@ def run_name(variant, spec, seed):
 
 def run_one(task):
     """Train one (variant, map, seed) for the whole budget; write its files; return a status."""
-    variant, spec, seed, steps, runs_dir, env_kw = task
+    variant, spec, seed, steps, runs_dir, env_kw, config_kw = task
     final = Path(runs_dir) / run_name(variant, spec, seed)
     try:
         env = load_env(str(spec), **env_kw)
@@ -68,7 +69,7 @@ def run_one(task):
         agent = DQNAgent(
             env.obs_dim,
             env.n_actions,
-            Config(),
+            Config(**config_kw),
             dueling=dueling,
             prioritized=prioritized,
             double=double,
@@ -183,24 +184,32 @@ def add_arguments(parser):
     )
 
 
-def check_args(args):
-    """Validate the --compare flags; ValueError (one line) on bad input, before any run starts."""
+def check_args(args, config):
+    """Validate the --compare flags; ValueError (one line) on bad input, before any run starts.
+
+    config: the Config that every run of every variant shares (train.py's hyperparameter flags).
+    Returns (variants, envs, budget, out, config_kw) for main.
+    """
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
     budget = args.steps if args.steps is not None else COMPARE_STEPS
     out = Path(args.out or "results/compare")
     envs = {map_label(spec): load_env(str(spec)) for spec in args.maps}
     make_output_dir(out / "runs")
     budget_file = out / "budget.json"
-    setting = {"steps": budget, "obs": args.obs, "start": args.start}
+    config_kw = json.loads(json.dumps(dataclasses.asdict(config)))  # tuples as JSON lists
+    setting = {"steps": budget, "obs": args.obs, "start": args.start, "config": config_kw}
     if budget_file.exists():
-        held = {"obs": "xy", "start": "fixed", **json.loads(budget_file.read_text())}  # older
+        held = json.loads(budget_file.read_text())
         if held != setting:
+            changed = sorted(k for k in setting if held.get(k) != setting[k])
+            changed += sorted(f"config.{k}" for k in config_kw
+                              if held.get("config", {}).get(k) != config_kw[k])  # fmt: skip
             raise ValueError(
-                f"{out} holds runs of another budget, encoding or start ({held}, not {setting}); "
+                f"{out} holds runs of another setting ({', '.join(changed)} differ); "
                 "use another --out or delete it"
             )
     budget_file.write_text(json.dumps(setting) + "\n")
-    return variants, envs, budget, out
+    return variants, envs, budget, out, config_kw
 
 
 def env_kwargs(args):
@@ -208,11 +217,11 @@ def env_kwargs(args):
     return {"obs": args.obs, "random_start": args.start == "random"}
 
 
-def main(args, variants, envs, budget, out):
+def main(args, variants, envs, budget, out, config_kw):
     """The --compare command of train.py (after check_args). Returns the exit status."""
     specs, seeds, runs_dir = args.maps, range(args.seeds), out / "runs"
     tasks = [
-        (v, spec, seed, budget, str(runs_dir), env_kwargs(args))
+        (v, spec, seed, budget, str(runs_dir), env_kwargs(args), config_kw)
         for v in variants
         for spec in specs
         for seed in seeds

@@ -82,6 +82,12 @@ def build_parser():
 
 
 # ------------------------------------------------------------------------- env and agent
+def config_from(args):
+    """The Config of the hyperparameter flags (ValueError if they do not fit together)."""
+    keys = [flag[2:].replace("-", "_") for flag, _, _ in HYPERPARAMETER_FLAGS]
+    return Config(target_update=args.target_update, **{k: getattr(args, k) for k in keys})
+
+
 def build(args):
     """The env, the agent (new, or from --load) and the output directory; ValueError if bad."""
     env = runs.load_env(
@@ -95,8 +101,7 @@ def build(args):
         agent = DQNAgent.load(args.load)
         runs.check_fits(agent, env, args.load)
     else:
-        keys = [flag[2:].replace("-", "_") for flag, _, _ in HYPERPARAMETER_FLAGS]
-        config = Config(target_update=args.target_update, **{k: getattr(args, k) for k in keys})
+        config = config_from(args)
         dueling = args.algo == "dueling"
         per = dueling if args.per is None else args.per  # the paper pairs the two
         agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,
@@ -114,7 +119,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     try:
         if args.compare:
-            checked = compare.check_args(args)  # every input checked before any run starts
+            checked = compare.check_args(args, config_from(args))  # all checked before any run
         else:
             env, agent, out = build(args)
     except (ValueError, OSError) as e:

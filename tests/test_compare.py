@@ -128,7 +128,9 @@ def test_rerun_skips_finished_runs_and_gives_the_same_table(small):
 
 
 @pytest.mark.parametrize(
-    "change", [["--steps", 900], ["--obs", "rowcol"], ["--start", "random"]], ids=str
+    "change",
+    [["--steps", 900], ["--obs", "rowcol"], ["--start", "random"], ["--gamma", 0.8]],
+    ids=str,
 )
 def test_a_folder_of_other_runs_is_refused_not_mixed(small, change):
     """Runs of another budget, encoding or start in the same --out would mix in one table."""
@@ -136,7 +138,8 @@ def test_a_folder_of_other_runs_is_refused_not_mixed(small, change):
     assert first.returncode == 0, first.stderr
     args = {"--steps": 800, **dict([change])}
     proc = run("--seeds", 2, "--maps", 1, 3, *[x for kv in args.items() for x in kv], "--out", out)
-    assert proc.returncode == 2 and "holds runs of another budget" in proc.stderr, proc.stderr
+    assert proc.returncode == 2 and "holds runs of another setting" in proc.stderr, proc.stderr
+    assert change[0].lstrip("-") in proc.stderr, "the message names what differs"
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
@@ -156,9 +159,9 @@ def test_same_seeds_give_the_same_table_apart_from_times(small, tmp_path):
 
 def test_a_run_that_raises_does_not_lose_the_others(tmp_path):
     tasks = [
-        ("dqn", "1", 0, 300, str(tmp_path), {"obs": "xy"}),
-        ("no-such-variant", "1", 0, 300, str(tmp_path), {"obs": "xy"}),
-        ("dueling", "1", 0, 300, str(tmp_path), {"obs": "xy"}),
+        ("dqn", "1", 0, 300, str(tmp_path), {"obs": "xy"}, {}),
+        ("no-such-variant", "1", 0, 300, str(tmp_path), {"obs": "xy"}, {}),
+        ("dueling", "1", 0, 300, str(tmp_path), {"obs": "xy"}, {}),
     ]
     failures, interrupted, ran = compare.run_all(tasks, jobs=2, quiet=True)
     assert not interrupted and ran == 2
