@@ -42,7 +42,7 @@ class Config:
     """Every hyperparameter. Paper values (section III-C) unless docs/deviations.md lists one."""
 
     lr: float = 1e-3  # RMSprop learning rate (paper: 1e-4; deviations, 5)
-    gamma: float = 0.9  # discount factor
+    gamma: float = 0.95  # discount factor (paper: 0.9; deviations, 22)
     n_step: int = 1  # rewards summed before bootstrapping: 1 is the paper's Eq. (1)
     hidden: tuple = (128, 128)  # units of the two hidden layers (paper: 50, 20; deviations, 4)
     batch_size: int = 64  # transitions per learning step

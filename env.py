@@ -175,8 +175,8 @@ class GridWorld:
         layout=2,
         max_steps=None,
         collision="stay",
-        random_start=False,
-        obs="xy",
+        random_start=True,
+        obs="rowcol",
         *,
         source=None,
     ):

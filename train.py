@@ -69,9 +69,9 @@ def build_parser():
     add("--patience", type=count, default=8, help="stop after this many optimal evaluations")
     add("--max-steps", type=count, help="episode length (default 4*H*W)")
     add("--collision", choices=["stay", "end"], default="stay", help="bounce back, or end")
-    add("--obs", choices=OBS_ENCODINGS, default="xy", help="location encoding (default xy)")
-    add("--start", choices=["fixed", "random"], default="fixed",
-        help="episodes start at S, or at a random open cell (exploring starts; default fixed)")  # fmt: skip
+    add("--obs", choices=OBS_ENCODINGS, default="rowcol", help="location encoding (default rowcol)")
+    add("--start", choices=["fixed", "random"], default="random",
+        help="episodes start at S, or at a random open cell (exploring starts; default random)")  # fmt: skip
     defaults = Config()
     for flag, kind, text in HYPERPARAMETER_FLAGS:
         default = getattr(defaults, flag[2:].replace("-", "_"))

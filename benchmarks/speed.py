@@ -131,8 +131,8 @@ def bench_replay(capacity, number, repeats):
 def full_agent(algo, dtype="float32", memory_size=3000):
     paper = algo == "dueling"
     cfg = Config(memory_size=memory_size, dtype=dtype)
-    agent = DQNAgent(2, 4, cfg, dueling=paper, prioritized=paper, seed=0)
     env = GridWorld(2)
+    agent = DQNAgent(env.obs_dim, 4, cfg, dueling=paper, prioritized=paper, seed=0)
     obs, _ = env.reset(seed=0)
     while len(agent.memory) < memory_size:
         a = agent.act(obs)
@@ -212,11 +212,12 @@ sys.path.insert(0, {root!r})
 from agent import Config, DQNAgent
 from env import GridWorld
 from loop import train
-agent = DQNAgent(2, 4, Config(memory_size={m}), dueling=True, prioritized=True, seed=0)
+env = GridWorld(2)
+agent = DQNAgent(env.obs_dim, 4, Config(memory_size={m}), dueling=True, prioritized=True, seed=0)
 rng = np.random.default_rng(0)
-for obs in rng.uniform(-1, 1, size=({m}, 2)):  # fill the memory (np.zeros pages are lazy)
+for obs in rng.uniform(-1, 1, size=({m}, env.obs_dim)):  # fill it (np.zeros pages are lazy)
     agent.remember(obs, 0, 0.0, obs, False)
-train(GridWorld(2), agent, {steps}, early_stop=False)
+train(env, agent, {steps}, early_stop=False)
 m = agent.memory
 allocated = sum(a.nbytes for a in (m.obs, m.action, m.reward, m.next_obs, m.done, m.tree.nodes))
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, allocated)

@@ -65,7 +65,7 @@ def main():
     p.add_argument("--first-seed", type=int, default=100, help="sweep seeds differ from test seeds")
     p.add_argument("--steps", type=int, default=DEFAULT_STEPS)
     p.add_argument("--patience", type=int, default=8)
-    p.add_argument("--obs", default="xy", help="location encoding, unless --set obs=...")
+    p.add_argument("--obs", help="location encoding, unless --set obs=... (default: the env's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2")
     p.add_argument("--jobs", type=int, default=os.cpu_count())
     args = p.parse_args()
@@ -75,7 +75,7 @@ def main():
         keys.append(key)
         values.append([parse_value(v) for v in vals.split(",")])
     settings = [dict(zip(keys, combo)) for combo in itertools.product(*values)] or [{}]
-    if "obs" not in keys and args.obs != "xy":
+    if "obs" not in keys and args.obs is not None:
         settings = [{"obs": args.obs, **s} for s in settings]
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     tasks = [

@@ -183,7 +183,7 @@ S.#..
 def test_learns_the_optimal_route_on_a_small_maze(dueling):
     """5x5 maze with a wall to go around (BFS 8 moves): seeded, the greedy route becomes optimal."""
     env = GridWorld(SMALL_MAZE)
-    agent = DQNAgent(2, 4, Config(), dueling=dueling, prioritized=dueling, seed=0)
+    agent = DQNAgent(env.obs_dim, 4, Config(), dueling=dueling, prioritized=dueling, seed=0)
     train(env, agent, 15_000, early_stop=True)
     route, reached = greedy_route(env, agent)
     assert reached and len(route) - 1 == env.shortest_path_length() == 8, env.render(route)

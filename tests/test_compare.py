@@ -129,7 +129,7 @@ def test_rerun_skips_finished_runs_and_gives_the_same_table(small):
 
 @pytest.mark.parametrize(
     "change",
-    [["--steps", 900], ["--obs", "rowcol"], ["--start", "random"], ["--gamma", 0.8]],
+    [["--steps", 900], ["--obs", "xy"], ["--start", "fixed"], ["--gamma", 0.8]],
     ids=str,
 )
 def test_a_folder_of_other_runs_is_refused_not_mixed(small, change):

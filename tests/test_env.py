@@ -18,7 +18,7 @@ S.#
 
 def test_rewards_and_termination_on_a_tiny_map():
     """S(0,0) -> RIGHT (0,1) reward 0 -> RIGHT into '#' reward -10 -> DOWN, DOWN, RIGHT to G: +10."""
-    env = GridWorld(TINY)
+    env = GridWorld(TINY, random_start=False)
     obs, info = env.reset()
     assert info["position"] == (0, 0)
     _, r, term, trunc, info = env.step(RIGHT)
@@ -32,7 +32,7 @@ def test_rewards_and_termination_on_a_tiny_map():
 
 
 def test_collision_end_mode_terminates():
-    env = GridWorld(TINY, collision="end")
+    env = GridWorld(TINY, collision="end", random_start=False)
     env.reset()
     env.step(RIGHT)
     _, r, term, _, _ = env.step(RIGHT)
@@ -40,7 +40,7 @@ def test_collision_end_mode_terminates():
 
 
 def test_edge_keeps_the_usv_in_place_with_reward_zero():
-    env = GridWorld(TINY)
+    env = GridWorld(TINY, random_start=False)
     env.reset()
     for action in (UP, LEFT):
         _, r, term, _, info = env.step(action)
@@ -48,7 +48,7 @@ def test_edge_keeps_the_usv_in_place_with_reward_zero():
 
 
 def test_truncation_at_max_steps():
-    env = GridWorld(TINY, max_steps=3)
+    env = GridWorld(TINY, max_steps=3, random_start=False)
     env.reset()
     flags = [env.step(UP)[3] for _ in range(3)]
     assert flags == [False, False, True]
@@ -57,7 +57,7 @@ def test_truncation_at_max_steps():
 
 
 def test_observation_scaling():
-    env = GridWorld(1)
+    env = GridWorld(1, obs="xy")
     np.testing.assert_allclose(env.encode(0, 0), [-1.0, -1.0])
     np.testing.assert_allclose(env.encode(9, 9), [1.0, 1.0])
     obs, _ = env.reset()
@@ -68,7 +68,7 @@ def test_observation_scaling():
 
 
 def test_step_returns_a_fresh_copy_of_the_encoded_cell():
-    env = GridWorld(2)
+    env = GridWorld(2, random_start=False)
     obs, _ = env.reset(seed=0)
     np.testing.assert_array_equal(obs, env.encode(*env.start))
     obs[:] = 99.0  # changing what step or reset returned must not change later observations
@@ -120,20 +120,20 @@ def test_from_file_ignores_blank_end_lines(tmp_path):
 
 @pytest.mark.parametrize("action", [4, -1, 1.5, "up", None, True])
 def test_invalid_actions(action):
-    env = GridWorld(TINY)
+    env = GridWorld(TINY, random_start=False)
     env.reset()
     with pytest.raises(ValueError, match="action"):
         env.step(action)
 
 
 def test_numpy_integer_actions_are_fine():
-    env = GridWorld(TINY)
+    env = GridWorld(TINY, random_start=False)
     env.reset()
     assert env.step(np.int64(RIGHT))[4]["position"] == (0, 1)
 
 
 def test_step_before_reset_and_after_the_end():
-    env = GridWorld(TINY)
+    env = GridWorld(TINY, random_start=False)
     with pytest.raises(RuntimeError, match="reset"):
         env.step(UP)
     env.reset()
@@ -218,7 +218,7 @@ def test_rowcol_encoding_is_a_onehot_row_then_a_onehot_column():
 
 @pytest.mark.parametrize("obs", ["xy", "onehot", "rowcol"])
 def test_every_cell_gets_its_own_observation_and_step_returns_it(obs):
-    env = GridWorld(4, obs=obs)
+    env = GridWorld(4, obs=obs, random_start=False)
     rows, cols = np.indices(env.grid.shape)
     table = env.encode(rows.ravel(), cols.ravel())  # (H * W, obs_dim)
     assert table.shape == (100, env.obs_dim) and len(np.unique(table, axis=0)) == 100

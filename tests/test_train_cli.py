@@ -334,3 +334,18 @@ def test_exploring_starts_flag_reaches_the_env_and_the_summary(tmp_path):
             lengths[start] = [int(r["length"]) for r in csv.DictReader(f)]
     assert set(lengths["fixed"]) == {5}
     assert min(lengths["random"]) < 5
+
+
+def test_flag_defaults_are_the_env_and_config_defaults():
+    """One set of defaults: train.py's flags start where GridWorld and Config do."""
+    import inspect
+
+    import train
+    from agent import Config
+
+    args = train.build_parser().parse_args([])
+    env_defaults = inspect.signature(GridWorld).parameters
+    assert args.obs == env_defaults["obs"].default
+    assert args.start == ("random" if env_defaults["random_start"].default else "fixed")
+    config = train.config_from(args)
+    assert config == Config(), "every hyperparameter flag defaults to the Config field"
