@@ -14,6 +14,12 @@ import time
 import numpy as np
 
 DEFAULT_STEPS = 50_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
+STEPS_PER_CELL = 125  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
+
+
+def default_steps(env):
+    """The step budget of a run on `env`: 50,000 up to 20 x 20, then 125 per cell."""
+    return max(DEFAULT_STEPS, STEPS_PER_CELL * env.height * env.width)
 
 
 # ------------------------------------------------------------------------- greedy route

@@ -24,7 +24,14 @@ import runs  # noqa: E402
 from agent import Config, DQNAgent  # noqa: E402
 from cli import Parser, count, fraction, positive, rate, seed  # noqa: E402
 from env import OBS_ENCODINGS  # noqa: E402
-from loop import DEFAULT_STEPS, Progress, greedy_route, train  # noqa: E402
+from loop import (
+    DEFAULT_STEPS,
+    STEPS_PER_CELL,
+    Progress,
+    default_steps,
+    greedy_route,
+    train,
+)  # noqa: E402
 
 # ------------------------------------------------------------------------- the flags
 # Flags that set the Config field of the same name: (flag, type, help).
@@ -56,7 +63,8 @@ def build_parser():
     add("--per", action="store_true", default=None, help="prioritized replay (default: dueling)")
     add("--no-per", dest="per", action="store_false", help="uniform replay (default: dqn)")
     add("--double", action="store_true", help="double-DQN target (van Hasselt et al. 2016)")
-    add("--steps", type=count, help=f"env steps (default {DEFAULT_STEPS}; --load: this many more)")
+    add("--steps", type=count, help=f"env steps (default {DEFAULT_STEPS:,}, {STEPS_PER_CELL} per cell "
+        "on maps over 20 x 20; --load: this many more)")  # fmt: skip
     add("--seed", type=seed, default=0, help="random seed (default 0)")
     add("--out", help="output directory (default results/map<N>-<algo>-seed<S>/)")
     add("--save", metavar="FILE.npz", help="write a checkpoint at the end")
@@ -128,7 +136,7 @@ def main(argv=None):
         return compare.main(args, *checked)
 
     # --------------------------------------------------------------------- training
-    steps = args.steps if args.steps is not None else (0 if args.load else DEFAULT_STEPS)
+    steps = args.steps if args.steps is not None else (0 if args.load else default_steps(env))
     snapshots = []  # (env step, greedy route, reached) at every evaluation, for --animate
     on_eval = (lambda *snapshot: snapshots.append(snapshot)) if args.animate else None
     history, evals, interrupted = [], [], False

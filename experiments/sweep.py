@@ -22,7 +22,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from agent import Config, DQNAgent  # noqa: E402
-from loop import DEFAULT_STEPS, converged_at, greedy_route, train  # noqa: E402
+from loop import converged_at, default_steps, greedy_route, train  # noqa: E402
 from runs import load_env  # noqa: E402
 
 ENV_KEYS = ("collision", "max_steps", "random_start", "obs")
@@ -51,6 +51,7 @@ def run_one(task):
         env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed
     )
     t0 = time.perf_counter()
+    steps = steps if steps is not None else default_steps(env)
     _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)
     route, reached = greedy_route(env, agent)
     optimal = reached and len(route) - 1 == env.shortest_path_length()
@@ -63,7 +64,7 @@ def main():
     p.add_argument("--maps", nargs="+", default=["1", "2", "3", "4"])
     p.add_argument("--seeds", type=int, default=4)
     p.add_argument("--first-seed", type=int, default=100, help="sweep seeds differ from test seeds")
-    p.add_argument("--steps", type=int, default=DEFAULT_STEPS)
+    p.add_argument("--steps", type=int, help="env steps per run (default: loop.default_steps)")
     p.add_argument("--patience", type=int, default=8)
     p.add_argument("--obs", help="location encoding, unless --set obs=... (default: the env's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2")
@@ -88,7 +89,8 @@ def main():
     with mp.Pool(args.jobs) as pool:
         for setting, map_spec, optimal, conv, wall in pool.imap_unordered(run_one, tasks):
             results.setdefault(tuple(setting.items()), []).append((map_spec, optimal, conv, wall))
-    print(f"algo {args.algo}, maps {' '.join(args.maps)}, seeds {list(seeds)}, {args.steps} steps")
+    budget = args.steps or "default"
+    print(f"algo {args.algo}, maps {' '.join(args.maps)}, seeds {list(seeds)}, {budget} steps")
     print("setting | optimal at end | per map | median converged step | mean wall s")
     for setting in settings:
         rows = results[tuple(setting.items())]
