@@ -78,3 +78,14 @@ def test_generator_command_line(tmp_path):
     assert proc.returncode == 0 and GridWorld(proc.stdout).height == 12, proc.stderr
     proc = subprocess.run(cmd + ["--density", "0.9"], capture_output=True, text=True)
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_random_walk_hitting_time_of_a_two_cell_corridor_is_geometric():
+    """experiments/reach.py on 'SG': only RIGHT of the four actions reaches G (the others stay),
+    so the moves to G are geometric with p = 1/4: mean 4, standard deviation sqrt(12)."""
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import reach
+
+    times = reach.hitting_times(GridWorld("SG"), 4000, np.random.default_rng(0), limit=1000)
+    assert abs(times.mean() - 4.0) < 5 * np.sqrt(12 / 4000), times.mean()
+    assert np.mean(times == 1) == pytest.approx(0.25, abs=5 * np.sqrt(0.25 * 0.75 / 4000))
