@@ -41,12 +41,12 @@ CHECKPOINT_FORMAT = "usv-dqn-checkpoint-2"  # 2: RMSprop state as one flat vecto
 class Config:
     """Every hyperparameter. Paper values (section III-C) unless docs/deviations.md lists one."""
 
-    lr: float = 1e-3  # RMSprop learning rate (paper: 1e-4; deviations, 5)
+    lr: float = 3e-4  # RMSprop learning rate (paper: 1e-4; deviations, 5 and 25)
     gamma: float = 0.95  # discount factor (paper: 0.9; deviations, 22)
     n_step: int = 1  # rewards summed before bootstrapping: 1 is the paper's Eq. (1)
     hidden: tuple = (128, 128)  # units of the two hidden layers (paper: 50, 20; deviations, 4)
     batch_size: int = 64  # transitions per learning step
-    memory_size: int = 3000  # replay memory capacity N
+    memory_size: int = 20_000  # replay memory capacity N (paper: 3000; deviations, 25)
     epsilon_start: float = 0.5  # probability of a random action at the start
     epsilon_end: float = 0.05  # ... after epsilon_decay_steps env steps (linear decay)
     epsilon_decay_steps: int = 20_000  # env steps over which epsilon decays (deviations, 2)

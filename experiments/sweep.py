@@ -7,6 +7,7 @@ Used to choose the shared settings that replace paper values which do not work
 """
 
 import argparse
+import csv
 import itertools
 import multiprocessing as mp
 import os
@@ -55,7 +56,8 @@ def run_one(task):
     _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)
     route, reached = greedy_route(env, agent)
     optimal = reached and len(route) - 1 == env.shortest_path_length()
-    return setting, map_spec, optimal, converged_at(evals, patience), time.perf_counter() - t0
+    wall = time.perf_counter() - t0
+    return setting, map_spec, optimal, converged_at(evals, patience), wall, seed
 
 
 def main():
@@ -69,6 +71,7 @@ def main():
     p.add_argument("--obs", help="location encoding, unless --set obs=... (default: the env's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2")
     p.add_argument("--jobs", type=int, default=os.cpu_count())
+    p.add_argument("--csv", help="also write one row per run to this file")
     args = p.parse_args()
     keys, values = [], []
     for item in args.set:
@@ -85,10 +88,17 @@ def main():
         for m in args.maps
         for seed in seeds
     ]
-    results = {}
+    results, rows = {}, []
     with mp.Pool(args.jobs) as pool:
-        for setting, map_spec, optimal, conv, wall in pool.imap_unordered(run_one, tasks):
+        for setting, map_spec, optimal, conv, wall, seed in pool.imap_unordered(run_one, tasks):
             results.setdefault(tuple(setting.items()), []).append((map_spec, optimal, conv, wall))
+            label = " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"
+            rows.append([label, map_spec, args.algo, seed, optimal, conv, f"{wall:.2f}"])
+    if args.csv:
+        with open(args.csv, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(["setting", "map", "algo", "seed", "optimal", "converged_at", "wall_s"])
+            writer.writerows(sorted(rows, key=lambda r: (r[0], r[1], r[3])))
     budget = args.steps or "default"
     print(f"algo {args.algo}, maps {' '.join(args.maps)}, seeds {list(seeds)}, {budget} steps")
     print("setting | optimal at end | per map | median converged step | mean wall s")
