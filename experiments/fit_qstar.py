@@ -80,10 +80,11 @@ def main():
     p.add_argument("--steps", type=int, default=30_000)
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--gamma", type=float, default=0.9)
+    p.add_argument("--obs", default="xy", help="location encoding (default xy, the paper's)")
     args = p.parse_args()
     total = 0
     for spec in args.maps:
-        env = load_env(spec)
+        env = load_env(spec, obs=args.obs)
         for seed in range(args.seeds):
             checks = fit(env, tuple(args.hidden), args.lr, args.gamma, seed, args.steps)
             total += checks[-1]

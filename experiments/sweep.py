@@ -70,6 +70,9 @@ def main():
     p.add_argument("--patience", type=int, default=8)
     p.add_argument("--obs", help="location encoding, unless --set obs=... (default: the env's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2")
+    p.add_argument(
+        "--fix", action="append", default=[], metavar="KEY=V", help="a value held for every cell"
+    )
     p.add_argument("--jobs", type=int, default=os.cpu_count())
     p.add_argument("--csv", help="also write one row per run to this file")
     args = p.parse_args()
@@ -81,6 +84,10 @@ def main():
     settings = [dict(zip(keys, combo)) for combo in itertools.product(*values)] or [{}]
     if "obs" not in keys and args.obs is not None:
         settings = [{"obs": args.obs, **s} for s in settings]
+    fixed = dict(item.partition("=")[::2] for item in args.fix)
+    settings = [
+        {**{k: parse_value(v) for k, v in fixed.items() if k not in s}, **s} for s in settings
+    ]
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     tasks = [
         (s, m, args.algo, seed, args.steps, args.patience)
