@@ -3,9 +3,9 @@
 One learning step, as the paper's algorithm lists it:
   1. sample a batch from the replay memory (uniform, or by priority from the sum tree, Eq. 5);
   2. TD target y_j = r_j + gamma * (1 - done_j) * Q(s'_j, a'; theta^-), a' = argmax Q(s'_j, .; theta^-)
-     (with n-step returns r_j is a sum of n discounted rewards and gamma becomes gamma^n)
      (Eq. 1, Mnih et al. 2015), or a' = argmax Q(s'_j, .; theta) with double=True
-     (van Hasselt et al. 2016; the form of the paper's TD error in section II-C);
+     (van Hasselt et al. 2016; the form of the paper's TD error in section II-C); with n-step
+     returns (n_step > 1, off by default) r_j is a sum of n discounted rewards and gamma is gamma^n;
   3. TD error delta_j = y_j - Q(s_j, a_j; theta); loss = mean_j w_j * delta_j^2, where w_j are
      the importance-sampling weights (Eq. 6; all 1 for uniform replay);
   4. backprop by hand (Eq. 2), one RMSprop step, new priorities |delta_j|, target update
@@ -42,7 +42,7 @@ class Config:
     """Every hyperparameter. Paper values (section III-C) unless docs/deviations.md lists one."""
 
     lr: float = 3e-4  # RMSprop learning rate (paper: 1e-4; deviations, 5 and 25)
-    gamma: float = 0.95  # discount factor (paper: 0.9; deviations, 22)
+    gamma: float = 0.95  # discount factor (paper: 0.9; deviations, 23)
     n_step: int = 1  # rewards summed before bootstrapping: 1 is the paper's Eq. (1)
     hidden: tuple = (128, 128)  # units of the two hidden layers (paper: 50, 20; deviations, 4)
     batch_size: int = 64  # transitions per learning step

@@ -6,7 +6,10 @@ Rewards are the paper's (section III-B): +10 on reaching the target point (the e
 -10 for a collision with an obstacle, 0 otherwise. The observation is the USV's location only, as in
 the paper ("the current USV location information as input"), in one of three encodings (`obs`):
 its (row, column) scaled to [-1, 1] ("xy", the paper's literal reading), a one-hot vector of the
-cell ("onehot"), or a one-hot row beside a one-hot column ("rowcol").
+cell ("onehot"), or a one-hot row beside a one-hot column ("rowcol", the default: with two
+coordinates the network cannot draw the walls of cluttered maps; docs/deviations.md, item 21).
+Training episodes start at a random open cell by default (exploring starts, item 22); the
+route that is evaluated always starts at S.
 
 Two choices the paper leaves open (docs/deviations.md, items 6 and 7):
 - collision="stay" (default): the USV bounces back to the cell it came from and the episode goes
@@ -167,6 +170,7 @@ class GridWorld:
     layout: a map number (1-4, see MAPS) or a layout string in the same format.
     max_steps: episode length after which `truncated` is True; default 4 * H * W (docs/deviations.md, item 7).
     collision: "stay" (bounce back, episode goes on) or "end" (collision terminates the episode).
+    random_start: reset() puts the USV on a random open cell (default) or, if False, on S.
     obs: the location encoding, one of OBS_ENCODINGS (see encode); obs_dim follows from it.
     """
 
