@@ -32,6 +32,8 @@ def read(path):
 
 
 def cell(runs):
+    if not runs:
+        return "- | - | -"  # this file has no runs on the map
     convs = [c for _, c, _ in runs if c is not None]
     median = f"{np.median(convs):,.0f}" if convs else "-"
     optimal = sum(o for o, _, _ in runs)
@@ -48,7 +50,7 @@ def main():
     for m in order:
         env = load_env(m)
         name = m if m.isdigit() else Path(m).stem
-        cells = " | ".join(cell(t[m]) for t, _ in tables)
+        cells = " | ".join(cell(t.get(m, [])) for t, _ in tables)
         print(f"| {name} | {env.height}x{env.width} | {env.shortest_path_length()} | {cells} |")
 
 
