@@ -10,7 +10,7 @@
    online and target networks, one backward, one RMSprop step, timed alone).
 4. Environment steps per second, alone and inside the training loop, and the wall time of
    `python train.py --map 2 --algo dueling` to convergence.
-5. Peak memory (resource.getrusage) of a short training run, for growing replay memories.
+5. Peak memory (VmHWM of /proc/self/status) of a short training run, for growing replay memories.
 
 Every time is the median of `repeats` timings, each of `number` calls, after a warm-up.
 """
@@ -220,7 +220,11 @@ for obs in rng.uniform(-1, 1, size=({m}, env.obs_dim)):  # fill it (np.zeros pag
 train(env, agent, {steps}, early_stop=False)
 m = agent.memory
 allocated = sum(a.nbytes for a in (m.obs, m.action, m.reward, m.next_obs, m.done, m.tree.nodes))
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss, allocated)
+try:  # this process's own high-water mark; ru_maxrss would carry over the parent's from fork
+    peak = int(open("/proc/self/status").read().split("VmHWM:")[1].split()[0])
+except (OSError, IndexError):
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(peak, allocated)
 """
 
 
@@ -233,7 +237,7 @@ def bench_memory(sizes, steps):
         proc = subprocess.run(
             [sys.executable, "-c", code], capture_output=True, text=True, check=True
         )
-        kib, allocated = map(int, proc.stdout.split()[-2:])  # ru_maxrss is in KiB on Linux
+        kib, allocated = map(int, proc.stdout.split()[-2:])  # both in KiB on Linux
         out[m] = {"peak_rss_mib": kib / 1024, "replay_memory_mib": allocated / 2**20}
     return out
 
