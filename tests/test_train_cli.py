@@ -150,6 +150,8 @@ def bad_inputs(tmp_path):
         (["--save", tmp_path / "no_dir" / "a.npz"], "not writable"),
         (["--out", "/proc/no_such_dir"], "cannot create output directory"),
         (["--obs", "polar"], "invalid choice"),
+        (["--start", "anywhere"], "invalid choice"),
+        (["--n-step", 0], "must be positive"),
         (["--memory-size", 100, "--learn-start", 500], "learning would never begin"),
         (["--map", tmp_path / "huge.txt"], "largest supported is 64 x 64"),
     ]
