@@ -351,6 +351,10 @@ def test_flag_defaults_are_the_env_and_config_defaults():
     assert args.start == ("random" if env_defaults["random_start"].default else "fixed")
     config = train.config_from(args)
     assert config == Config(), "every hyperparameter flag defaults to the Config field"
+    changed = train.config_from(
+        train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"])
+    )
+    assert (changed.n_step, changed.gamma) == (3, 0.5), "the flags reach the Config"
 
 
 def test_step_budget_grows_with_the_map_beyond_20_by_20():
