@@ -31,6 +31,7 @@ from agent import Config, DQNAgent
 from cli import count
 from loop import greedy_route, train
 from runs import (
+    env_kwargs,
     is_complete,
     load_env,
     make_output_dir,
@@ -210,11 +211,6 @@ def check_args(args, config):
             )
     budget_file.write_text(json.dumps(setting) + "\n")
     return variants, envs, budget, out, config_kw
-
-
-def env_kwargs(args):
-    """The GridWorld settings of every run of a comparison: the encoding and the start."""
-    return {"obs": args.obs, "random_start": args.start == "random"}
 
 
 def main(args, variants, envs, budget, out, config_kw):

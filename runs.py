@@ -47,6 +47,11 @@ def load_env(spec, **env_kwargs):
     return GridWorld.from_file(spec, **env_kwargs)
 
 
+def env_kwargs(args):
+    """The GridWorld settings of train.py's --obs and --start (a run's and a comparison's)."""
+    return {"obs": args.obs, "random_start": args.start == "random"}
+
+
 def map_label(spec):
     """'3' -> '3'; 'maps/heldout_a.txt' -> 'heldout_a' (for file and directory names)."""
     spec = str(spec)

@@ -102,8 +102,7 @@ def build(args):
         args.map,
         max_steps=args.max_steps,
         collision=args.collision,
-        obs=args.obs,
-        random_start=args.start == "random",
+        **runs.env_kwargs(args),
     )
     if args.load:
         agent = DQNAgent.load(args.load)

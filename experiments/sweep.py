@@ -41,6 +41,11 @@ def parse_value(text):
     return {"None": None, "True": True, "False": False}.get(text, text)
 
 
+def label(setting):
+    """'lr=0.001 gamma=0.9', or 'defaults' for an empty setting."""
+    return " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"
+
+
 def run_one(task):
     """Train one (setting, map, algo, seed) and return its outcome."""
     setting, map_spec, algo, seed, steps, patience = task
@@ -95,17 +100,18 @@ def main():
         for m in args.maps
         for seed in seeds
     ]
-    results, rows = {}, []
+    results, csv_rows = {}, []
     with mp.Pool(args.jobs) as pool:
         for setting, map_spec, optimal, conv, wall, seed in pool.imap_unordered(run_one, tasks):
             results.setdefault(tuple(setting.items()), []).append((map_spec, optimal, conv, wall))
-            label = " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"
-            rows.append([label, map_spec, args.algo, seed, optimal, conv, f"{wall:.2f}"])
+            csv_rows.append(
+                [label(setting), map_spec, args.algo, seed, optimal, conv, f"{wall:.2f}"]
+            )
     if args.csv:
         with open(args.csv, "w", newline="") as f:
             writer = csv.writer(f)
             writer.writerow(["setting", "map", "algo", "seed", "optimal", "converged_at", "wall_s"])
-            writer.writerows(sorted(rows, key=lambda r: (r[0], r[1], r[3])))
+            writer.writerows(sorted(csv_rows, key=lambda r: (r[0], r[1], r[3])))
     budget = args.steps or "default"
     print(f"algo {args.algo}, maps {' '.join(args.maps)}, seeds {list(seeds)}, {budget} steps")
     print("setting | optimal at end | per map | median converged step | mean wall s")
@@ -114,9 +120,8 @@ def main():
         per_map = " ".join(f"{m}:{sum(o for mm, o, _, _ in rows if mm == m)}" for m in args.maps)
         convs = [c for _, _, c, _ in rows if c is not None]
         median = f"{np.median(convs):.0f}" if convs else "-"
-        label = " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"
         print(
-            f"{label} | {sum(o for _, o, _, _ in rows)}/{len(rows)} | {per_map} | {median} | "
+            f"{label(setting)} | {sum(o for _, o, _, _ in rows)}/{len(rows)} | {per_map} | {median} | "
             f"{np.mean([w for *_, w in rows]):.1f}"
         )
 
