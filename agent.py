@@ -7,7 +7,8 @@ One learning step, as the paper's algorithm lists it:
      (van Hasselt et al. 2016; the form of the paper's TD error in section II-C); with n-step
      returns (n_step > 1, off by default) r_j is a sum of n discounted rewards and gamma is gamma^n;
   3. TD error delta_j = y_j - Q(s_j, a_j; theta); loss = mean_j w_j * delta_j^2, where w_j are
-     the importance-sampling weights (Eq. 6; all 1 for uniform replay);
+     the importance-sampling weights (Eq. 6; all 1 for uniform replay); loss="huber" replaces
+     delta^2 by the Huber loss, and clip_grad rescales a long gradient (both off by default);
   4. backprop by hand (Eq. 2), one RMSprop step, new priorities |delta_j|, target update
      (soft, theta^- <- tau theta + (1 - tau) theta^-, or a hard copy every `target_update` steps).
 
@@ -37,6 +38,31 @@ from sumtree import PrioritizedReplayBuffer, ReplayBuffer
 CHECKPOINT_FORMAT = "usv-dqn-checkpoint-2"  # 2: RMSprop state as one flat vector
 
 
+def squared_loss(delta):
+    """The paper's Eq. (1) per sample: (l, dl/d delta) with l = delta^2."""
+    return delta * delta, 2.0 * delta
+
+
+def huber_loss(delta):
+    """Huber (1964) with threshold 1, per sample: l = delta^2 / 2 if |delta| <= 1, else |delta| - 1/2.
+
+    Its derivative is delta clipped to [-1, 1]: a large TD error pulls no harder than an error of
+    1 (Mnih et al. 2015 clip the error term this way; SB3 and CleanRL's DQN use smooth_l1_loss).
+    """
+    abs_delta = np.abs(delta)
+    loss = np.where(abs_delta <= 1.0, 0.5 * delta * delta, abs_delta - 0.5)
+    return loss, np.clip(delta, -1.0, 1.0)
+
+
+LOSSES = {"mse": squared_loss, "huber": huber_loss}
+
+
+def clip_by_norm(g, max_norm):
+    """g rescaled to L2 norm max_norm if it is longer (Pascanu et al. 2013), else g itself."""
+    norm = float(np.sqrt(g @ g))
+    return g * (max_norm / norm) if norm > max_norm else g
+
+
 @dataclass
 class Config:
     """Every hyperparameter. Paper values (section III-C) unless docs/deviations.md lists one."""
@@ -58,6 +84,10 @@ class Config:
     target_update: int | None = None  # hard copy every this many learning steps, if set
     learn_start: int = 500  # transitions stored before learning begins
     learn_every: int = 1  # env steps per learning step (the training loop honours it)
+    loss: str = (
+        "mse"  # "mse": the paper's squared TD error, Eq. (1); "huber": linear past |delta| 1
+    )
+    clip_grad: float | None = None  # rescale the gradient to at most this L2 norm, if set
     rms_rho: float = 0.9  # RMSprop decay of the mean square
     rms_eps: float = 1e-8  # RMSprop denominator guard
     dtype: str = "float32"  # of network parameters and replay storage (deviations, 16)
@@ -78,6 +108,8 @@ class Config:
             "target_update": self.target_update is None or self.target_update >= 1,
             "learn_start": self.learn_start >= 0,
             "learn_every": self.learn_every >= 1,
+            "loss": self.loss in LOSSES,
+            "clip_grad": self.clip_grad is None or self.clip_grad > 0,
             "dtype": self.dtype in ("float32", "float64"),
         }
         bad = [name for name, ok in checks.items() if not ok]
@@ -204,18 +236,21 @@ class DQNAgent:
         q = self.online.forward(batch["obs"])  # (B, n_actions)
         rows, a = self._rows, batch["action"]
         delta = y - q[rows, a]  # TD error delta_j
-        delta_sq = delta * delta
+        l_j, dl_j = LOSSES[cfg.loss](delta)  # per-sample loss l(delta_j) and its derivative, (B,)
         B = len(delta)
-        loss = float(w @ delta_sq) / B  # Eq. (1): mean_j w_j delta_j^2, weighted by Eq. (6)
-        self.last_td_mse = float(delta_sq.sum()) / B  # unweighted: comparable across replays
+        loss = float(w @ l_j) / B  # Eq. (1): mean_j w_j l(delta_j), weighted by Eq. (6)
+        self.last_td_mse = float((delta * delta).sum()) / B  # unweighted: comparable across replays
         if not math.isfinite(loss):
             raise FloatingPointError(
                 f"loss became {loss} at learning step {self.learn_steps + 1} "
                 f"(env step {self.env_steps}); try a smaller learning rate"
             )
         dq = np.zeros_like(q)  # (B, n_actions): only Q(s_j, a_j) enters the loss
-        dq[rows, a] = (-2.0 / B) * (w * delta)  # Eq. (2): dL/dQ(s_j, a_j)
-        self.optimizer.step({"theta": self.online.flatten(self.online.backward(dq))})
+        dq[rows, a] = (-1.0 / B) * (w * dl_j)  # Eq. (2): dL/dQ(s_j, a_j) = -w_j l'(delta_j) / B
+        g = self.online.flatten(self.online.backward(dq))  # dL/dtheta, the order of online.flat
+        if cfg.clip_grad is not None:
+            g = clip_by_norm(g, cfg.clip_grad)
+        self.optimizer.step({"theta": g})
         self.memory.update_priorities(indices, delta)  # p_j <- |delta_j|
         self.learn_steps += 1
         if cfg.target_update is None:

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 
 import compare  # noqa: E402
 import runs  # noqa: E402
-from agent import Config, DQNAgent  # noqa: E402
+from agent import LOSSES, Config, DQNAgent  # noqa: E402
 from cli import Parser, count, fraction, positive, rate, seed  # noqa: E402
 from env import OBS_ENCODINGS  # noqa: E402
 from loop import (
@@ -85,6 +85,10 @@ def build_parser():
         default = getattr(defaults, flag[2:].replace("-", "_"))
         add(flag, type=kind, default=default, help=f"{text} (default %(default)s)")
     add("--target-update", type=count, help="hard target copy every N learning steps, not soft")
+    add("--loss", choices=sorted(LOSSES), default=defaults.loss,
+        help="squared TD error (the paper's Eq. 1) or Huber (default %(default)s)")  # fmt: skip
+    add("--clip-grad", type=positive, metavar="NORM", default=defaults.clip_grad,
+        help="rescale each gradient to at most this L2 norm (default: no clipping)")  # fmt: skip
     compare.add_arguments(p)
     return p
 
@@ -93,7 +97,8 @@ def build_parser():
 def config_from(args):
     """The Config of the hyperparameter flags (ValueError if they do not fit together)."""
     keys = [flag[2:].replace("-", "_") for flag, _, _ in HYPERPARAMETER_FLAGS]
-    return Config(target_update=args.target_update, **{k: getattr(args, k) for k in keys})
+    keys += ["target_update", "loss", "clip_grad"]
+    return Config(**{k: getattr(args, k) for k in keys})
 
 
 def build(args):

@@ -251,3 +251,102 @@ def test_one_step_is_the_plain_transition_and_the_target_discounts_by_gamma_to_t
         agent.target.params["b3"][...] = 4.0  # Q(s', .; theta^-) = 4 everywhere
         y = agent.td_target(np.array([1.0]), np.zeros((1, 2)), np.array([0.0]))
         np.testing.assert_allclose(y, [expected])
+
+
+def test_huber_loss_by_hand():
+    """Huber, threshold 1: delta^2 / 2 inside [-1, 1], |delta| - 1/2 outside; slope = clip(delta)."""
+    from agent import huber_loss, squared_loss
+
+    delta = np.array([-3.0, -0.5, 0.0, 0.5, 2.0])
+    loss, slope = huber_loss(delta)
+    np.testing.assert_allclose(loss, [2.5, 0.125, 0.0, 0.125, 1.5])
+    np.testing.assert_allclose(slope, [-1.0, -0.5, 0.0, 0.5, 1.0])
+    loss, slope = squared_loss(delta)
+    np.testing.assert_allclose(loss, [9.0, 0.25, 0.0, 0.25, 4.0])
+    np.testing.assert_allclose(slope, [-6.0, -1.0, 0.0, 1.0, 4.0])
+
+
+def test_clip_by_norm_rescales_only_long_gradients():
+    """[3, 4] has norm 5: clipped to norm 1 it is [0.6, 0.8]; a limit of 10 leaves it alone."""
+    from agent import clip_by_norm
+
+    np.testing.assert_allclose(clip_by_norm(np.array([3.0, 4.0]), 1.0), [0.6, 0.8])
+    np.testing.assert_allclose(clip_by_norm(np.array([3.0, 4.0]), 10.0), [3.0, 4.0])
+
+
+def agent_on_a_fixed_batch(**config):
+    """A float64 dueling agent whose memory always returns one batch with |delta| well above 1,
+    and whose optimizer records the gradient it is given instead of stepping."""
+    cfg = Config(learn_start=1, batch_size=8, dtype="float64", **config)
+    agent = DQNAgent(3, 4, cfg, dueling=True, seed=1)
+    rng = np.random.default_rng(0)
+    batch = {
+        "obs": rng.normal(size=(8, 3)),
+        "action": rng.integers(4, size=8),
+        "reward": rng.normal(scale=3.0, size=8),  # some TD errors beyond Huber's threshold
+        "next_obs": rng.normal(size=(8, 3)),
+        "done": (rng.random(8) < 0.3).astype(float),
+    }
+    w = rng.uniform(0.2, 1.0, size=8)  # importance-sampling weights
+    agent.memory.add(np.zeros(3), 0, 0.0, np.zeros(3), False)  # so that learning begins
+    agent.memory.sample = lambda n: (np.arange(8), batch, w)
+    recorded = {}
+    agent.optimizer.step = lambda grads: recorded.update(grads)
+
+    def loss_at(theta):
+        """The loss learn() minimises, as a function of the online parameters alone."""
+        from agent import LOSSES
+
+        saved = agent.online.flat.copy()
+        agent.online.flat[...] = theta
+        y = agent.td_target(batch["reward"], batch["next_obs"], batch["done"])
+        q = agent.online.forward(batch["obs"])
+        agent.online.flat[...] = saved
+        delta = y - q[np.arange(8), batch["action"]]
+        return float(w @ LOSSES[cfg.loss](delta)[0]) / 8, np.abs(delta).max()
+
+    return agent, recorded, loss_at
+
+
+@pytest.mark.parametrize("loss", ["mse", "huber"])
+def test_learning_step_gradient_matches_finite_differences(loss):
+    """The gradient learn() hands to RMSprop is dL/dtheta of mean_j w_j l(delta_j): a centred
+    finite difference on 60 parameters (all layers) agrees to a relative error below 1e-6."""
+    agent, recorded, loss_at = agent_on_a_fixed_batch(loss=loss)
+    theta = agent.online.flat.copy()
+    assert loss_at(theta)[1] > 2.0, "the batch should reach Huber's linear part"
+    agent.learn()
+    g = recorded["theta"]
+    idx = np.random.default_rng(2).choice(theta.size, 60, replace=False)
+    h = 1e-6
+    numeric = []
+    for i in idx:
+        plus, minus = theta.copy(), theta.copy()
+        plus[i] += h
+        minus[i] -= h
+        numeric.append((loss_at(plus)[0] - loss_at(minus)[0]) / (2 * h))
+    numeric = np.array(numeric)
+    rel = np.abs(g[idx] - numeric) / np.maximum(np.abs(g[idx]) + np.abs(numeric), 1e-8)
+    assert (
+        rel.max() < 1e-6
+    ), f"mine {g[idx][rel.argmax()]} vs finite difference {numeric[rel.argmax()]}"
+
+
+def test_gradient_clipping_keeps_the_direction_and_caps_the_norm():
+    """With clip_grad = 0.01 the step's gradient is the unclipped one scaled to norm 0.01."""
+    agent, recorded, _ = agent_on_a_fixed_batch()
+    agent.learn()
+    g = recorded["theta"].copy()
+    assert np.linalg.norm(g) > 0.01
+    clipped_agent, clipped, _ = agent_on_a_fixed_batch(clip_grad=0.01)
+    clipped_agent.learn()
+    np.testing.assert_allclose(np.linalg.norm(clipped["theta"]), 0.01)
+    np.testing.assert_allclose(clipped["theta"], g * (0.01 / np.linalg.norm(g)))
+
+
+def test_bad_loss_and_clip_values_are_named():
+    """An unknown loss or a clip norm <= 0 is a ValueError naming the field."""
+    with pytest.raises(ValueError, match="loss='l1'"):
+        Config(loss="l1")
+    with pytest.raises(ValueError, match="clip_grad=0"):
+        Config(clip_grad=0)
