@@ -4,7 +4,7 @@ The paper's algorithm (section II-C) as one loop over env steps: choose an epsil
 store the transition, take a learning step, and every `eval_every` steps follow the greedy route
 from S to see whether it is the BFS optimum. train.py wraps it in a command line.
 
-    history, evals, interrupted = train(GridWorld(2), DQNAgent(2, 4, dueling=True, prioritized=True), 50_000)
+    history, evals, interrupted = train(GridWorld(2), DQNAgent(2, 4, dueling=True, prioritized=True), 80_000)
     converged_at(evals, patience=8)
 """
 
@@ -13,12 +13,12 @@ import time
 
 import numpy as np
 
-DEFAULT_STEPS = 50_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
-STEPS_PER_CELL = 125  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
+DEFAULT_STEPS = 80_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
+STEPS_PER_CELL = 200  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
 
 
 def default_steps(env):
-    """The step budget of a run on `env`: 50,000 up to 20 x 20, then 125 per cell."""
+    """The step budget of a run on `env`: 80,000 up to 20 x 20, then 200 per cell."""
     return max(DEFAULT_STEPS, STEPS_PER_CELL * env.height * env.width)
 
 

@@ -360,7 +360,7 @@ def test_flag_defaults_are_the_env_and_config_defaults():
 def test_step_budget_grows_with_the_map_beyond_20_by_20():
     from loop import default_steps
 
-    assert default_steps(GridWorld(2)) == 50_000  # 10 x 10
-    assert default_steps(GridWorld("S" + "." * 19 + "\n" + "." * 19 + "G")) == 50_000  # 2 x 20
+    assert default_steps(GridWorld(2)) == 80_000  # 10 x 10
+    assert default_steps(GridWorld("S" + "." * 19 + "\n" + "." * 19 + "G")) == 80_000  # 2 x 20
     big = "\n".join(["S" + "." * 39] + ["." * 40] * 38 + ["." * 39 + "G"])  # 40 x 40
-    assert default_steps(GridWorld(big)) == 125 * 40 * 40
+    assert default_steps(GridWorld(big)) == 200 * 40 * 40
