@@ -89,3 +89,20 @@ def test_random_walk_hitting_time_of_a_two_cell_corridor_is_geometric():
     times = reach.hitting_times(GridWorld("SG"), 4000, np.random.default_rng(0), limit=1000)
     assert abs(times.mean() - 4.0) < 5 * np.sqrt(12 / 4000), times.mean()
     assert np.mean(times == 1) == pytest.approx(0.25, abs=5 * np.sqrt(0.25 * 0.75 / 4000))
+
+
+def test_summarize_counts_the_runs_stable_within_each_budget(tmp_path):
+    """Patience 8 every 250 steps: a stable optimum first seen at 10,000 is complete at 11,750,
+    so it counts within 11,750 and not within 11,500; a run that never converged never counts."""
+    sweep_csv = tmp_path / "runs.csv"
+    sweep_csv.write_text(
+        "setting,map,algo,seed,optimal,converged_at,wall_s\n"
+        "defaults,2,dueling,0,True,10000,1.0\n"
+        "defaults,2,dueling,1,True,3000,1.0\n"
+        "defaults,2,dueling,2,False,,1.0\n"
+    )
+    cmd = [sys.executable, str(ROOT / "experiments" / "summarize.py"), str(sweep_csv)]
+    proc = subprocess.run(cmd + ["--budget", "4750,11500,11750"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    row = proc.stdout.strip().splitlines()[-1]
+    assert row == "| 2 | 10x10 | 18 | 1/3 | 1/3 | 2/3 |", row
