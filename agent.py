@@ -32,7 +32,7 @@ if sys.version_info < (3, 10):  # Config's `int | None` would fail with a TypeEr
 
 import numpy as np
 
-from network import QNetwork, RMSprop, copy_params, soft_update
+from network import INITS, QNetwork, RMSprop, copy_params, soft_update
 from sumtree import PrioritizedReplayBuffer, ReplayBuffer
 
 CHECKPOINT_FORMAT = "usv-dqn-checkpoint-2"  # 2: RMSprop state as one flat vector
@@ -88,6 +88,7 @@ class Config:
         "mse"  # "mse": the paper's squared TD error, Eq. (1); "huber": linear past |delta| 1
     )
     clip_grad: float | None = None  # rescale the gradient to at most this L2 norm, if set
+    init: str = "he"  # initial weights: "he" (normal, zero biases) or "torch" (network.init_affine)
     rms_rho: float = 0.9  # RMSprop decay of the mean square
     rms_eps: float = 1e-8  # RMSprop denominator guard
     dtype: str = "float32"  # of network parameters and replay storage (deviations, 16)
@@ -110,6 +111,7 @@ class Config:
             "learn_every": self.learn_every >= 1,
             "loss": self.loss in LOSSES,
             "clip_grad": self.clip_grad is None or self.clip_grad > 0,
+            "init": self.init in INITS,
             "dtype": self.dtype in ("float32", "float64"),
         }
         bad = [name for name, ok in checks.items() if not ok]
@@ -142,8 +144,8 @@ class DQNAgent:
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
         self.dueling, self.prioritized, self.double, self.seed = dueling, prioritized, double, seed
         self.rng = np.random.default_rng(seed)
-        self.online = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng, cfg.dtype)
-        self.target = QNetwork(obs_dim, n_actions, cfg.hidden, dueling, self.rng, cfg.dtype)
+        net = (obs_dim, n_actions, cfg.hidden, dueling, self.rng, cfg.dtype, cfg.init)
+        self.online, self.target = QNetwork(*net), QNetwork(*net)
         copy_params(self.target.params, self.online.params)
         # RMSprop and the target update work on the flat parameter vector (network.QNetwork):
         # the same formulas, element by element, in a few NumPy calls instead of one per array.

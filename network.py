@@ -74,6 +74,24 @@ def dueling_backward(dq, cache):
     # END EXERCISE
 
 
+INITS = ("he", "torch")
+
+
+def init_affine(rng, fan_in, fan_out, scheme="he", gain=2.0):
+    """Initial (W: (fan_in, fan_out), b: (fan_out,)) of one affine layer.
+
+    "he": W ~ N(0, gain / fan_in), b = 0 (He et al. 2015; gain 2 before a ReLU, 1 for a linear
+    output). "torch": W and b ~ U(-1/sqrt(fan_in), 1/sqrt(fan_in)), PyTorch's nn.Linear default,
+    which Stable-Baselines3 and CleanRL inherit. With zero biases every first-layer ReLU of a
+    2-input network has its kink on a line through the origin; uniform biases spread them out.
+    """
+    assert scheme in INITS, f"unknown initialisation {scheme!r}, expected one of {INITS}"
+    if scheme == "he":
+        return rng.normal(0, np.sqrt(gain / fan_in), (fan_in, fan_out)), np.zeros(fan_out)
+    bound = 1 / np.sqrt(fan_in)
+    return rng.uniform(-bound, bound, (fan_in, fan_out)), rng.uniform(-bound, bound, fan_out)
+
+
 class QNetwork:
     """Q(s, .; theta) for a batch of observations; parameters (float64 by default) in `params`.
 
@@ -82,7 +100,14 @@ class QNetwork:
     """
 
     def __init__(
-        self, obs_dim, n_actions, hidden=(50, 20), dueling=False, rng=None, dtype=np.float64
+        self,
+        obs_dim,
+        n_actions,
+        hidden=(50, 20),
+        dueling=False,
+        rng=None,
+        dtype=np.float64,
+        init="he",
     ):
         rng = rng if rng is not None else np.random.default_rng()
         self.obs_dim, self.n_actions, self.hidden = obs_dim, n_actions, tuple(hidden)
@@ -91,16 +116,13 @@ class QNetwork:
         sizes = [obs_dim, *self.hidden]
         heads = {"_v": 1, "_a": n_actions} if dueling else {"3": n_actions}
         self.params = {}
-        for i in range(2):
-            # He initialisation for the ReLU layers (He et al. 2015), zero biases.
-            self.params[f"W{i + 1}"] = rng.normal(
-                0, np.sqrt(2 / sizes[i]), (sizes[i], sizes[i + 1])
+        for i in range(2):  # the ReLU layers (gain 2)
+            W, b = init_affine(rng, sizes[i], sizes[i + 1], init, gain=2.0)
+            self.params[f"W{i + 1}"], self.params[f"b{i + 1}"] = W, b
+        for name, n_out in heads.items():  # linear output layers: gain 1 keeps initial Q near 0
+            self.params[f"W{name}"], self.params[f"b{name}"] = init_affine(
+                rng, sizes[2], n_out, init, gain=1.0
             )
-            self.params[f"b{i + 1}"] = np.zeros(sizes[i + 1])
-        for name, n_out in heads.items():
-            # Linear output layers: variance 1 / fan_in keeps initial Q values near 0.
-            self.params[f"W{name}"] = rng.normal(0, np.sqrt(1 / sizes[2]), (sizes[2], n_out))
-            self.params[f"b{name}"] = np.zeros(n_out)
         # All parameters live in one flat vector and `params` holds shaped views of it, so that
         # RMSprop and the target update are each one formula over one vector.
         # Drawn in float64 whatever the dtype, so float32 and float64 nets start alike.

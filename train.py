@@ -24,6 +24,7 @@ import runs  # noqa: E402
 from agent import LOSSES, Config, DQNAgent  # noqa: E402
 from cli import Parser, count, fraction, positive, rate, seed  # noqa: E402
 from env import OBS_ENCODINGS  # noqa: E402
+from network import INITS  # noqa: E402
 from loop import (
     DEFAULT_STEPS,
     STEPS_PER_CELL,
@@ -89,6 +90,8 @@ def build_parser():
         help="squared TD error (the paper's Eq. 1) or Huber (default %(default)s)")  # fmt: skip
     add("--clip-grad", type=positive, metavar="NORM", default=defaults.clip_grad,
         help="rescale each gradient to at most this L2 norm (default: no clipping)")  # fmt: skip
+    add("--init", choices=INITS, default=defaults.init,
+        help="initial weights: he (normal, zero biases) or torch (uniform; default %(default)s)")  # fmt: skip
     compare.add_arguments(p)
     return p
 
@@ -97,7 +100,7 @@ def build_parser():
 def config_from(args):
     """The Config of the hyperparameter flags (ValueError if they do not fit together)."""
     keys = [flag[2:].replace("-", "_") for flag, _, _ in HYPERPARAMETER_FLAGS]
-    keys += ["target_update", "loss", "clip_grad"]
+    keys += ["target_update", "loss", "clip_grad", "init"]
     return Config(**{k: getattr(args, k) for k in keys})
 
 

@@ -345,8 +345,10 @@ def test_gradient_clipping_keeps_the_direction_and_caps_the_norm():
 
 
 def test_bad_loss_and_clip_values_are_named():
-    """An unknown loss or a clip norm <= 0 is a ValueError naming the field."""
+    """An unknown loss or initialisation, or a clip norm <= 0, is a ValueError naming the field."""
     with pytest.raises(ValueError, match="loss='l1'"):
         Config(loss="l1")
     with pytest.raises(ValueError, match="clip_grad=0"):
         Config(clip_grad=0)
+    with pytest.raises(ValueError, match="init='xavier'"):
+        Config(init="xavier")

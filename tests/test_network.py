@@ -171,3 +171,34 @@ def test_target_copy_and_soft_update():
     np.testing.assert_array_equal(target["w"], online["w"])
     online["w"][0] = 5.0
     assert target["w"][0] == 1.0, "copy_params must copy values, not share the array"
+
+
+@pytest.mark.parametrize("scheme", ["he", "torch"])
+def test_initial_weights_have_the_scheme_s_spread(scheme):
+    """A 128 x 128 layer (16,384 weights): "he" draws N(0, 2/128) with zero biases; "torch" draws
+    U(-b, b), b = 1/sqrt(128), for weights and biases alike (variance b^2 / 3). The sample
+    variance of 16,384 draws is within 5% of its expectation (its relative sd is about 1.1%)."""
+    from network import init_affine
+
+    W, b = init_affine(np.random.default_rng(0), 128, 128, scheme, gain=2.0)
+    assert W.shape == (128, 128) and b.shape == (128,)
+    bound = 1 / np.sqrt(128)
+    expected = 2 / 128 if scheme == "he" else bound**2 / 3
+    assert abs(W.var() / expected - 1) < 0.05, f"variance {W.var():.3g}, expected {expected:.3g}"
+    if scheme == "he":
+        assert not b.any(), "He initialisation starts the biases at zero"
+    else:
+        assert np.abs(W).max() <= bound and np.abs(b).max() <= bound
+        assert b.std() > bound / 3, "torch initialisation draws the biases too"
+
+
+def test_torch_init_spreads_the_first_layer_kinks_away_from_the_origin():
+    """With zero biases, a 2-input ReLU unit w.x is 0 on a line through (0, 0); the torch scheme's
+    biases move those lines: the median unit's line lies more than 0.1 (one cell of a 10 x 10 map)
+    from the origin."""
+    he = QNetwork(2, 4, (128, 128), rng=np.random.default_rng(0), init="he")
+    torch_like = QNetwork(2, 4, (128, 128), rng=np.random.default_rng(0), init="torch")
+    assert not he.params["b1"].any()
+    # distance of each unit's line w.x + b = 0 from the origin: |b| / ||w||
+    dist = np.abs(torch_like.params["b1"]) / np.linalg.norm(torch_like.params["W1"], axis=0)
+    assert np.median(dist) > 0.1, f"median distance {np.median(dist):.3f} of the kinks from (0, 0)"
