@@ -3,9 +3,10 @@
 Not part of the project's dependencies: it runs only in a virtual environment of its own with
 stable-baselines3 installed (docs/results.md, "A peer baseline", says how). A small Gymnasium
 adapter gives SB3 our GridWorld; every 250 env steps a callback follows SB3's greedy route from
-S with loop.greedy_route, and the convergence step is loop.converged_at, as in compare.py.
+S with loop.greedy_route; the convergence step is loop.converged_at and training stops early
+after 8 optimal evaluations in a row, as in train.py and experiments/sweep.py.
 
-    python experiments/peer_sb3.py --maps 1 2 3 4 --seeds 10 --steps 30000 --csv peer.csv
+    python experiments/peer_sb3.py --maps 1 2 3 4 --seeds 10 --csv peer.csv
     python experiments/peer_sb3.py --obs xy --start fixed --gamma 0.9 --lr 1e-3 --memory-size 3000
 """
 
@@ -55,11 +56,12 @@ class USVGym(gym.Env):
 
 
 class GreedyRoute(BaseCallback):
-    """Every EVAL_EVERY env steps: is SB3's greedy route from S the BFS optimum?"""
+    """Every EVAL_EVERY env steps: is SB3's greedy route from S the BFS optimum? With early_stop,
+    training ends after PATIENCE optimal evaluations in a row, as train.py's does."""
 
-    def __init__(self, grid):
+    def __init__(self, grid, early_stop):
         super().__init__()
-        self.grid, self.evals = grid, []
+        self.grid, self.early_stop, self.evals, self.streak = grid, early_stop, [], 0
         self.optimal_length = grid.shortest_path_length()
 
     def q_values(self, obs_batch):  # what loop.greedy_route asks of an agent
@@ -69,8 +71,10 @@ class GreedyRoute(BaseCallback):
     def _on_step(self):
         if self.num_timesteps % EVAL_EVERY == 0:
             route, reached = greedy_route(self.grid, self)
-            self.evals.append((self.num_timesteps, reached and len(route) - 1 == self.optimal_length))
-        return True
+            optimal = reached and len(route) - 1 == self.optimal_length
+            self.evals.append((self.num_timesteps, optimal))
+            self.streak = self.streak + 1 if optimal else 0
+        return not (self.early_stop and self.streak >= PATIENCE)
 
 
 def run_one(task):
@@ -104,7 +108,7 @@ def run_one(task):
         seed=seed,
         device="cpu",
     )
-    callback = GreedyRoute(eval_grid)
+    callback = GreedyRoute(eval_grid, not args.no_early_stop)
     t0 = time.perf_counter()
     model.learn(total_timesteps=args.steps, callback=callback)
     wall = time.perf_counter() - t0
@@ -118,7 +122,8 @@ def main():
     p.add_argument("--maps", nargs="+", default=["1", "2", "3", "4"])
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--first-seed", type=int, default=0)
-    p.add_argument("--steps", type=int, default=30_000, help="env steps per run, no early stop")
+    p.add_argument("--steps", type=int, default=80_000, help="env steps per run (budget)")
+    p.add_argument("--no-early-stop", action="store_true", help="train the whole budget")
     p.add_argument("--obs", default="rowcol")
     p.add_argument("--start", choices=["fixed", "random"], default="random")
     p.add_argument("--gamma", type=float, default=defaults.gamma)

@@ -4,8 +4,9 @@
     python experiments/summarize.py --budget 50000,80000 results/long.csv
 
 For each map: its size and BFS route, then per file the runs ending on the optimal route, the
-median env step of the first stable optimum (over the runs that reached one) and the mean wall
-time per run. With --budget, per file and budget B instead: the runs whose stable optimum was
+runs that reached a stable optimum (8 optimal evaluations in a row: a run that ends optimal
+without one was flickering), the median env step of the first stable optimum (over the runs
+that reached one) and the mean wall time per run. With --budget, per file and budget B instead: the runs whose stable optimum was
 complete (`--patience` optimal evaluations in a row, `--eval-every` steps apart) within B steps,
 which, with early stopping, are the runs that a budget of B would have ended converged.
 """
@@ -37,11 +38,11 @@ def read(path):
 
 def cell(runs):
     if not runs:
-        return "- | - | -"  # this file has no runs on the map
+        return "- | - | - | -"  # this file has no runs on the map
     convs = [c for _, c, _ in runs if c is not None]
     median = f"{np.median(convs):,.0f}" if convs else "-"
-    optimal = sum(o for o, _, _ in runs)
-    return f"{optimal}/{len(runs)} | {median} | {np.mean([w for *_, w in runs]):.1f} s"
+    optimal, n = sum(o for o, _, _ in runs), len(runs)
+    return f"{optimal}/{n} | {len(convs)}/{n} | {median} | {np.mean([w for *_, w in runs]):.1f} s"
 
 
 def budget_cells(runs, budgets, stable_after):
@@ -67,9 +68,10 @@ def main():
         n_cols = len(tables) * len(budgets)
     else:
         head = " | ".join(
-            f"{algo}: optimal | median first stable optimum | wall" for _, algo in tables
+            f"{algo}: optimal at end | stable | median first stable optimum | wall"
+            for _, algo in tables
         )
-        n_cols = 3 * len(tables)
+        n_cols = 4 * len(tables)
     print(f"| map | size | BFS moves | {head} |")
     print("|---|---|---|" + "---|" * n_cols)
     for m in order:

@@ -93,16 +93,20 @@ def test_random_walk_hitting_time_of_a_two_cell_corridor_is_geometric():
 
 def test_summarize_counts_the_runs_stable_within_each_budget(tmp_path):
     """Patience 8 every 250 steps: a stable optimum first seen at 10,000 is complete at 11,750,
-    so it counts within 11,750 and not within 11,500; a run that never converged never counts."""
+    so it counts within 11,750 and not within 11,500; a run that never converged never counts,
+    and without --budget it counts as ending optimal but not as stable."""
     sweep_csv = tmp_path / "runs.csv"
     sweep_csv.write_text(
         "setting,map,algo,seed,optimal,converged_at,wall_s\n"
         "defaults,2,dueling,0,True,10000,1.0\n"
         "defaults,2,dueling,1,True,3000,1.0\n"
-        "defaults,2,dueling,2,False,,1.0\n"
+        "defaults,2,dueling,2,True,,1.0\n"  # ended optimal, never stable: flickering
     )
     cmd = [sys.executable, str(ROOT / "experiments" / "summarize.py"), str(sweep_csv)]
     proc = subprocess.run(cmd + ["--budget", "4750,11500,11750"], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     row = proc.stdout.strip().splitlines()[-1]
     assert row == "| 2 | 10x10 | 18 | 1/3 | 1/3 | 2/3 |", row
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    row = proc.stdout.strip().splitlines()[-1]
+    assert row == "| 2 | 10x10 | 18 | 3/3 | 2/3 | 6,500 | 1.0 s |", "optimal at end, stable, median"
