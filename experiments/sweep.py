@@ -27,6 +27,7 @@ from loop import converged_at, default_steps, greedy_route, train  # noqa: E402
 from runs import load_env  # noqa: E402
 
 ENV_KEYS = ("collision", "max_steps", "random_start", "obs")
+AGENT_KEYS = ("double",)  # DQNAgent arguments; every other key is a Config field
 
 
 def parse_value(text):
@@ -50,11 +51,12 @@ def run_one(task):
     """Train one (setting, map, algo, seed) and return its outcome."""
     setting, map_spec, algo, seed, steps, patience = task
     env_kw = {k: v for k, v in setting.items() if k in ENV_KEYS}
-    cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS})
+    agent_kw = {k: v for k, v in setting.items() if k in AGENT_KEYS}
+    cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS + AGENT_KEYS})
     env = load_env(str(map_spec), **env_kw)
     dueling = algo == "dueling"
     agent = DQNAgent(
-        env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed
+        env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed, **agent_kw
     )
     t0 = time.perf_counter()
     steps = steps if steps is not None else default_steps(env)
