@@ -51,7 +51,7 @@ VARIANTS = {
     "dueling+double": (True, True, True),  # ablation: the paper's method with a double target
 }
 PAPER_VARIANTS = ["dqn", "dueling"]
-COMPARE_STEPS = 30_000  # fixed budget per run; the paper reports convergence by 12k-27k steps
+COMPARE_STEPS = 15_000  # fixed budget per run (docs/deviations.md, item 17; the first setting: 30,000)
 EVAL_EVERY, PATIENCE = 250, 8
 
 
