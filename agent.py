@@ -109,6 +109,7 @@ class Config:
             "target_update": self.target_update is None or self.target_update >= 1,
             "learn_start": self.learn_start >= 0,
             "learn_every": self.learn_every >= 1,
+            "rms_rho": 0 <= self.rms_rho < 1,
             "loss": self.loss in LOSSES,
             "clip_grad": self.clip_grad is None or self.clip_grad > 0,
             "init": self.init in INITS,

@@ -48,6 +48,7 @@ HYPERPARAMETER_FLAGS = [
     ("--tau", rate, "soft target update rate"),
     ("--learn-start", count, "transitions stored before learning begins"),
     ("--learn-every", count, "env steps per learning step"),
+    ("--rms-rho", fraction, "RMSprop decay of the mean square"),
 ]
 
 

@@ -352,3 +352,5 @@ def test_bad_loss_and_clip_values_are_named():
         Config(clip_grad=0)
     with pytest.raises(ValueError, match="init='xavier'"):
         Config(init="xavier")
+    with pytest.raises(ValueError, match="rms_rho=1"):
+        Config(rms_rho=1.0)  # v would never forget its first gradient

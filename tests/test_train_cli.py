@@ -355,6 +355,17 @@ def test_flag_defaults_are_the_env_and_config_defaults():
         train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"])
     )
     assert (changed.n_step, changed.gamma) == (3, 0.5), "the flags reach the Config"
+    standard = train.config_from(
+        train.build_parser().parse_args(
+            ["--loss", "huber", "--clip-grad", "10", "--init", "torch", "--rms-rho", "0.99"]
+        )
+    )
+    assert (standard.loss, standard.clip_grad, standard.init, standard.rms_rho) == (
+        "huber",
+        10.0,
+        "torch",
+        0.99,
+    ), "the flags of the standard-strength setting reach the Config"
 
 
 def test_step_budget_grows_with_the_map_beyond_20_by_20():
