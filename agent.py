@@ -84,9 +84,7 @@ class Config:
     target_update: int | None = None  # hard copy every this many learning steps, if set
     learn_start: int = 500  # transitions stored before learning begins
     learn_every: int = 1  # env steps per learning step (the training loop honours it)
-    loss: str = (
-        "mse"  # "mse": the paper's squared TD error, Eq. (1); "huber": linear past |delta| 1
-    )
+    loss: str = "mse"  # "mse": the paper's squared TD error, Eq. (1); or "huber"
     clip_grad: float | None = None  # rescale the gradient to at most this L2 norm, if set
     init: str = "he"  # initial weights: "he" (normal, zero biases) or "torch" (network.init_affine)
     rms_rho: float = 0.9  # RMSprop decay of the mean square

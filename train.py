@@ -24,7 +24,6 @@ import runs  # noqa: E402
 from agent import LOSSES, Config, DQNAgent  # noqa: E402
 from cli import Parser, count, fraction, positive, rate, seed  # noqa: E402
 from env import OBS_ENCODINGS  # noqa: E402
-from network import INITS  # noqa: E402
 from loop import (
     DEFAULT_STEPS,
     STEPS_PER_CELL,
@@ -33,6 +32,7 @@ from loop import (
     greedy_route,
     train,
 )  # noqa: E402
+from network import INITS  # noqa: E402
 
 # ------------------------------------------------------------------------- the flags
 # Flags that set the Config field of the same name: (flag, type, help).

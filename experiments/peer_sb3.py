@@ -31,10 +31,9 @@ from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from agent import Config  # noqa: E402
+from compare import EVAL_EVERY, PATIENCE  # noqa: E402
 from loop import converged_at, greedy_route  # noqa: E402
 from runs import load_env  # noqa: E402
-
-EVAL_EVERY, PATIENCE = 250, 8  # compare.py's
 
 
 class USVGym(gym.Env):

@@ -6,9 +6,10 @@
 For each map: its size and BFS route, then per file the runs ending on the optimal route, the
 runs that reached a stable optimum (8 optimal evaluations in a row: a run that ends optimal
 without one was flickering), the median env step of the first stable optimum (over the runs
-that reached one) and the mean wall time per run. With --budget, per file and budget B instead: the runs whose stable optimum was
-complete (`--patience` optimal evaluations in a row, `--eval-every` steps apart) within B steps,
-which, with early stopping, are the runs that a budget of B would have ended converged.
+that reached one) and the mean wall time per run. With --budget, per file and budget B instead:
+the runs whose stable optimum was complete (`--patience` optimal evaluations in a row,
+`--eval-every` steps apart) within B steps, which, with early stopping, are the runs that a
+budget of B would have ended converged.
 """
 
 import argparse
@@ -20,6 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
+from compare import EVAL_EVERY, PATIENCE  # noqa: E402
 from runs import load_env  # noqa: E402
 
 
@@ -55,8 +57,12 @@ def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("csv", nargs="+", help="files written by experiments/sweep.py --csv")
     p.add_argument("--budget", help="comma-separated step budgets, e.g. 50000,80000")
-    p.add_argument("--patience", type=int, default=8, help="as in the sweep (default 8)")
-    p.add_argument("--eval-every", type=int, default=250, help="as in the sweep (default 250)")
+    p.add_argument(
+        "--patience", type=int, default=PATIENCE, help="as in the sweep (default %(default)s)"
+    )
+    p.add_argument(
+        "--eval-every", type=int, default=EVAL_EVERY, help="as in the sweep (default %(default)s)"
+    )
     args = p.parse_args()
     tables = [read(path) for path in args.csv]
     budgets = [int(b) for b in args.budget.split(",")] if args.budget else None
