@@ -43,6 +43,11 @@ def greedy_route(env, agent):
         seen.add(position)
 
 
+def is_optimal(route, reached, optimal_length):
+    """Whether a greedy route (from greedy_route) reaches G in the BFS-optimal number of moves."""
+    return reached and len(route) - 1 == optimal_length
+
+
 # ------------------------------------------------------------------------- training loop
 class Progress:
     """A live line on a terminal (rewritten in place), periodic plain lines otherwise."""
@@ -121,7 +126,7 @@ def train(
                 ep_return, ep_losses, ep_td, ep_start = 0.0, [], [], now
             if t % eval_every == 0:
                 route, reached = greedy_route(env, agent)
-                optimal = reached and len(route) - 1 == optimal_length
+                optimal = is_optimal(route, reached, optimal_length)
                 evals.append((agent.env_steps, optimal))
                 if on_eval is not None:
                     on_eval(agent.env_steps, route, reached)

@@ -32,7 +32,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 
 from agent import Config  # noqa: E402
 from compare import EVAL_EVERY, PATIENCE  # noqa: E402
-from loop import converged_at, greedy_route  # noqa: E402
+from loop import converged_at, greedy_route, is_optimal  # noqa: E402
 from runs import load_env  # noqa: E402
 
 
@@ -70,7 +70,7 @@ class GreedyRoute(BaseCallback):
     def _on_step(self):
         if self.num_timesteps % EVAL_EVERY == 0:
             route, reached = greedy_route(self.grid, self)
-            optimal = reached and len(route) - 1 == self.optimal_length
+            optimal = is_optimal(route, reached, self.optimal_length)
             self.evals.append((self.num_timesteps, optimal))
             self.streak = self.streak + 1 if optimal else 0
         return not (self.early_stop and self.streak >= PATIENCE)

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from agent import Config, DQNAgent  # noqa: E402
-from loop import converged_at, default_steps, greedy_route, train  # noqa: E402
+from loop import converged_at, default_steps, greedy_route, is_optimal, train  # noqa: E402
 from runs import load_env  # noqa: E402
 
 ENV_KEYS = ("collision", "max_steps", "random_start", "obs")
@@ -62,7 +62,7 @@ def run_one(task):
     steps = steps if steps is not None else default_steps(env)
     _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)
     route, reached = greedy_route(env, agent)
-    optimal = reached and len(route) - 1 == env.shortest_path_length()
+    optimal = is_optimal(route, reached, env.shortest_path_length())
     wall = time.perf_counter() - t0
     return setting, map_spec, optimal, converged_at(evals, patience), wall, seed
 

@@ -6,7 +6,7 @@ import pytest
 
 from agent import Config, DQNAgent
 from env import GridWorld
-from loop import greedy_route, train
+from loop import greedy_route, is_optimal, train
 
 
 def agent_with_constant_target(q_value, double=False):
@@ -187,6 +187,14 @@ def test_learns_the_optimal_route_on_a_small_maze(dueling):
     train(env, agent, 15_000, early_stop=True)
     route, reached = greedy_route(env, agent)
     assert reached and len(route) - 1 == env.shortest_path_length() == 8, env.render(route)
+
+
+def test_is_optimal_counts_moves_not_cells():
+    """A route lists cells S..G, so 9 cells are 8 moves; a route that stops short is never optimal."""
+    nine_cells = [(0, i) for i in range(9)]
+    assert is_optimal(nine_cells, True, 8)
+    assert not is_optimal(nine_cells, True, 7)  # one move longer than the optimum
+    assert not is_optimal(nine_cells, False, 8)  # same length, but stuck before G
 
 
 # ------------------------------------------------------------------------- n-step returns
