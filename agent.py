@@ -63,6 +63,10 @@ def clip_by_norm(g, max_norm):
     return g * (max_norm / norm) if norm > max_norm else g
 
 
+EPSILON_DECAY_STEPS = 20_000  # the epsilon decay on a map of up to 200 cells ...
+EPSILON_DECAY_PER_CELL = 100  # ... and env steps per cell on a larger map (Config.for_map)
+
+
 @dataclass
 class Config:
     """Every hyperparameter. Paper values (section III-C) unless docs/deviations.md lists one."""
@@ -75,7 +79,7 @@ class Config:
     memory_size: int = 20_000  # replay memory capacity N (paper: 3000; deviations, 25)
     epsilon_start: float = 0.5  # probability of a random action at the start
     epsilon_end: float = 0.05  # ... after epsilon_decay_steps env steps (linear decay)
-    epsilon_decay_steps: int = 20_000  # env steps over which epsilon decays (deviations, 2)
+    epsilon_decay_steps: int | None = None  # env steps of the decay; None: the map's (for_map)
     alpha: float = 0.6  # PER: how much prioritisation, 0 = uniform (Eq. 5)
     beta: float = 0.4  # PER: initial importance-sampling exponent (Eq. 6)
     beta_increment: float = 0.001  # PER: beta grows by this per sample, up to 1
@@ -102,7 +106,7 @@ class Config:
             "memory_size": self.memory_size >= 1,
             "epsilon_start": 0 <= self.epsilon_start <= 1,
             "epsilon_end": 0 <= self.epsilon_end <= 1,
-            "epsilon_decay_steps": self.epsilon_decay_steps >= 1,
+            "epsilon_decay_steps": (self.epsilon_decay_steps or 1) >= 1,  # None: for_map
             "tau": 0 < self.tau <= 1,
             "target_update": self.target_update is None or self.target_update >= 1,
             "learn_start": self.learn_start >= 0,
@@ -124,6 +128,16 @@ class Config:
                 "learning would never begin"
             )
 
+    def for_map(self, env):
+        """This Config with the settings that follow the map filled in, where left at None.
+
+        epsilon_decay_steps: 20,000 env steps on maps of up to 200 cells (14 x 14), then 100 per
+        cell (40,000 on 20 x 20): a larger sea needs longer to explore (deviations, 2 and 30).
+        """
+        cells = env.height * env.width
+        decay = self.epsilon_decay_steps or max(EPSILON_DECAY_STEPS, EPSILON_DECAY_PER_CELL * cells)
+        return dataclasses.replace(self, epsilon_decay_steps=decay)
+
 
 class DQNAgent:
     """DQN (Mnih et al. 2015) with optional dueling head, prioritized replay and double target."""
@@ -139,7 +153,10 @@ class DQNAgent:
         double=False,
         seed=0,
     ):
-        self.config = cfg = config if config is not None else Config()
+        cfg = config if config is not None else Config()
+        if cfg.epsilon_decay_steps is None:  # no map given (Config.for_map): a small map's decay
+            cfg = dataclasses.replace(cfg, epsilon_decay_steps=EPSILON_DECAY_STEPS)
+        self.config = cfg
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
         self.dueling, self.prioritized, self.double, self.seed = dueling, prioritized, double, seed
         self.rng = np.random.default_rng(seed)

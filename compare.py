@@ -51,7 +51,7 @@ VARIANTS = {
     "dueling+double": (True, True, True),  # ablation: the paper's method with a double target
 }
 PAPER_VARIANTS = ["dqn", "dueling"]
-COMPARE_STEPS = 15_000  # fixed budget per run (docs/deviations.md, item 17; the first setting: 30,000)
+COMPARE_STEPS = 15_000  # fixed budget per run (docs/deviations.md, 17; the first setting: 30,000)
 EVAL_EVERY, PATIENCE = 250, 8
 
 
@@ -70,7 +70,7 @@ def run_one(task):
         agent = DQNAgent(
             env.obs_dim,
             env.n_actions,
-            Config(**config_kw),
+            Config(**config_kw).for_map(env),
             dueling=dueling,
             prioritized=prioritized,
             double=double,

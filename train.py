@@ -44,7 +44,8 @@ HYPERPARAMETER_FLAGS = [
     ("--memory-size", count, "replay memory capacity"),
     ("--epsilon-start", fraction, "initial probability of a random action"),
     ("--epsilon-end", fraction, "final probability of a random action"),
-    ("--epsilon-decay-steps", count, "env steps of the linear epsilon decay"),
+    ("--epsilon-decay-steps", count, "env steps of the linear epsilon decay; default: 20,000, or 100 "
+     "per cell on maps over 14 x 14"),  # fmt: skip
     ("--tau", rate, "soft target update rate"),
     ("--learn-start", count, "transitions stored before learning begins"),
     ("--learn-every", count, "env steps per learning step"),
@@ -85,7 +86,8 @@ def build_parser():
     defaults = Config()
     for flag, kind, text in HYPERPARAMETER_FLAGS:
         default = getattr(defaults, flag[2:].replace("-", "_"))
-        add(flag, type=kind, default=default, help=f"{text} (default %(default)s)")
+        shown = f" (default {default})" if default is not None else ""
+        add(flag, type=kind, default=default, help=text + shown)
     add("--target-update", type=count, help="hard target copy every N learning steps, not soft")
     add("--loss", choices=sorted(LOSSES), default=defaults.loss,
         help="squared TD error (the paper's Eq. 1) or Huber (default %(default)s)")  # fmt: skip
@@ -117,7 +119,7 @@ def build(args):
         agent = DQNAgent.load(args.load)
         runs.check_fits(agent, env, args.load)
     else:
-        config = config_from(args)
+        config = config_from(args).for_map(env)
         dueling = args.algo == "dueling"
         per = dueling if args.per is None else args.per  # the paper pairs the two
         agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,

@@ -80,8 +80,8 @@ def run_one(task):
     """Train SB3's DQN on one (map, seed) for the whole budget; return its outcome."""
     spec, seed, args = task
     torch.set_num_threads(1)
-    cfg = Config()  # our defaults, where the flags do not set a value
     grid = load_env(spec, obs=args.obs, random_start=args.start == "random")
+    cfg = Config().for_map(grid)  # our defaults, where the flags do not set a value
     eval_grid = load_env(spec, obs=args.obs)  # a second copy: evaluating never moves the USV
     model = DQN(
         "MlpPolicy",

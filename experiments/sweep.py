@@ -52,8 +52,9 @@ def run_one(task):
     setting, map_spec, algo, seed, steps, patience = task
     env_kw = {k: v for k, v in setting.items() if k in ENV_KEYS}
     agent_kw = {k: v for k, v in setting.items() if k in AGENT_KEYS}
-    cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS + AGENT_KEYS})
     env = load_env(str(map_spec), **env_kw)
+    cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS + AGENT_KEYS})
+    cfg = cfg.for_map(env)
     dueling = algo == "dueling"
     agent = DQNAgent(
         env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed, **agent_kw

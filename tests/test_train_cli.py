@@ -375,3 +375,32 @@ def test_step_budget_grows_with_the_map_beyond_20_by_20():
     assert default_steps(GridWorld("S" + "." * 19 + "\n" + "." * 19 + "G")) == 80_000  # 2 x 20
     big = "\n".join(["S" + "." * 39] + ["." * 40] * 38 + ["." * 39 + "G"])  # 40 x 40
     assert default_steps(GridWorld(big)) == 200 * 40 * 40
+
+
+def test_epsilon_decay_follows_the_map_unless_given():
+    """Config.for_map: 20,000 env steps up to 200 cells, then 100 per cell; a given value stays."""
+    from agent import Config, DQNAgent
+
+    def open_sea(h, w):
+        return GridWorld(
+            "\n".join(["S" + "." * (w - 1)] + ["." * w] * (h - 2) + ["." * (w - 1) + "G"])
+        )
+
+    assert Config().for_map(GridWorld(2)).epsilon_decay_steps == 20_000  # 10 x 10
+    assert Config().for_map(open_sea(14, 14)).epsilon_decay_steps == 20_000  # 196 cells
+    assert Config().for_map(open_sea(15, 15)).epsilon_decay_steps == 22_500
+    assert Config().for_map(open_sea(20, 20)).epsilon_decay_steps == 40_000
+    assert Config(epsilon_decay_steps=500).for_map(open_sea(20, 20)).epsilon_decay_steps == 500
+    assert DQNAgent(2, 4, Config()).config.epsilon_decay_steps == 20_000  # no map: a small map's
+
+
+@pytest.mark.parametrize("flags, decay", [([], 40_000), (["--epsilon-decay-steps", "900"], 900)])
+def test_train_gives_the_agent_the_maps_epsilon_decay(tmp_path, flags, decay):
+    from agent import DQNAgent
+
+    sea = tmp_path / "sea20.txt"
+    sea.write_text("\n".join(["S" + "." * 19] + ["." * 20] * 18 + ["." * 19 + "G"]) + "\n")
+    proc = run("--map", sea, "--steps", 50, "--learn-start", 10, "--quiet", "--out", tmp_path / "r",
+               "--save", tmp_path / "a.npz", *flags)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert DQNAgent.load(tmp_path / "a.npz").config.epsilon_decay_steps == decay
