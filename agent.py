@@ -97,6 +97,7 @@ class Config:
 
     def __post_init__(self):
         self.hidden = tuple(int(h) for h in self.hidden)
+        decay = self.epsilon_decay_steps
         checks = {
             "lr": self.lr > 0,
             "gamma": 0 <= self.gamma <= 1,
@@ -106,7 +107,7 @@ class Config:
             "memory_size": self.memory_size >= 1,
             "epsilon_start": 0 <= self.epsilon_start <= 1,
             "epsilon_end": 0 <= self.epsilon_end <= 1,
-            "epsilon_decay_steps": (self.epsilon_decay_steps or 1) >= 1,  # None: for_map
+            "epsilon_decay_steps": decay is None or decay > 0,  # None: the map's (for_map)
             "tau": 0 < self.tau <= 1,
             "target_update": self.target_update is None or self.target_update >= 1,
             "learn_start": self.learn_start >= 0,
@@ -134,8 +135,10 @@ class Config:
         epsilon_decay_steps: 20,000 env steps on maps of up to 200 cells (14 x 14), then 100 per
         cell (40,000 on 20 x 20): a larger sea needs longer to explore (deviations, 2 and 30).
         """
+        if self.epsilon_decay_steps is not None:
+            return self
         cells = env.height * env.width
-        decay = self.epsilon_decay_steps or max(EPSILON_DECAY_STEPS, EPSILON_DECAY_PER_CELL * cells)
+        decay = max(EPSILON_DECAY_STEPS, EPSILON_DECAY_PER_CELL * cells)
         return dataclasses.replace(self, epsilon_decay_steps=decay)
 
 

@@ -165,6 +165,8 @@ def test_bad_config_values():
         Config(lr=0)
     with pytest.raises(ValueError, match="gamma"):
         Config(gamma=1.5)
+    with pytest.raises(ValueError, match="epsilon_decay_steps=0"):
+        Config(epsilon_decay_steps=0)  # None means "the map's"; 0 is not that
     with pytest.raises(ValueError, match="learning would never begin"):
         Config(memory_size=100, learn_start=101)
     Config(memory_size=100, learn_start=100)  # full memory at the first learning step: allowed
