@@ -47,9 +47,8 @@ def label(setting):
     return " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"
 
 
-def run_one(task):
-    """Train one (setting, map, algo, seed) and return its outcome."""
-    setting, map_spec, algo, seed, steps, patience = task
+def build(setting, map_spec, algo, seed):
+    """The env and a new agent of one (setting, map, algo, seed); ValueError or TypeError if bad."""
     env_kw = {k: v for k, v in setting.items() if k in ENV_KEYS}
     agent_kw = {k: v for k, v in setting.items() if k in AGENT_KEYS}
     env = load_env(str(map_spec), **env_kw)
@@ -59,6 +58,13 @@ def run_one(task):
     agent = DQNAgent(
         env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed, **agent_kw
     )
+    return env, agent
+
+
+def run_one(task):
+    """Train one (setting, map, algo, seed) and return its outcome."""
+    setting, map_spec, algo, seed, steps, patience = task
+    env, agent = build(setting, map_spec, algo, seed)
     t0 = time.perf_counter()
     steps = steps if steps is not None else default_steps(env)
     _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)
@@ -97,6 +103,11 @@ def main():
         {**{k: parse_value(v) for k, v in fixed.items() if k not in s}, **s} for s in settings
     ]
     seeds = range(args.first_seed, args.first_seed + args.seeds)
+    for setting, map_spec in itertools.product(settings, args.maps):  # bad input before any run
+        try:
+            build(setting, map_spec, args.algo, args.first_seed)
+        except (ValueError, TypeError) as e:
+            p.exit(2, f"{p.prog}: error: {label(setting)} on map {map_spec}: {e}\n")
     tasks = [
         (s, m, args.algo, seed, args.steps, args.patience)
         for s in settings
