@@ -110,3 +110,20 @@ def test_summarize_counts_the_runs_stable_within_each_budget(tmp_path):
     proc = subprocess.run(cmd, capture_output=True, text=True)
     row = proc.stdout.strip().splitlines()[-1]
     assert row == "| 2 | 10x10 | 18 | 3/3 | 2/3 | 6,500 | 1.0 s |", "optimal at end, stable, median"
+
+
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (["--set", "epsilon_decay_steps=0"], "epsilon_decay_steps=0"),
+        (["--set", "nosuch=3"], "nosuch"),
+        (["--maps", "no_such_map.txt"], "no_such_map.txt"),
+    ],
+)
+def test_sweep_names_bad_input_in_one_line_before_any_run(args, named):
+    cmd = [sys.executable, str(ROOT / "experiments" / "sweep.py"), "--seeds", "1", *args]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and named in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stdout == ""  # no run started, no table printed
