@@ -1,10 +1,11 @@
 """Trace one run: where does the greedy route from S end, at every evaluation?
 
-A failed run can fail in two ways (docs/deviations.md, items 25 and 30): it finds the optimal
-route and loses it again (flicker), or it settles on a longer route and never finds the optimal
-one. This trains with the defaults for the whole budget and prints one letter per evaluation
-(every 250 env steps): O = the BFS-optimal route, r = G reached by a longer route, . = G not
-reached; then how often each route length reached G, and the final route on the map.
+A failed run fails in one of three ways (docs/results.md): it finds the optimal route and loses
+it again (flicker), it settles on a longer route and never finds the optimal one, or its greedy
+route from S never reaches G. This trains with the defaults for the whole budget and prints one
+letter per evaluation (every compare.EVAL_EVERY = 250 env steps): O = the BFS-optimal route,
+r = G reached by a longer route, . = G not reached; then how often each route length reached G,
+and the final route on the map.
 
     python experiments/trace.py maps/archipelago_20.txt --seed 0 --epsilon-decay-steps 20000
 """
@@ -16,9 +17,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from agent import Config, DQNAgent  # noqa: E402
+from compare import EVAL_EVERY  # noqa: E402
 from loop import default_steps, greedy_route, is_optimal, train  # noqa: E402
-from runs import load_env  # noqa: E402
+from sweep import build  # noqa: E402  (experiments/ is on the path: this script's folder)
 
 
 def main():
@@ -29,14 +30,12 @@ def main():
     p.add_argument("--steps", type=int, help="env steps (default: loop.default_steps)")
     p.add_argument("--epsilon-decay-steps", type=int, help="default: the map's (Config.for_map)")
     args = p.parse_args()
+    decay = args.epsilon_decay_steps
+    setting = {} if decay is None else {"epsilon_decay_steps": decay}
     try:
-        env = load_env(args.map)
-        config = Config(epsilon_decay_steps=args.epsilon_decay_steps).for_map(env)
+        env, agent = build(setting, args.map, args.algo, args.seed)
     except ValueError as e:
         p.exit(2, f"{p.prog}: error: {e}\n")
-    dueling = args.algo == "dueling"
-    agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling,
-                     prioritized=dueling, seed=args.seed)  # fmt: skip
     optimal_length = env.shortest_path_length()
     letters, lengths = [], Counter()
 
@@ -47,10 +46,10 @@ def main():
             lengths[len(route) - 1] += 1
 
     steps = args.steps if args.steps is not None else default_steps(env)
-    train(env, agent, steps, early_stop=False, on_eval=on_eval)
+    train(env, agent, steps, EVAL_EVERY, early_stop=False, on_eval=on_eval)
     print(f"{args.map}, {args.algo}, seed {args.seed}: BFS optimum {optimal_length} moves")
     for i in range(0, len(letters), 80):
-        print(f"{(i + 1) * 250:>7,} {''.join(letters[i:i + 80])}")
+        print(f"{(i + 1) * EVAL_EVERY:>7,} {''.join(letters[i:i + 80])}")
     by_length = ", ".join(f"{n} moves {k} times" for n, k in sorted(lengths.items()))
     print(f"G reached at {sum(lengths.values())} of {len(letters)} evaluations"
           + (f": {by_length}" if lengths else ""))  # fmt: skip

@@ -30,6 +30,11 @@ SUMMARY_KEYS = {
 }
 
 
+def open_sea(h, w):
+    """The text of an h x w map without obstacles, S in the top-left corner, G bottom-right."""
+    return "\n".join(["S" + "." * (w - 1)] + ["." * w] * (h - 2) + ["." * (w - 1) + "G"])
+
+
 def run(*args, cwd=ROOT):
     return subprocess.run(
         [sys.executable, str(ROOT / "train.py"), *map(str, args)],
@@ -373,24 +378,19 @@ def test_step_budget_grows_with_the_map_beyond_20_by_20():
 
     assert default_steps(GridWorld(2)) == 80_000  # 10 x 10
     assert default_steps(GridWorld("S" + "." * 19 + "\n" + "." * 19 + "G")) == 80_000  # 2 x 20
-    big = "\n".join(["S" + "." * 39] + ["." * 40] * 38 + ["." * 39 + "G"])  # 40 x 40
-    assert default_steps(GridWorld(big)) == 200 * 40 * 40
+    assert default_steps(GridWorld(open_sea(40, 40))) == 200 * 40 * 40
 
 
 def test_epsilon_decay_follows_the_map_unless_given():
     """Config.for_map: 20,000 env steps up to 200 cells, then 100 per cell; a given value stays."""
     from agent import Config, DQNAgent
 
-    def open_sea(h, w):
-        return GridWorld(
-            "\n".join(["S" + "." * (w - 1)] + ["." * w] * (h - 2) + ["." * (w - 1) + "G"])
-        )
-
+    sea14, sea15, sea20 = (GridWorld(open_sea(n, n)) for n in (14, 15, 20))
     assert Config().for_map(GridWorld(2)).epsilon_decay_steps == 20_000  # 10 x 10
-    assert Config().for_map(open_sea(14, 14)).epsilon_decay_steps == 20_000  # 196 cells
-    assert Config().for_map(open_sea(15, 15)).epsilon_decay_steps == 22_500
-    assert Config().for_map(open_sea(20, 20)).epsilon_decay_steps == 40_000
-    assert Config(epsilon_decay_steps=500).for_map(open_sea(20, 20)).epsilon_decay_steps == 500
+    assert Config().for_map(sea14).epsilon_decay_steps == 20_000  # 196 cells
+    assert Config().for_map(sea15).epsilon_decay_steps == 22_500
+    assert Config().for_map(sea20).epsilon_decay_steps == 40_000
+    assert Config(epsilon_decay_steps=500).for_map(sea20).epsilon_decay_steps == 500
     assert DQNAgent(2, 4, Config()).config.epsilon_decay_steps == 20_000  # no map: a small map's
 
 
@@ -399,7 +399,7 @@ def test_train_gives_the_agent_the_maps_epsilon_decay(tmp_path, flags, decay):
     from agent import DQNAgent
 
     sea = tmp_path / "sea20.txt"
-    sea.write_text("\n".join(["S" + "." * 19] + ["." * 20] * 18 + ["." * 19 + "G"]) + "\n")
+    sea.write_text(open_sea(20, 20) + "\n")
     proc = run("--map", sea, "--steps", 50, "--learn-start", 10, "--quiet", "--out", tmp_path / "r",
                "--save", tmp_path / "a.npz", *flags)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
