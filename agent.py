@@ -17,12 +17,10 @@ One learning step, as the paper's algorithm lists it:
 """
 
 import dataclasses
-import json
 import math
-import os
 import sys
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 
 if sys.version_info < (3, 10):  # Config's `int | None` would fail with a TypeError below
     version = ".".join(map(str, sys.version_info[:3]))
@@ -34,9 +32,6 @@ import numpy as np
 
 from network import INITS, QNetwork, RMSprop, copy_params, soft_update
 from sumtree import PrioritizedReplayBuffer, ReplayBuffer
-
-CHECKPOINT_FORMAT = "usv-dqn-checkpoint-2"  # 2: RMSprop state as one flat vector
-
 
 def squared_loss(delta):
     """The paper's Eq. (1) per sample: (l, dl/d delta) with l = delta^2."""
@@ -66,63 +61,71 @@ def clip_by_norm(g, max_norm):
 EPSILON_DECAY_STEPS = 20_000  # the epsilon decay on a map of up to 200 cells ...
 EPSILON_DECAY_PER_CELL = 100  # ... and env steps per cell on a larger map (Config.for_map)
 
+# What a Config field accepts: (test, the words an error message uses).
+ABOVE_0 = (lambda v: v > 0, "above 0")
+AT_LEAST_0 = (lambda v: v >= 0, "0 or more")
+AT_LEAST_1 = (lambda v: v >= 1, "1 or more")
+IN_0_1 = (lambda v: 0 <= v <= 1, "between 0 and 1")
+IN_0_1_OPEN_0 = (lambda v: 0 < v <= 1, "above 0 and at most 1")
+IN_0_1_OPEN_1 = (lambda v: 0 <= v < 1, "at least 0 and below 1")
+TWO_SIZES = (lambda v: len(v) == 2 and min(v) > 0, "two sizes above 0")
+
+
+def setting(default, help, check=None, choices=None):
+    """A Config field: its default, a one-line help (train.py's --help), and what it accepts.
+
+    A field whose default is None also accepts None (the flag's value "none").
+    """
+    return field(default=default, metadata={"help": help, "check": check, "choices": choices})
+
 
 @dataclass
 class Config:
-    """Every hyperparameter. Paper values (section III-C) unless docs/deviations.md lists one."""
+    """Every hyperparameter. The paper's values (section III-C) unless docs/deviations.md lists one."""
 
-    lr: float = 3e-4  # RMSprop learning rate (paper: 1e-4; deviations, 5 and 25)
-    gamma: float = 0.95  # discount factor (paper: 0.9; deviations, 23)
-    n_step: int = 1  # rewards summed before bootstrapping: 1 is the paper's Eq. (1)
-    hidden: tuple = (128, 128)  # units of the two hidden layers (paper: 50, 20; deviations, 4)
-    batch_size: int = 64  # transitions per learning step
-    memory_size: int = 20_000  # replay memory capacity N (paper: 3000; deviations, 25)
-    epsilon_start: float = 0.5  # probability of a random action at the start
-    epsilon_end: float = 0.05  # ... after epsilon_decay_steps env steps (linear decay)
-    epsilon_decay_steps: int | None = None  # env steps of the decay; None: the map's (for_map)
-    alpha: float = 0.6  # PER: how much prioritisation, 0 = uniform (Eq. 5)
-    beta: float = 0.4  # PER: initial importance-sampling exponent (Eq. 6)
-    beta_increment: float = 0.001  # PER: beta grows by this per sample, up to 1
-    priority_eps: float = 0.01  # PER: p = (|delta| + priority_eps)^alpha
-    tau: float = 0.01  # soft target update rate, used when target_update is None
-    target_update: int | None = None  # hard copy every this many learning steps, if set
-    learn_start: int = 500  # transitions stored before learning begins
-    learn_every: int = 1  # env steps per learning step (the training loop honours it)
-    loss: str = "mse"  # "mse": the paper's squared TD error, Eq. (1); or "huber"
-    clip_grad: float | None = None  # rescale the gradient to at most this L2 norm, if set
-    init: str = "he"  # initial weights: "he" (normal, zero biases) or "torch" (network.init_affine)
-    rms_rho: float = 0.9  # RMSprop decay of the mean square
-    rms_eps: float = 1e-8  # RMSprop denominator guard
-    dtype: str = "float32"  # of network parameters and replay storage (deviations, 16)
+    lr: float = setting(3e-4, "RMSprop learning rate (deviations 5, 25)", ABOVE_0)
+    gamma: float = setting(0.95, "discount factor (deviations 23)", IN_0_1)
+    n_step: int = setting(1, "rewards summed before bootstrapping; 1: Eq. (1)", AT_LEAST_1)
+    hidden: tuple = setting((128, 128), "units of the two hidden layers (deviations 4)", TWO_SIZES)
+    batch_size: int = setting(64, "transitions per learning step", AT_LEAST_1)
+    memory_size: int = setting(20_000, "replay memory capacity (deviations 25)", AT_LEAST_1)
+    epsilon_start: float = setting(0.5, "probability of a random action at the start", IN_0_1)
+    epsilon_end: float = setting(0.05, "... at the end of its linear decay", IN_0_1)
+    epsilon_decay_steps: int | None = setting(
+        None, "env steps of the epsilon decay; None: the map's (Config.for_map)", AT_LEAST_1
+    )
+    alpha: float = setting(0.6, "PER: how much prioritisation, 0 = uniform (Eq. 5)", AT_LEAST_0)
+    beta: float = setting(0.4, "PER: initial importance-sampling exponent (Eq. 6)", IN_0_1)
+    beta_increment: float = setting(0.001, "PER: beta grows by this per sample, up to 1", AT_LEAST_0)
+    priority_eps: float = setting(0.01, "PER: p_j = |delta_j| + priority_eps", ABOVE_0)
+    tau: float = setting(0.01, "soft target update rate (when target_update is None)", IN_0_1_OPEN_0)
+    target_update: int | None = setting(
+        None, "a hard target copy every this many learning steps instead", AT_LEAST_1
+    )
+    learn_start: int = setting(500, "transitions stored before learning begins", AT_LEAST_0)
+    learn_every: int = setting(1, "env steps per learning step", AT_LEAST_1)
+    loss: str = setting("mse", "the squared TD error of Eq. (1), or Huber", choices=tuple(LOSSES))
+    clip_grad: float | None = setting(None, "rescale the gradient to at most this L2 norm", ABOVE_0)
+    init: str = setting("he", "initial weights (network.init_affine)", choices=INITS)
+    rms_rho: float = setting(0.9, "RMSprop decay of the mean square", IN_0_1_OPEN_1)
+    rms_eps: float = setting(1e-8, "RMSprop denominator guard", ABOVE_0)
+    dtype: str = setting(
+        "float32", "of parameters and replay (deviations 16)", choices=("float32", "float64")
+    )
 
     def __post_init__(self):
         self.hidden = tuple(int(h) for h in self.hidden)
-        decay = self.epsilon_decay_steps
-        checks = {
-            "lr": self.lr > 0,
-            "gamma": 0 <= self.gamma <= 1,
-            "n_step": self.n_step >= 1,
-            "hidden": len(self.hidden) == 2 and min(self.hidden) > 0,
-            "batch_size": self.batch_size >= 1,
-            "memory_size": self.memory_size >= 1,
-            "epsilon_start": 0 <= self.epsilon_start <= 1,
-            "epsilon_end": 0 <= self.epsilon_end <= 1,
-            "epsilon_decay_steps": decay is None or decay > 0,  # None: the map's (for_map)
-            "tau": 0 < self.tau <= 1,
-            "target_update": self.target_update is None or self.target_update >= 1,
-            "learn_start": self.learn_start >= 0,
-            "learn_every": self.learn_every >= 1,
-            "rms_rho": 0 <= self.rms_rho < 1,
-            "loss": self.loss in LOSSES,
-            "clip_grad": self.clip_grad is None or self.clip_grad > 0,
-            "init": self.init in INITS,
-            "dtype": self.dtype in ("float32", "float64"),
-        }
-        bad = [name for name, ok in checks.items() if not ok]
+        bad = []
+        for f in fields(self):
+            value, check, choices = getattr(self, f.name), f.metadata["check"], f.metadata["choices"]
+            if value is None and f.default is None:
+                continue  # None: the field's own default (the map's decay, no clipping, ...)
+            if choices is not None and value not in choices:
+                bad.append(f"{f.name}={value!r} (one of {', '.join(choices)})")
+            elif check is not None and not check[0](value):
+                bad.append(f"{f.name}={value!r} (must be {check[1]})")
         if bad:
-            raise ValueError(
-                f"invalid config value(s): {', '.join(f'{b}={getattr(self, b)!r}' for b in bad)}"
-            )
+            raise ValueError(f"invalid config value(s): {'; '.join(bad)}")
         if self.learn_start > self.memory_size:  # the memory would never hold enough to learn
             raise ValueError(
                 f"learn_start={self.learn_start} exceeds memory_size={self.memory_size}: "
@@ -187,7 +190,6 @@ class DQNAgent:
         self.learn_steps = 0  # learning steps taken
         self.last_td_mse = None  # mean delta^2 of the latest batch, without the IS weights
         self._rows = np.arange(cfg.batch_size)  # (B,) row index for picking Q(s_j, a_j)
-        self.env_info = None  # what a loaded checkpoint says of its observations (save)
 
     @property
     def epsilon(self):
@@ -279,80 +281,3 @@ class DQNAgent:
         elif self.learn_steps % cfg.target_update == 0:
             copy_params(self.target.params, self.online.params)
         return loss
-
-    # ---------------------------------------------------------------- checkpoints
-    def save(self, path, env_info=None):
-        """Write parameters, optimizer state, config, flags and counters to an .npz file.
-
-        env_info: what the observations were (e.g. {"obs": "onehot", "height": 12, "width": 12}),
-        kept so that a loaded agent can be checked against the map it is used on; it comes back
-        as `agent.env_info`. The replay memory is not saved: a loaded agent refills it before
-        learning again.
-        """
-        arrays = {"format": np.array(CHECKPOINT_FORMAT)}
-        for prefix, params in (
-            ("online", self.online.params),
-            ("target", self.target.params),
-            ("rms_v", self.optimizer.v),
-        ):
-            for k, p in params.items():
-                arrays[f"{prefix}/{k}"] = p
-        meta = {
-            "config": dataclasses.asdict(self.config),
-            "obs_dim": self.obs_dim,
-            "n_actions": self.n_actions,
-            "dueling": self.dueling,
-            "prioritized": self.prioritized,
-            "double": self.double,
-            "seed": self.seed,
-            "env_steps": self.env_steps,
-            "learn_steps": self.learn_steps,
-            "beta": getattr(self.memory, "beta", None),
-            "rng_state": self.rng.bit_generator.state,
-            "env": env_info,
-        }
-        arrays["meta"] = np.array(json.dumps(meta))
-        tmp = f"{path}.tmp.npz"
-        np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-
-    @classmethod
-    def load(cls, path):
-        """Rebuild an agent from `save`; never unpickles. Raises ValueError on a bad file."""
-        if not os.path.isfile(path):
-            raise ValueError(f"{path}: no such checkpoint file")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                arrays = {k: data[k] for k in data.files}
-            if str(arrays.get("format")) != CHECKPOINT_FORMAT:
-                raise ValueError("missing format marker")
-            meta = json.loads(str(arrays["meta"]))
-            config = Config(**meta["config"])
-        except Exception as e:  # a zip that is not ours, a text file, a truncated file, ...
-            raise ValueError(f"{path}: not a checkpoint written by DQNAgent.save ({e})") from None
-        agent = cls(
-            meta["obs_dim"],
-            meta["n_actions"],
-            config,
-            dueling=meta["dueling"],
-            prioritized=meta["prioritized"],
-            double=meta["double"],
-            seed=meta["seed"],
-        )
-        for prefix, params in (
-            ("online", agent.online.params),
-            ("target", agent.target.params),
-            ("rms_v", agent.optimizer.v),
-        ):
-            for k, p in params.items():
-                saved = arrays.get(f"{prefix}/{k}")
-                if saved is None or saved.shape != p.shape:
-                    got = "missing" if saved is None else f"shape {saved.shape}"
-                    raise ValueError(f"{path}: {prefix}/{k} is {got}, expected shape {p.shape}")
-                p[...] = saved
-        agent.env_steps, agent.learn_steps = meta["env_steps"], meta["learn_steps"]
-        if meta["beta"] is not None and agent.prioritized:
-            agent.memory.beta = meta["beta"]
-        agent.rng.bit_generator.state = meta["rng_state"]
-        agent.env_info = meta.get("env")  # None in a checkpoint written without it
-        return agent

@@ -11,10 +11,14 @@ coordinates the network cannot draw the walls of cluttered maps; docs/deviations
 Training episodes start at a random open cell by default (exploring starts, item 22); the
 route that is evaluated always starts at S.
 
-Two choices the paper leaves open (docs/deviations.md, items 6 and 7):
+Two choices the paper leaves open (docs/deviations.md, items 6 and 31):
 - collision="stay" (default): the USV bounces back to the cell it came from and the episode goes
   on; collision="end" terminates the episode, as in the classic maze.
-- a move off the edge of the map keeps the USV in place with reward 0.
+- edge="collide" (default): the edge of the map is a shore, a move off it is a collision like
+  an obstacle (-10, then the collision rule); edge="stay" keeps the USV in place with reward 0.
+
+These settings besides the map are the fields of EnvConfig, each with its default, its help
+and its check; train.py's flags, a checkpoint and summary.json are made from them.
 
 The API follows the Gymnasium conventions without depending on it:
 
@@ -23,6 +27,7 @@ The API follows the Gymnasium conventions without depending on it:
 """
 
 from collections import deque
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
@@ -36,6 +41,7 @@ REWARD_STEP = 0.0  # section III-B: no collision, no arrival
 COLLISION_MODES = ("stay", "end")
 EDGE_MODES = ("stay", "collide")  # a move off the map: stay with reward 0, or a collision
 OBS_ENCODINGS = ("xy", "onehot", "rowcol")  # how the location is given to the network
+START_MODES = ("fixed", "random")  # where a training episode begins: at S, or anywhere open
 MAP_CHARS = set("SG#.")
 MAX_SIDE = 64  # largest supported map side: a 64 x 64 one-hot input is already 4096 wide
 
@@ -165,29 +171,51 @@ def _bfs(grid, start, goal):
     return None
 
 
+def _setting(default, help, choices=None, check=None):
+    """An EnvConfig field: its default, a one-line help (train.py's --help), what it accepts."""
+    return field(default=default, metadata={"help": help, "choices": choices, "check": check})
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The settings of a GridWorld besides its map (docs/deviations.md gives each one's reason)."""
+
+    obs: str = _setting("rowcol", "location encoding (see GridWorld.encode)", OBS_ENCODINGS)
+    start: str = _setting(
+        "random", "training episodes start at S, or at a random open cell", START_MODES
+    )
+    edge: str = _setting("collide", "a move off the map: a collision (-10) or stay for 0", EDGE_MODES)
+    collision: str = _setting(
+        "stay", "after a collision: bounce back and go on, or end the episode", COLLISION_MODES
+    )
+    max_steps: int | None = _setting(
+        None, "episode length; none: 4 * H * W moves", check=(lambda v: v >= 1, "1 or more")
+    )
+
+    def __post_init__(self):
+        for f in fields(self):
+            value, choices, check = getattr(self, f.name), f.metadata["choices"], f.metadata["check"]
+            if choices is not None and value not in choices:
+                raise ValueError(f"{f.name} must be one of {choices}, got {value!r}")
+            if check is not None and value is not None:
+                if not isinstance(value, (int, np.integer)) or not check[0](value):
+                    raise ValueError(f"{f.name} must be a whole number, {check[1]}; got {value!r}")
+
+    def as_dict(self):
+        """{setting: value}, as a checkpoint and summary.json record them."""
+        return asdict(self)
+
+
 class GridWorld:
     """The USV grid world.
 
     layout: a map number (1-4, see MAPS) or a layout string in the same format.
-    max_steps: episode length after which `truncated` is True; default 4 * H * W (docs/deviations.md, item 7).
-    collision: "stay" (bounce back, episode goes on) or "end" (collision terminates the episode).
-    random_start: reset() puts the USV on a random open cell (default) or, if False, on S.
-    obs: the location encoding, one of OBS_ENCODINGS (see encode); obs_dim follows from it.
-    edge: a move off the map: "stay" (stay in place, reward 0) or "collide" (the edge is a shore:
-        reward -10 and the `collision` rule, as for an obstacle; docs/deviations.md, item 31).
+    settings: the fields of EnvConfig as keywords (obs, start, edge, collision, max_steps);
+        e.g. GridWorld(2, obs="xy", start="fixed"). The episode is truncated after max_steps
+        moves (docs/deviations.md, item 7).
     """
 
-    def __init__(
-        self,
-        layout=2,
-        max_steps=None,
-        collision="stay",
-        random_start=True,
-        obs="rowcol",
-        edge="collide",
-        *,
-        source=None,
-    ):
+    def __init__(self, layout=2, *, source=None, **settings):
         if isinstance(layout, (int, np.integer)) and not isinstance(layout, bool):
             if layout not in MAPS:
                 raise ValueError(f"unknown map {layout}; built-in maps are {sorted(MAPS)}")
@@ -195,30 +223,23 @@ class GridWorld:
             layout = MAPS[layout]
         elif not isinstance(layout, str):
             raise ValueError(f"layout must be a map number {sorted(MAPS)} or a layout string")
-        if collision not in COLLISION_MODES:
-            raise ValueError(f"collision must be one of {COLLISION_MODES}, got {collision!r}")
-        if edge not in EDGE_MODES:
-            raise ValueError(f"edge must be one of {EDGE_MODES}, got {edge!r}")
-        if obs not in OBS_ENCODINGS:
-            raise ValueError(f"obs must be one of {OBS_ENCODINGS}, got {obs!r}")
+        unknown = sorted(set(settings) - {f.name for f in fields(EnvConfig)})
+        if unknown:
+            raise ValueError(f"unknown GridWorld setting(s) {unknown}; the settings are EnvConfig's")
+        self.settings = EnvConfig(**settings)
         self.grid, self.start, self.goal = parse_layout(layout, source or "layout")
         self.height, self.width = self.grid.shape
-        if max_steps is None:
-            max_steps = 4 * self.height * self.width
-        if not isinstance(max_steps, (int, np.integer)) or max_steps < 1:
-            raise ValueError(f"max_steps must be a positive integer, got {max_steps!r}")
-        self.max_steps = int(max_steps)
-        self.collision = collision
-        self.edge = edge
-        self.random_start = bool(random_start)
+        cfg = self.settings
+        self.max_steps = int(cfg.max_steps or 4 * self.height * self.width)
+        self.collision, self.edge, self.obs = cfg.collision, cfg.edge, cfg.obs
+        self.random_start = cfg.start == "random"
         self.rng = np.random.default_rng()
         self.n_actions = 4
-        self.obs = obs
         self.obs_dim = {
             "xy": 2,
             "onehot": self.height * self.width,
             "rowcol": self.height + self.width,
-        }[obs]
+        }[self.obs]
         # encode() of every cell, computed once, so that step() looks its observation up
         self._cell_obs = self.encode(*np.indices(self.grid.shape))  # (H, W, obs_dim)
         self.position = None

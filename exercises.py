@@ -35,6 +35,7 @@ COPY = [
     "requirements.txt",
     "pytest.ini",
     "maps",
+    "study",
     "tests",
     "docs",
     "benchmarks",

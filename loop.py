@@ -4,8 +4,8 @@ The paper's algorithm (section II-C) as one loop over env steps: choose an epsil
 store the transition, take a learning step, and every `eval_every` steps follow the greedy route
 from S to see whether it is the BFS optimum. train.py wraps it in a command line.
 
-    history, evals, interrupted = train(GridWorld(2), DQNAgent(2, 4, dueling=True, prioritized=True), 80_000)
-    converged_at(evals, patience=8)
+    env = GridWorld(2); agent = DQNAgent(env.obs_dim, env.n_actions, dueling=True, prioritized=True)
+    history, evals, interrupted = train(env, agent, default_steps(env)); converged_at(evals)
 """
 
 import sys
@@ -15,10 +15,12 @@ import numpy as np
 
 DEFAULT_STEPS = 80_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
 STEPS_PER_CELL = 200  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
+EVAL_EVERY = 250  # env steps between greedy evaluations of the route from S
+PATIENCE = 8  # optimal evaluations in a row that count as converged (docs/deviations.md, 13)
 
 
 def default_steps(env):
-    """The step budget of a run on `env`: 80,000 up to 20 x 20, then 200 per cell."""
+    """The step budget of a run on `env`: DEFAULT_STEPS, or STEPS_PER_CELL per cell if more."""
     return max(DEFAULT_STEPS, STEPS_PER_CELL * env.height * env.width)
 
 
@@ -49,13 +51,105 @@ def is_optimal(route, reached, optimal_length):
 
 
 # ------------------------------------------------------------------------- training loop
+def train(
+    env,
+    agent,
+    steps,
+    eval_every=EVAL_EVERY,
+    patience=PATIENCE,
+    early_stop=True,
+    progress=None,
+    on_eval=None,
+):
+    """Run `steps` env steps of training; returns (history, evals, interrupted).
+
+    history: one dict per finished episode (Episodes.finish). evals: (env_step, optimal) per
+    greedy evaluation; with early_stop, training ends after `patience` optimal ones in a row.
+    on_eval, if given, is called as on_eval(env_step, route, reached) at every evaluation;
+    progress (a Progress) gets a line now and then. Ctrl-C ends training with interrupted True.
+    """
+    optimal_length = env.shortest_path_length()
+    episodes, evals, streak = Episodes(agent), [], 0
+    obs, _ = env.reset(seed=agent.seed)
+    try:
+        for t in range(1, steps + 1):
+            # act and store (section II-C): epsilon-greedy action, the transition into memory
+            action = agent.act(obs)
+            next_obs, reward, terminated, truncated, _ = env.step(action)
+            agent.remember(obs, action, reward, next_obs, terminated, truncated)
+            # learn: sample by priority, TD target, one gradient step, new priorities
+            if agent.env_steps % agent.config.learn_every == 0:
+                episodes.add_loss(agent.learn())
+            episodes.add_reward(reward)
+            obs = next_obs
+            if terminated or truncated:
+                episodes.finish(env.steps, reached_goal=terminated and reward > 0)
+                obs, _ = env.reset()
+            # evaluate: the greedy route from S, against the BFS optimum
+            if t % eval_every == 0:
+                route, reached = greedy_route(env, agent)
+                optimal = is_optimal(route, reached, optimal_length)
+                evals.append((agent.env_steps, optimal))
+                if on_eval is not None:
+                    on_eval(agent.env_steps, route, reached)
+                streak = streak + 1 if optimal else 0
+                if early_stop and streak >= patience:
+                    break
+            if progress is not None:
+                progress.update(t, agent, episodes.history)
+    except KeyboardInterrupt:
+        return episodes.history, evals, True
+    return episodes.history, evals, False
+
+
+class Episodes:
+    """The record of finished episodes: return, length, mean loss, epsilon, beta, seconds."""
+
+    def __init__(self, agent):
+        self.agent, self.history = agent, []
+        self._begin()
+
+    def _begin(self):
+        self.ret, self.losses, self.td, self.start = 0.0, [], [], time.perf_counter()
+
+    def add_reward(self, reward):
+        self.ret += reward
+
+    def add_loss(self, loss):
+        """A learning step's loss (None before learn_start) and its unweighted mean delta^2."""
+        if loss is not None:
+            self.losses.append(loss)
+            self.td.append(self.agent.last_td_mse)
+
+    def finish(self, length, reached_goal):
+        """Close an episode. "loss" is the IS-weighted loss the optimizer sees, "td_mse" the plain
+        mean delta^2, comparable between uniform and prioritized replay."""
+        now, agent = time.perf_counter(), self.agent
+        self.history.append(
+            {
+                "episode": len(self.history) + 1,
+                "env_steps": agent.env_steps,
+                "return": self.ret,
+                "length": length,
+                "loss": float(np.mean(self.losses)) if self.losses else None,
+                "td_mse": float(np.mean(self.td)) if self.td else None,
+                "epsilon": agent.epsilon,
+                "beta": getattr(agent.memory, "beta", None),
+                "seconds": now - self.start,
+                "reached_goal": bool(reached_goal),
+            }
+        )
+        self._begin()
+
+
 class Progress:
     """A live line on a terminal (rewritten in place), periodic plain lines otherwise."""
 
     def __init__(self, quiet, every_steps):
         self.quiet, self.every = quiet, every_steps
         self.tty = sys.stderr.isatty()
-        self.last_time, self.last_step = time.perf_counter(), 0
+        self.t0 = self.last_time = time.perf_counter()
+        self.last_step = 0
 
     def due(self, step):
         """Whether a line is due now: every 0.25 s on a terminal, every `every` steps otherwise."""
@@ -64,6 +158,21 @@ class Progress:
         if self.tty:
             return time.perf_counter() - self.last_time > 0.25
         return step - self.last_step >= self.every
+
+    def update(self, t, agent, history):
+        """A line about the latest episode after t steps of this run, if one is due."""
+        if not history or not self.due(t):
+            return
+        h = history[-1]
+        beta = h["beta"] if h["beta"] is not None else "-"
+        loss = h["loss"] if h["loss"] is not None else float("nan")
+        rate = t / (time.perf_counter() - self.t0)
+        self.write(
+            f"episode {len(history)}  step {agent.env_steps}  eps {agent.epsilon:.3f}  "
+            f"beta {beta}  return {h['return']:.0f}  length {h['length']}  "
+            f"loss {loss:.4f}  {rate:.0f} steps/s",
+            t,
+        )
 
     def write(self, text, step):
         if self.tty:
@@ -77,80 +186,7 @@ class Progress:
             sys.stderr.write("\n")
 
 
-def train(
-    env, agent, steps, eval_every=250, patience=8, early_stop=True, progress=None, on_eval=None
-):
-    """Run `steps` env steps of training; returns (history, evals, interrupted).
-
-    on_eval, if given, is called as on_eval(env_step, route, reached) at every evaluation.
-
-    history: one dict per finished episode ("loss" is the IS-weighted loss the optimizer sees,
-    "td_mse" the plain mean delta^2, comparable between uniform and prioritized replay).
-    evals: (env_step, optimal) per greedy evaluation.
-    """
-    optimal_length = env.shortest_path_length()
-    history, evals = [], []
-    cfg = agent.config
-    start_step, t0 = agent.env_steps, time.perf_counter()
-    obs, _ = env.reset(seed=agent.seed)
-    ep_return, ep_losses, ep_td, ep_start = 0.0, [], [], time.perf_counter()
-    streak, interrupted = 0, False
-    try:
-        for t in range(1, steps + 1):
-            action = agent.act(obs)
-            next_obs, reward, terminated, truncated, _ = env.step(action)
-            agent.remember(obs, action, reward, next_obs, terminated, truncated)
-            if agent.env_steps % cfg.learn_every == 0:
-                loss = agent.learn()
-                if loss is not None:
-                    ep_losses.append(loss)
-                    ep_td.append(agent.last_td_mse)
-            obs, ep_return = next_obs, ep_return + reward
-            if terminated or truncated:
-                now = time.perf_counter()
-                history.append(
-                    {
-                        "episode": len(history) + 1,
-                        "env_steps": agent.env_steps,
-                        "return": ep_return,
-                        "length": env.steps,
-                        "loss": float(np.mean(ep_losses)) if ep_losses else None,
-                        "td_mse": float(np.mean(ep_td)) if ep_td else None,
-                        "epsilon": agent.epsilon,
-                        "beta": getattr(agent.memory, "beta", None),
-                        "seconds": now - ep_start,
-                        "reached_goal": bool(terminated and reward > 0),
-                    }
-                )
-                obs, _ = env.reset()
-                ep_return, ep_losses, ep_td, ep_start = 0.0, [], [], now
-            if t % eval_every == 0:
-                route, reached = greedy_route(env, agent)
-                optimal = is_optimal(route, reached, optimal_length)
-                evals.append((agent.env_steps, optimal))
-                if on_eval is not None:
-                    on_eval(agent.env_steps, route, reached)
-                streak = streak + 1 if optimal else 0
-                if early_stop and streak >= patience:
-                    break
-            step = agent.env_steps - start_step
-            if progress is not None and history and progress.due(step):  # format only when due
-                h = history[-1]
-                rate = t / (time.perf_counter() - t0)
-                beta = h["beta"] if h["beta"] is not None else "-"
-                loss = h["loss"] if h["loss"] is not None else float("nan")
-                progress.write(
-                    f"episode {len(history)}  step {agent.env_steps}  eps {agent.epsilon:.3f}  "
-                    f"beta {beta}  return {h['return']:.0f}  length {h['length']}  "
-                    f"loss {loss:.4f}  {rate:.0f} steps/s",
-                    step,
-                )
-    except KeyboardInterrupt:
-        interrupted = True
-    return history, evals, interrupted
-
-
-def converged_at(evals, patience):
+def converged_at(evals, patience=PATIENCE):
     """Env step of the first evaluation of the final unbroken optimal run, if >= patience long."""
     run = 0
     for _, optimal in reversed(evals):

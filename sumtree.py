@@ -1,14 +1,15 @@
 """The tree sampling mechanism (paper section II-B, Eqs. 5-6; Fig. 3): a sum tree and two replay memories.
 
 Proportional prioritized experience replay (Schaul et al. 2016, "Prioritized Experience Replay"):
-transition j is replayed with probability P(j) = p_j^alpha / sum_i p_i^alpha (Eq. 5), where
-p_j comes from the absolute TD error |delta_j|, and each sampled transition is weighted by the
-importance-sampling weight w_j = (N * P(j))^-beta / max_i w_i (Eq. 6).
+transition j is replayed with probability P(j) = p_j^alpha / sum_i p_i^alpha (Eq. 5), where the
+priority p_j = |delta_j| + priority_eps comes from the absolute TD error, and each sampled
+transition is weighted by the importance-sampling weight w_j = (N * P(j))^-beta / max_i w_i
+(Eq. 6), N being the number of transitions stored.
 
-A sum tree stores the priorities in its leaves and, in every inner node, the sum of its two
-children, so the root holds sum_i p_i. Sampling a value v uniformly in [0, total) and walking
-down from the root (left if v < left sum, else subtract it and go right) lands on leaf j with
-probability p_j / total: O(log N) per sample and per update. Here every walk and every update
+A sum tree stores p_j^alpha in leaf j and, in every inner node, the sum of its two children, so
+the root holds sum_i p_i^alpha. Sampling a value v uniformly in [0, total) and walking down from
+the root (left if v < left sum, else subtract it and go right) lands on leaf j with probability
+p_j^alpha / total = P(j): O(log N) per sample and per update. Here every walk and every update
 runs level by level over a whole batch as NumPy operations (no Python loop per element).
 
     memory = PrioritizedReplayBuffer(3000, obs_dim=2, rng=np.random.default_rng(0))
@@ -100,11 +101,11 @@ class SumTree:
         # END EXERCISE
 
     def find(self, values):
-        """Leaf i with prefix(i) <= v < prefix(i) + p_i for each value v (scalar or array).
+        """Leaf i with prefix(i) <= v < prefix(i) + leaf_i for each value v (scalar or array).
 
         Values are clipped to [0, total] (NaN is an error), then each walks down from the root
         (_descend): left if v < the left sum, else subtract the left sum and go right.
-        The result never has p_i = 0: a value that lands on the upper edge of a stretch of zero
+        The result is never a leaf of 0: a value that lands on the upper edge of a stretch of zero
         priorities (the total itself, after rounding) is walked again from the root, this time
         never entering a subtree whose sum is 0.
         """
@@ -152,11 +153,11 @@ class ReplayBuffer:
         self.capacity = int(capacity)
         self.rng = rng if rng is not None else np.random.default_rng()
         self.dtype = np.dtype(dtype)  # of observations, rewards, done flags and weights
-        self.obs = np.zeros((capacity, obs_dim), self.dtype)  # (N, obs_dim)
-        self.action = np.zeros(capacity, dtype=np.int64)  # (N,)
-        self.reward = np.zeros(capacity, self.dtype)  # (N,)
-        self.next_obs = np.zeros((capacity, obs_dim), self.dtype)  # (N, obs_dim)
-        self.done = np.zeros(capacity, self.dtype)  # (N,) 1.0 where the episode terminated
+        self.obs = np.zeros((capacity, obs_dim), self.dtype)  # (capacity, obs_dim)
+        self.action = np.zeros(capacity, dtype=np.int64)  # (capacity,)
+        self.reward = np.zeros(capacity, self.dtype)  # (capacity,)
+        self.next_obs = np.zeros((capacity, obs_dim), self.dtype)  # (capacity, obs_dim)
+        self.done = np.zeros(capacity, self.dtype)  # (capacity,) 1.0 where the episode terminated
         self.position = 0  # where the next transition goes
         self.n_stored = 0
 
@@ -203,8 +204,8 @@ class ReplayBuffer:
 class PrioritizedReplayBuffer(ReplayBuffer):
     """Proportional prioritized replay on a sum tree (Schaul et al. 2016; paper Eqs. 5-6).
 
-    The tree holds p_j = (|delta_j| + epsilon)^alpha, so P(j) = p_j / total is Eq. (5).
-    epsilon keeps every transition sampleable after its TD error reaches 0.
+    Leaf j holds p_j^alpha with p_j = |delta_j| + priority_eps, so P(j) = leaf_j / total is
+    Eq. (5); priority_eps keeps every transition sampleable after its TD error reaches 0.
     """
 
     def __init__(
@@ -214,20 +215,21 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         alpha=0.6,
         beta=0.4,
         beta_increment=0.001,
-        epsilon=0.01,
+        priority_eps=0.01,
         rng=None,
         dtype=np.float64,
     ):
         super().__init__(capacity, obs_dim, rng, dtype)
-        if alpha < 0 or not 0 <= beta <= 1 or beta_increment < 0 or epsilon <= 0:
+        if alpha < 0 or not 0 <= beta <= 1 or beta_increment < 0 or priority_eps <= 0:
             raise ValueError(
-                "need alpha >= 0, 0 <= beta <= 1, beta_increment >= 0 and epsilon > 0, got "
-                f"alpha={alpha}, beta={beta}, beta_increment={beta_increment}, epsilon={epsilon}"
+                "need alpha >= 0, 0 <= beta <= 1, beta_increment >= 0 and priority_eps > 0, got "
+                f"alpha={alpha}, beta={beta}, beta_increment={beta_increment}, "
+                f"priority_eps={priority_eps}"
             )
         self.alpha = alpha
         self.beta = beta
         self.beta_increment = beta_increment
-        self.epsilon = epsilon
+        self.priority_eps = priority_eps
         self.tree = SumTree(capacity)
         self.max_priority = 1.0  # largest p seen so far; new transitions get it
 
@@ -260,12 +262,12 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         return indices, self._batch(indices), w.astype(self.dtype, copy=False)
 
     def update_priorities(self, indices, td_errors):
-        """New priorities from the TD errors of a learning step: p = (|delta| + epsilon)^alpha."""
+        """New priorities from the TD errors of a learning step: leaf_j = (|delta_j| + priority_eps)^alpha."""
         delta = np.asarray(td_errors, dtype=np.float64)
         if not np.isfinite(delta).all():
             raise ValueError("TD errors must be finite to become priorities")
         # EXERCISE 3: priorities and importance-sampling weights (paper section II-B, Eqs. 5-6)
-        p = (np.abs(delta) + self.epsilon) ** self.alpha  # p_j <- |delta_j| (section II-C)
+        p = (np.abs(delta) + self.priority_eps) ** self.alpha  # p_j^alpha, p_j <- |delta_j| (II-C)
         # END EXERCISE
         # p is finite and > 0 by construction; a transition sampled twice has one TD error.
         self.tree._set(self.tree._leaf_indices(indices), p, dedupe=False)

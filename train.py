@@ -2,15 +2,18 @@
 
     python train.py --map 2 --algo dueling      # the paper's method: dueling network + PER
     python train.py --map 3 --algo dqn          # its baseline: plain network, uniform replay
-    python train.py --compare                   # the paper's comparison over seeds (compare.py)
+    python train.py --map 2 --preset paper      # the paper's section III-C as written
+    python train.py --compare                   # the paper's comparison over seeds
 
-Reads top to bottom: the flags, building the env and the agent, training, writing the outputs.
-The training loop itself is in loop.py, a run's files in runs.py.
+Reads top to bottom: the flags, the env and the agent, training, the outputs. Every field of
+agent.Config and env.EnvConfig is a flag of its own (study/cli.py makes them); the loop is
+loop.train, a run's files study/runs.py, the comparison study/compare.py.
 """
 
 import os
 import sys
 import time
+from dataclasses import fields
 from pathlib import Path
 
 # The matrices here are tiny (batch 64): BLAS threads only add contention. Must precede numpy.
@@ -19,113 +22,87 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-import compare  # noqa: E402
-import runs  # noqa: E402
-from agent import LOSSES, Config, DQNAgent  # noqa: E402
-from cli import Parser, count, fraction, positive, rate, seed  # noqa: E402
-from env import EDGE_MODES, OBS_ENCODINGS  # noqa: E402
-from loop import (
-    DEFAULT_STEPS,
-    STEPS_PER_CELL,
-    Progress,
-    default_steps,
-    greedy_route,
-    train,
-)  # noqa: E402
-from network import INITS  # noqa: E402
+from agent import Config, DQNAgent  # noqa: E402
+from env import EnvConfig  # noqa: E402
+from loop import EVAL_EVERY, PATIENCE, Progress, default_steps, greedy_route, train  # noqa: E402
+from study import checkpoint, runs  # noqa: E402
+from study.cli import Parser, add_setting_flags, count, given_dests, seed, settings_of  # noqa: E402
+
+# --preset NAME: settings under the flags given beside it (docs/deviations.md, "Presets").
+PRESETS = {
+    "paper": {  # section III-C as written; where it is silent, its most literal reading
+        **dict(lr=1e-4, gamma=0.9, tau=0.01, epsilon_start=0.5, batch_size=64, memory_size=3000),
+        **dict(alpha=0.6, beta=0.4, beta_increment=0.001, hidden=(50, 20)),
+        **dict(obs="xy", start="fixed", edge="stay"),  # the location as two coordinates, from S
+    },
+    "standard": {"loss": "huber", "rms_rho": 0.99},  # a standard-strength DQN (Stable-Baselines3)
+}
+COMPARE_ONLY = {"seeds", "maps", "jobs", "ablation"}
+KEPT_BY_LOAD = {f.name for f in fields(Config)} | {"algo", "per", "double", "preset"}
+
 
 # ------------------------------------------------------------------------- the flags
-# Flags that set the Config field of the same name: (flag, type, help).
-HYPERPARAMETER_FLAGS = [
-    ("--lr", positive, "RMSprop learning rate"),
-    ("--gamma", fraction, "discount factor"),
-    ("--n-step", count, "rewards summed before bootstrapping (1: the paper's one-step target)"),
-    ("--batch-size", count, "transitions per learning step"),
-    ("--memory-size", count, "replay memory capacity"),
-    ("--epsilon-start", fraction, "initial probability of a random action"),
-    ("--epsilon-end", fraction, "final probability of a random action"),
-    ("--epsilon-decay-steps", count, "env steps of the linear epsilon decay; default: 20,000, or 100 "
-     "per cell on maps over 14 x 14"),  # fmt: skip
-    ("--tau", rate, "soft target update rate"),
-    ("--learn-start", count, "transitions stored before learning begins"),
-    ("--learn-every", count, "env steps per learning step"),
-    ("--rms-rho", fraction, "RMSprop decay of the mean square"),
-]
-
-
 def build_parser():
-    p = Parser(
-        description="Train DQN or Dueling DQN with tree (prioritized) sampling on a USV grid map.",
-        epilog="Checkpoints (--save/--load) hold the network, optimizer state, config and counters, "
-        "not the replay memory: a continued run refills it before learning again. With --load the "
-        "checkpoint's algorithm and hyperparameters are used and the flags for them are ignored.",
-    )
+    p = Parser(description="Train DQN or Dueling DQN with tree (prioritized) sampling on a USV map.")
     add = p.add_argument
     add("--map", default="2", help="map number 1-4 or a map file (default 2)")
     add("--algo", choices=["dueling", "dqn"], default="dueling", help="dueling + PER or plain DQN")
     add("--per", action="store_true", default=None, help="prioritized replay (default: dueling)")
     add("--no-per", dest="per", action="store_false", help="uniform replay (default: dqn)")
     add("--double", action="store_true", help="double-DQN target (van Hasselt et al. 2016)")
-    add("--steps", type=count, help=f"env steps (default {DEFAULT_STEPS:,}, {STEPS_PER_CELL} per cell "
-        "on maps over 20 x 20; --load: this many more)")  # fmt: skip
+    add("--preset", choices=sorted(PRESETS), help="named settings; flags beside it override them")
+    add("--steps", type=count, help="env steps (default: loop.default_steps; --load: this many more)")
     add("--seed", type=seed, default=0, help="random seed (default 0)")
     add("--out", help="output directory (default results/map<N>-<algo>-seed<S>/)")
-    add("--save", metavar="FILE.npz", help="write a checkpoint at the end")
-    add("--load", metavar="FILE.npz", help="start from a checkpoint: evaluate, or go on (--steps)")
+    add("--save", metavar="FILE.npz", help="write a checkpoint (study/checkpoint.py) at the end")
+    add("--load", metavar="FILE.npz", help="start from a checkpoint, in its env settings")
     add("--quiet", action="store_true", help="no progress line")
     add("--plot-values", action="store_true", help="values.png: V(s) or max Q, greedy arrows")
-    add("--animate", action="store_true", help="route.gif: the greedy route at checkpoints")
+    add("--animate", action="store_true", help="route.gif: the greedy route at evaluations")
     add("--no-early-stop", action="store_true", help="train the whole budget")
-    add("--eval-every", type=count, default=250, help="env steps between greedy evaluations")
-    add("--patience", type=count, default=8, help="stop after this many optimal evaluations")
-    add("--max-steps", type=count, help="episode length (default 4*H*W)")
-    add("--collision", choices=["stay", "end"], default="stay", help="bounce back, or end")
-    add("--edge", choices=EDGE_MODES, default="collide",
-        help="a move off the map: collide (-10, like an obstacle; default) or stay (reward 0)")  # fmt: skip
-    add("--obs", choices=OBS_ENCODINGS, default="rowcol", help="location encoding (default rowcol)")
-    add("--start", choices=["fixed", "random"], default="random",
-        help="episodes start at S, or at a random open cell (exploring starts; default random)")  # fmt: skip
-    defaults = Config()
-    for flag, kind, text in HYPERPARAMETER_FLAGS:
-        default = getattr(defaults, flag[2:].replace("-", "_"))
-        shown = f" (default {default})" if default is not None else ""
-        add(flag, type=kind, default=default, help=text + shown)
-    add("--target-update", type=count, help="hard target copy every N learning steps, not soft")
-    add("--loss", choices=sorted(LOSSES), default=defaults.loss,
-        help="squared TD error (the paper's Eq. 1) or Huber (default %(default)s)")  # fmt: skip
-    add("--clip-grad", type=positive, metavar="NORM", default=defaults.clip_grad,
-        help="rescale each gradient to at most this L2 norm (default: no clipping)")  # fmt: skip
-    add("--init", choices=INITS, default=defaults.init,
-        help="initial weights: he (normal, zero biases) or torch (uniform; default %(default)s)")  # fmt: skip
-    compare.add_arguments(p)
+    add("--eval-every", type=count, default=EVAL_EVERY, help="env steps between greedy evaluations")
+    add("--patience", type=count, default=PATIENCE, help="stop after this many optimal ones")
+    add_setting_flags(p, EnvConfig, "env settings (env.EnvConfig)")
+    add_setting_flags(p, Config, "hyperparameters (agent.Config)")
+    g = p.add_argument_group("comparison (study/compare.py)")
+    g.add_argument("--compare", action="store_true", help="DQN vs the paper's method over seeds")
+    g.add_argument("--seeds", type=count, default=10, help="seeds 0..K-1 (default 10)")
+    g.add_argument("--maps", nargs="+", default=["1", "2", "3", "4"], help="maps (default 1-4)")
+    g.add_argument("--jobs", type=count, default=os.cpu_count() or 1, help="worker processes")
+    g.add_argument("--ablation", action="store_true", help="add dqn+per, dueling+uniform, +double")
     return p
 
 
+def settings(args, base=None):
+    """(Config, EnvConfig): `base` (a checkpoint's env record), the preset, then the flags."""
+    under = {**(base or {}), **PRESETS.get(args.preset, {})}
+    return settings_of(Config, args, under), settings_of(EnvConfig, args, under)
+
+
+def refuse(flags, why):
+    if flags:
+        raise ValueError(f"--{sorted(flags)[0].replace('_', '-')}: {why}")
+
+
 # ------------------------------------------------------------------------- env and agent
-def config_from(args):
-    """The Config of the hyperparameter flags (ValueError if they do not fit together)."""
-    keys = [flag[2:].replace("-", "_") for flag, _, _ in HYPERPARAMETER_FLAGS]
-    keys += ["target_update", "loss", "clip_grad", "init"]
-    return Config(**{k: getattr(args, k) for k in keys})
-
-
-def build(args):
+def build(args, given):
     """The env, the agent (new, or from --load) and the output directory; ValueError if bad."""
-    env = runs.load_env(
-        args.map,
-        max_steps=args.max_steps,
-        collision=args.collision,
-        **runs.env_kwargs(args),
-    )
+    refuse(given & COMPARE_ONLY, "applies only with --compare")
+    record = None
     if args.load:
-        agent = DQNAgent.load(args.load)
-        runs.check_fits(agent, env, args.load)
+        refuse(given & KEPT_BY_LOAD, "a loaded checkpoint keeps its algorithm and hyperparameters")
+        agent, record = checkpoint.load(args.load)
+    config, env_config = settings(args, record)
+    env = runs.load_env(args.map, **env_config.as_dict())
+    if args.load:
+        checkpoint.check_fits(record, agent, env, args.load)
+        shown = ", ".join(f"{k} {v}" for k, v in env_config.as_dict().items())
+        print(f"loaded {args.load}: {agent.env_steps} env steps; env settings {shown}")
     else:
-        config = config_from(args).for_map(env)
         dueling = args.algo == "dueling"
         per = dueling if args.per is None else args.per  # the paper pairs the two
-        agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,
-                         double=args.double, seed=args.seed)  # fmt: skip
+        agent = DQNAgent(env.obs_dim, env.n_actions, config.for_map(env), dueling=dueling,
+                         prioritized=per, double=args.double, seed=args.seed)  # fmt: skip
     name = runs.algo_name(agent.dueling, agent.prioritized, agent.double)
     out = Path(args.out or f"results/map{runs.map_label(args.map)}-{name}-seed{args.seed}")
     runs.make_output_dir(out)
@@ -137,39 +114,32 @@ def build(args):
 def main(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
+    given = given_dests(parser, argv)
     try:
         if args.compare:
-            checked = compare.check_args(args, config_from(args))  # all checked before any run
+            from study import compare  # the comparison machinery, only when asked for
+
+            plan = compare.check_args(args, given, *settings(args))
         else:
-            env, agent, out = build(args)
+            env, agent, out = build(args, given)
     except (ValueError, OSError) as e:
         parser.exit(2, f"{parser.prog}: error: {e}\n")
     if args.compare:
-        return compare.main(args, *checked)
+        return compare.main(args, *plan)
 
     # --------------------------------------------------------------------- training
     steps = args.steps if args.steps is not None else (0 if args.load else default_steps(env))
     snapshots = []  # (env step, greedy route, reached) at every evaluation, for --animate
     on_eval = (lambda *snapshot: snapshots.append(snapshot)) if args.animate else None
-    history, evals, interrupted = [], [], False
+    progress = Progress(args.quiet, every_steps=max(1000, steps // 20))
     t0 = time.perf_counter()
-    if steps:
-        progress = Progress(args.quiet, every_steps=max(1000, steps // 20))
-        try:
-            with np.errstate(over="ignore", invalid="ignore"):  # a diverging run ends by name
-                history, evals, interrupted = train(
-                    env,
-                    agent,
-                    steps,
-                    args.eval_every,
-                    args.patience,
-                    not args.no_early_stop,
-                    progress,
-                    on_eval,
-                )
-        except FloatingPointError as e:
-            progress.close()
-            parser.exit(1, f"{parser.prog}: error: {e}\n")
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):  # a diverging run ends by name
+            history, evals, interrupted = train(env, agent, steps, args.eval_every, args.patience,
+                                                not args.no_early_stop, progress, on_eval)  # fmt: skip
+    except FloatingPointError as e:
+        parser.exit(1, f"{parser.prog}: error: {e}\n")
+    finally:
         progress.close()
     wall = time.perf_counter() - t0
 
@@ -178,42 +148,17 @@ def main(argv=None):
     summary = runs.summarize_run(
         args.map, args.seed, env, agent, history, evals, route, reached, wall, args.patience
     )
-    runs.write_outputs(out, history, summary)
-    written = [out / "history.csv", out / "summary.json"]
+    written = runs.write_outputs(out, history, summary)
     if args.save:
-        agent.save(args.save, runs.env_info(env))
+        checkpoint.save(agent, args.save, env)
         written.append(Path(args.save))
-    title = f"map {args.map}, {summary['algo']}, seed {args.seed}"
     if history or args.plot_values:
         import plots  # matplotlib only when there is something to draw
-    if history:
-        plots.plot_learning_curves(history, out / "curves.png", title)
-        plots.plot_route(env, route, out / "route.png", title, reached)
-        written += [out / "curves.png", out / "route.png"]
-    if args.plot_values:
-        plots.plot_values(env, agent, out / "values.png", title)
-        written.append(out / "values.png")
-    if args.animate and snapshots:
-        keep = np.unique(np.linspace(0, len(snapshots) - 1, 12).round().astype(int))
-        frames = [snapshots[i] for i in keep] + [(agent.env_steps, route, reached)]
-        plots.animate_routes(env, frames, out / "route.gif", title)
-        written.append(out / "route.gif")
 
-    print(env.render(route))
-    moves = (
-        f"{len(route) - 1} moves"
-        if reached
-        else f"goal not reached ({len(route) - 1} moves, then stuck)"
-    )
-    print(f"greedy route: {moves}; BFS optimum: {env.shortest_path_length()} moves")
-    conv = summary["converged_at_step"]
-    print(
-        f"converged at env step {conv}"
-        if conv is not None
-        else f"not converged within {agent.env_steps} env steps"
-    )
-    print(f"{agent.env_steps} env steps, {len(history)} episodes, {wall:.1f} s")
-    print("wrote " + ", ".join(str(p) for p in written))
+        title = f"map {args.map}, {summary['algo']}, seed {args.seed}"
+        written += plots.run_figures(env, agent, history, route, reached, snapshots, out, title,
+                                     values=args.plot_values)  # fmt: skip
+    print(runs.report(env, agent, summary, route, reached, written))
     if interrupted:
         print("interrupted: the files above hold the training so far", file=sys.stderr)
         return 130

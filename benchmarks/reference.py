@@ -93,7 +93,7 @@ class ReferencePrioritizedBuffer(PrioritizedReplayBuffer):
         return indices, batch, w
 
     def update_priorities(self, indices, td_errors):
-        p = np.power(np.abs(td_errors) + self.epsilon, self.alpha)
+        p = np.power(np.abs(td_errors) + self.priority_eps, self.alpha)
         for i, pi in zip(indices, p):
             self.ref.update(int(i), float(pi))
         self.max_priority = max(self.max_priority, float(np.max(p)))

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from network import QNetwork, RMSprop  # noqa: E402
-from runs import load_env  # noqa: E402
+from study.runs import load_env  # noqa: E402
 
 
 def q_star(env, gamma, sweeps=300):

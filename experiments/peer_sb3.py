@@ -31,10 +31,9 @@ from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from agent import Config  # noqa: E402
-from compare import EVAL_EVERY, PATIENCE  # noqa: E402
 from env import EDGE_MODES  # noqa: E402
-from loop import converged_at, greedy_route, is_optimal  # noqa: E402
-from runs import load_env  # noqa: E402
+from loop import EVAL_EVERY, PATIENCE, converged_at, greedy_route, is_optimal  # noqa: E402
+from study.runs import load_env  # noqa: E402
 
 
 class USVGym(gym.Env):
@@ -81,7 +80,7 @@ def run_one(task):
     """Train SB3's DQN on one (map, seed) for the whole budget; return its outcome."""
     spec, seed, args = task
     torch.set_num_threads(1)
-    grid = load_env(spec, obs=args.obs, random_start=args.start == "random", edge=args.edge)
+    grid = load_env(spec, obs=args.obs, start=args.start, edge=args.edge)
     cfg = Config().for_map(grid)  # our defaults, where the flags do not set a value
     eval_grid = load_env(spec, obs=args.obs, edge=args.edge)  # a copy: evaluating never moves it
     model = DQN(

@@ -24,9 +24,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 
 from agent import Config, DQNAgent  # noqa: E402
 from loop import converged_at, default_steps, greedy_route, is_optimal, train  # noqa: E402
-from runs import load_env  # noqa: E402
+from study.runs import load_env  # noqa: E402
 
-ENV_KEYS = ("collision", "max_steps", "random_start", "obs", "edge")
+ENV_KEYS = ("collision", "max_steps", "start", "obs", "edge")
 AGENT_KEYS = ("double",)  # DQNAgent arguments; every other key is a Config field
 
 

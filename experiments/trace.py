@@ -3,7 +3,7 @@
 A failed run fails in one of three ways (docs/results.md): it finds the optimal route and loses
 it again (flicker), it settles on a longer route and never finds the optimal one, or its greedy
 route from S never reaches G. This trains with the defaults for the whole budget and prints one
-letter per evaluation (every compare.EVAL_EVERY = 250 env steps): O = the BFS-optimal route,
+letter per evaluation (every loop.EVAL_EVERY env steps): O = the BFS-optimal route,
 r = G reached by a longer route, . = G not reached; then how often each route length reached G,
 and the final route on the map.
 
@@ -20,9 +20,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as in sweep.py: the same n
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from compare import EVAL_EVERY  # noqa: E402
 from env import EDGE_MODES  # noqa: E402
-from loop import default_steps, greedy_route, is_optimal, train  # noqa: E402
+from loop import EVAL_EVERY, default_steps, greedy_route, is_optimal, train  # noqa: E402
 from sweep import build  # noqa: E402  (experiments/ is on the path: this script's folder)
 
 

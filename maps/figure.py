@@ -9,8 +9,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # the teaching modules
 
-import plots  # noqa: E402
 from env import GridWorld  # noqa: E402
+from study.figures import plot_maps  # noqa: E402
 
 SUITE = sorted(p for p in (ROOT / "maps").glob("*.txt") if not p.stem.startswith("heldout"))
 
@@ -19,4 +19,4 @@ if __name__ == "__main__":
         sys.exit("usage: python maps/figure.py OUT.png")
     envs = {p.stem: GridWorld.from_file(p) for p in SUITE}
     title = "The cluttered suite (black: obstacles; green: a BFS-optimal route)"
-    print(plots.plot_maps(envs, Path(sys.argv[1]), title, optimal=True))
+    print(plot_maps(envs, Path(sys.argv[1]), title, optimal=True))

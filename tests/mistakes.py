@@ -105,16 +105,16 @@ MISTAKES = [
     (
         3,
         "sumtree.py",
-        "p = (np.abs(delta) + self.epsilon) ** self.alpha",
-        "p = np.abs(delta) + self.epsilon",
+        "p = (np.abs(delta) + self.priority_eps) ** self.alpha",
+        "p = np.abs(delta) + self.priority_eps",
         "a priority without the exponent alpha",
     ),
     (
         3,
         "sumtree.py",
-        "p = (np.abs(delta) + self.epsilon) ** self.alpha",
+        "p = (np.abs(delta) + self.priority_eps) ** self.alpha",
         "p = np.abs(delta) ** self.alpha",
-        "no epsilon: a transition with delta = 0 is never replayed",
+        "no priority_eps: a transition with delta = 0 is never replayed",
     ),
     (
         3,

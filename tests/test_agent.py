@@ -106,52 +106,6 @@ def test_works_for_other_obs_dim_and_n_actions():
     assert 0 <= agent.act(rng.normal(size=5)) < 7
 
 
-def test_save_load_round_trip(tmp_path):
-    cfg = Config(learn_start=4, batch_size=4, target_update=3)
-    agent = DQNAgent(2, 4, cfg, dueling=True, prioritized=True, double=True, seed=3)
-    rng = np.random.default_rng(0)
-    for _ in range(10):
-        agent.remember(rng.normal(size=2), 1, 0.0, rng.normal(size=2), False)
-        agent.learn()
-    path = tmp_path / "agent.npz"
-    agent.save(path)
-    loaded = DQNAgent.load(path)
-    assert (loaded.dueling, loaded.prioritized, loaded.double) == (True, True, True)
-    assert loaded.config == agent.config
-    assert (loaded.env_steps, loaded.learn_steps) == (10, 7)
-    for name in ("online", "target"):
-        for k, p in getattr(agent, name).params.items():
-            np.testing.assert_array_equal(getattr(loaded, name).params[k], p)
-    for k, v in agent.optimizer.v.items():
-        np.testing.assert_array_equal(loaded.optimizer.v[k], v)
-    assert loaded.memory.beta == agent.memory.beta
-    assert loaded.act(np.zeros(2)) == agent.act(
-        np.zeros(2)
-    ), "the random stream continues where it was"
-
-
-def test_load_rejects_bad_files(tmp_path):
-    with pytest.raises(ValueError, match="no such checkpoint"):
-        DQNAgent.load(tmp_path / "missing.npz")
-    text = tmp_path / "text.npz"
-    text.write_text("hello")
-    with pytest.raises(ValueError, match="not a checkpoint"):
-        DQNAgent.load(text)
-    other = tmp_path / "other.npz"
-    np.savez(other, x=np.zeros(3))
-    with pytest.raises(ValueError, match="not a checkpoint"):
-        DQNAgent.load(other)
-    # right format, wrong shapes
-    agent = DQNAgent(2, 4, seed=0)
-    agent.save(tmp_path / "good.npz")
-    with np.load(tmp_path / "good.npz") as data:
-        arrays = {k: data[k] for k in data.files}
-    arrays["online/W1"] = np.zeros((3, 3))
-    np.savez(tmp_path / "bad_shape.npz", **arrays)
-    with pytest.raises(ValueError, match="online/W1"):
-        DQNAgent.load(tmp_path / "bad_shape.npz")
-
-
 def test_nan_loss_stops_with_the_step():
     agent = DQNAgent(2, 4, Config(learn_start=2, batch_size=2), seed=0)
     agent.remember(np.zeros(2), 0, np.nan, np.zeros(2), True)

@@ -12,10 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import compare
-import runs
-import stats
-import tables
+from study import compare
+from study import runs
+from study import stats
+from study import tables
 
 ROOT = Path(__file__).resolve().parent.parent
 FIGURES = ["fig6_maps.png", "fig7_paths.png", "fig8_loss.png", "fig9_reward.png"]
@@ -158,10 +158,11 @@ def test_same_seeds_give_the_same_table_apart_from_times(small, tmp_path):
 
 
 def test_a_run_that_raises_does_not_lose_the_others(tmp_path):
+    setting = {"steps": 300, "eval_every": 250, "patience": 8, "env": {"obs": "xy"}, "config": {}}
     tasks = [
-        ("dqn", "1", 0, 300, str(tmp_path), {"obs": "xy"}, {}),
-        ("no-such-variant", "1", 0, 300, str(tmp_path), {"obs": "xy"}, {}),
-        ("dueling", "1", 0, 300, str(tmp_path), {"obs": "xy"}, {}),
+        ("dqn", "1", 0, setting, str(tmp_path)),
+        ("no-such-variant", "1", 0, setting, str(tmp_path)),
+        ("dueling", "1", 0, setting, str(tmp_path)),
     ]
     failures, interrupted, ran = compare.run_all(tasks, jobs=2, quiet=True)
     assert not interrupted and ran == 2

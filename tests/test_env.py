@@ -18,7 +18,7 @@ S.#
 
 def test_rewards_and_termination_on_a_tiny_map():
     """S(0,0) -> RIGHT (0,1) reward 0 -> RIGHT into '#' reward -10 -> DOWN, DOWN, RIGHT to G: +10."""
-    env = GridWorld(TINY, random_start=False)
+    env = GridWorld(TINY, start="fixed")
     obs, info = env.reset()
     assert info["position"] == (0, 0)
     _, r, term, trunc, info = env.step(RIGHT)
@@ -32,7 +32,7 @@ def test_rewards_and_termination_on_a_tiny_map():
 
 
 def test_collision_end_mode_terminates():
-    env = GridWorld(TINY, collision="end", random_start=False)
+    env = GridWorld(TINY, collision="end", start="fixed")
     env.reset()
     env.step(RIGHT)
     _, r, term, _, _ = env.step(RIGHT)
@@ -40,7 +40,7 @@ def test_collision_end_mode_terminates():
 
 
 def test_edge_stay_keeps_the_usv_in_place_with_reward_zero():
-    env = GridWorld(TINY, random_start=False, edge="stay")
+    env = GridWorld(TINY, start="fixed", edge="stay")
     env.reset()
     for action in (UP, LEFT):
         _, r, term, _, info = env.step(action)
@@ -49,21 +49,21 @@ def test_edge_stay_keeps_the_usv_in_place_with_reward_zero():
 
 def test_edge_collide_makes_the_edge_a_shore():
     """edge="collide": leaving the map is a collision (-10, stay), and ends it with collision="end"."""
-    env = GridWorld(TINY, random_start=False, edge="collide")
+    env = GridWorld(TINY, start="fixed", edge="collide")
     env.reset()
     for action in (UP, LEFT):
         _, r, term, _, info = env.step(action)
         assert (r, term, info["position"]) == (-10.0, False, (0, 0))
     _, r, term, _, info = env.step(RIGHT)
     assert (r, term, info["position"]) == (0.0, False, (0, 1)), "an open cell is as before"
-    ending = GridWorld(TINY, random_start=False, edge="collide", collision="end")
+    ending = GridWorld(TINY, start="fixed", edge="collide", collision="end")
     assert ending.move((0, 0), UP) == ((0, 0), -10.0, True)
     assert GridWorld(TINY, collision="end", edge="stay").move((0, 0), UP) == ((0, 0), 0.0, False)
     assert GridWorld(TINY).edge == "collide", "the default (docs/deviations.md, item 31)"
 
 
 def test_truncation_at_max_steps():
-    env = GridWorld(TINY, max_steps=3, random_start=False)
+    env = GridWorld(TINY, max_steps=3, start="fixed")
     env.reset()
     flags = [env.step(UP)[3] for _ in range(3)]
     assert flags == [False, False, True]
@@ -83,7 +83,7 @@ def test_observation_scaling():
 
 
 def test_step_returns_a_fresh_copy_of_the_encoded_cell():
-    env = GridWorld(2, random_start=False)
+    env = GridWorld(2, start="fixed")
     obs, _ = env.reset(seed=0)
     np.testing.assert_array_equal(obs, env.encode(*env.start))
     obs[:] = 99.0  # changing what step or reset returned must not change later observations
@@ -135,20 +135,20 @@ def test_from_file_ignores_blank_end_lines(tmp_path):
 
 @pytest.mark.parametrize("action", [4, -1, 1.5, "up", None, True])
 def test_invalid_actions(action):
-    env = GridWorld(TINY, random_start=False)
+    env = GridWorld(TINY, start="fixed")
     env.reset()
     with pytest.raises(ValueError, match="action"):
         env.step(action)
 
 
 def test_numpy_integer_actions_are_fine():
-    env = GridWorld(TINY, random_start=False)
+    env = GridWorld(TINY, start="fixed")
     env.reset()
     assert env.step(np.int64(RIGHT))[4]["position"] == (0, 1)
 
 
 def test_step_before_reset_and_after_the_end():
-    env = GridWorld(TINY, random_start=False)
+    env = GridWorld(TINY, start="fixed")
     with pytest.raises(RuntimeError, match="reset"):
         env.step(UP)
     env.reset()
@@ -203,7 +203,7 @@ def test_bad_constructor_arguments():
 
 def test_random_start_is_an_open_cell_and_seeded():
     """Exploring starts: every start is open water, never the goal; the same seed repeats them."""
-    env = GridWorld(TINY, random_start=True)
+    env = GridWorld(TINY, start="random")
     starts = [env.reset(seed=3)[1]["position"]] + [env.reset()[1]["position"] for _ in range(200)]
     assert all(not env.grid[s] and s != env.goal for s in starts)
     assert len(set(starts)) == 6, "all six open non-goal cells of TINY should occur"
@@ -235,7 +235,7 @@ def test_rowcol_encoding_is_a_onehot_row_then_a_onehot_column():
 
 @pytest.mark.parametrize("obs", ["xy", "onehot", "rowcol"])
 def test_every_cell_gets_its_own_observation_and_step_returns_it(obs):
-    env = GridWorld(4, obs=obs, random_start=False)
+    env = GridWorld(4, obs=obs, start="fixed")
     rows, cols = np.indices(env.grid.shape)
     table = env.encode(rows.ravel(), cols.ravel())  # (H * W, obs_dim)
     assert table.shape == (100, env.obs_dim) and len(np.unique(table, axis=0)) == 100

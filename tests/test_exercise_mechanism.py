@@ -77,7 +77,7 @@ def test_full_student_copy_imports_and_every_exercise_test_fails(tmp_path):
         [
             sys.executable,
             "-c",
-            "import env, sumtree, network, agent, loop, runs, stats, tables, cli, train, compare, plots",
+            "import env, sumtree, network, agent, loop, train, plots, exercises, study.compare",
         ],
         cwd=copy,
         capture_output=True,

@@ -213,7 +213,7 @@ def per_buffer(capacity, **kwargs):
 
 @pytest.mark.ex3
 def test_ex3_priorities_from_td_errors():
-    buffer = per_buffer(3, alpha=0.6, epsilon=0.01)
+    buffer = per_buffer(3, alpha=0.6, priority_eps=0.01)
     buffer.update_priorities(np.array([0, 1, 2]), np.array([-1.0, 0.0, 2.0]))
     expected = (np.abs([-1.0, 0.0, 2.0]) + 0.01) ** 0.6
     got = buffer.tree.get([0, 1, 2])

@@ -159,7 +159,7 @@ def test_stratification_returns_every_index_once_for_equal_priorities():
 
 
 def test_new_transitions_get_the_largest_priority_seen():
-    buf = PrioritizedReplayBuffer(4, 1, alpha=1.0, epsilon=0.01, rng=np.random.default_rng(0))
+    buf = PrioritizedReplayBuffer(4, 1, alpha=1.0, priority_eps=0.01, rng=np.random.default_rng(0))
     buf.add([0], 0, 0.0, [0], False)
     assert buf.tree.get(0) == 1.0, "before any update a new transition gets priority 1"
     buf.update_priorities([0], [4.99])  # p = (4.99 + 0.01)^1 = 5
@@ -174,7 +174,7 @@ def test_importance_weights_eq6_by_hand():
     """Two transitions, p = [1, 3], N = 2, beta = 0.5: P = [1/4, 3/4],
     w = (N P)^-beta = [sqrt(2), sqrt(2/3)], divided by the max: [1, sqrt(1/3)]."""
     buf = PrioritizedReplayBuffer(
-        2, 1, alpha=1.0, beta=0.5, beta_increment=0.0, epsilon=1.0, rng=np.random.default_rng(0)
+        2, 1, alpha=1.0, beta=0.5, beta_increment=0.0, priority_eps=1.0, rng=np.random.default_rng(0)
     )
     buf.add([0], 0, 0.0, [0], False)
     buf.add([1], 0, 0.0, [1], False)

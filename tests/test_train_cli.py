@@ -19,6 +19,8 @@ SUMMARY_KEYS = {
     "obs",
     "start",
     "edge",
+    "collision",
+    "max_steps",
     "env_steps",
     "episodes",
     "converged_at_step",
@@ -146,8 +148,8 @@ def bad_inputs(tmp_path):
         (["--algo", "ppo"], "invalid choice"),
         (["--steps", 0], "must be positive"),
         (["--steps", "ten"], "expected a whole number"),
-        (["--lr", -1], "must be positive"),
-        (["--lr", "nan"], "must be positive"),
+        (["--lr", -1], "--lr: must be above 0"),
+        (["--lr", "nan"], "--lr: must be a finite number"),
         (["--gamma", "x"], "expected a number"),
         (["--load", tmp_path / "missing.npz"], "no such checkpoint"),
         (["--load", tmp_path / "not_ckpt.npz"], "not a checkpoint"),
@@ -157,7 +159,14 @@ def bad_inputs(tmp_path):
         (["--out", "/proc/no_such_dir"], "cannot create output directory"),
         (["--obs", "polar"], "invalid choice"),
         (["--start", "anywhere"], "invalid choice"),
-        (["--n-step", 0], "must be positive"),
+        (["--n-step", 0], "--n-step: must be 1 or more"),
+        (["--hidden", 50], "--hidden: expected 2 arguments"),
+        (["--hidden", 50, 0], "--hidden: must be positive"),
+        (["--alpha", -0.5], "--alpha: must be 0 or more"),
+        (["--max-steps", 0], "--max-steps: must be 1 or more"),
+        (["--preset", "fast"], "invalid choice"),
+        (["--seeds", 3], "--seeds: applies only with --compare"),
+        (["--compare", "--seed", 3], "--seed does not apply to --compare"),
         (["--memory-size", 100, "--learn-start", 500], "learning would never begin"),
         (["--map", tmp_path / "huge.txt"], "largest supported is 64 x 64"),
     ]
@@ -292,7 +301,7 @@ def test_checkpoint_remembers_its_encoding_and_map_size(tmp_path):
     assert proc.returncode == 0, f"same size (10x10), same encoding: fits. {proc.stderr}"
     assert (tmp_path / "b" / "values.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     for args, message in (
-        (["--map", 2, "--obs", "xy"], "checkpoint is for --obs onehot, not --obs xy"),
+        (["--map", 2, "--obs", "xy"], "trained with --obs onehot, not xy"),
         (["--map", "maps/heldout_c.txt", "--obs", "onehot"], "is for a 10x10 map, this map is 12x12"),
     ):  # fmt: skip
         proc = run(*args, "--load", ckpt, "--out", tmp_path / "c")
@@ -365,28 +374,17 @@ def test_edge_flag_reaches_the_env_and_the_summary(tmp_path):
 
 
 def test_flag_defaults_are_the_env_and_config_defaults():
-    """One set of defaults: train.py's flags start where GridWorld and Config do."""
-    import inspect
-
+    """One set of defaults: with no flag given, train.py's settings are EnvConfig() and Config()."""
     import train
     from agent import Config
+    from env import EnvConfig
 
     args = train.build_parser().parse_args([])
-    env_defaults = inspect.signature(GridWorld).parameters
-    assert args.obs == env_defaults["obs"].default
-    assert args.start == ("random" if env_defaults["random_start"].default else "fixed")
-    assert args.edge == env_defaults["edge"].default
-    config = train.config_from(args)
-    assert config == Config(), "every hyperparameter flag defaults to the Config field"
-    changed = train.config_from(
-        train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"])
-    )
+    assert train.settings(args) == (Config(), EnvConfig())
+    changed, _ = train.settings(train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"]))
     assert (changed.n_step, changed.gamma) == (3, 0.5), "the flags reach the Config"
-    standard = train.config_from(
-        train.build_parser().parse_args(
-            ["--loss", "huber", "--clip-grad", "10", "--init", "torch", "--rms-rho", "0.99"]
-        )
-    )
+    flags = ["--loss", "huber", "--clip-grad", "10", "--init", "torch", "--rms-rho", "0.99"]
+    standard, _ = train.settings(train.build_parser().parse_args(flags))
     assert (standard.loss, standard.clip_grad, standard.init, standard.rms_rho) == (
         "huber",
         10.0,
@@ -418,11 +416,12 @@ def test_epsilon_decay_follows_the_map_unless_given():
 
 @pytest.mark.parametrize("flags, decay", [([], 40_000), (["--epsilon-decay-steps", "900"], 900)])
 def test_train_gives_the_agent_the_maps_epsilon_decay(tmp_path, flags, decay):
-    from agent import DQNAgent
+    from study import checkpoint
 
     sea = tmp_path / "sea20.txt"
     sea.write_text(open_sea(20, 20) + "\n")
     proc = run("--map", sea, "--steps", 50, "--learn-start", 10, "--quiet", "--out", tmp_path / "r",
                "--save", tmp_path / "a.npz", *flags)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
-    assert DQNAgent.load(tmp_path / "a.npz").config.epsilon_decay_steps == decay
+    agent, _ = checkpoint.load(tmp_path / "a.npz")
+    assert agent.config.epsilon_decay_steps == decay

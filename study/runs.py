@@ -1,9 +1,9 @@
 """A run's inputs and files: the map it trains on, its name, and history.csv / summary.json.
 
-What train.py (one run) and compare.py (many runs) share. Every file is written under a
+What train.py (one run) and study/compare.py (many runs) share. Every file is written under a
 temporary name and then renamed, so an interrupted run never leaves half a file behind.
 
-    env = load_env("maps/heldout_a.txt")           # or a built-in map number, "1"-"4"
+    env = load_env("maps/heldout_a.txt", obs="xy")  # or a built-in map number, "1"-"4"
     write_outputs(Path("out"), history, summarize_run("2", 0, env, agent, history, evals, ...))
 """
 
@@ -33,23 +33,19 @@ HISTORY_FIELDS = [
 ]
 
 
-def load_env(spec, **env_kwargs):
-    """A GridWorld from a map number ('1'-'4') or a map file path; ValueError naming the problem."""
+def load_env(spec, **settings):
+    """A GridWorld from a map number ('1'-'4') or a map file path, with env.EnvConfig's settings
+    as keywords; ValueError naming the problem."""
     if spec.strip().lstrip("-").isdigit():
         number = int(spec)
         if number not in MAPS:
             raise ValueError(
                 f"unknown map {spec}: built-in maps are {sorted(MAPS)}, or give a map file"
             )
-        return GridWorld(number, **env_kwargs)
+        return GridWorld(number, **settings)
     if not os.path.exists(spec):
         raise ValueError(f"map file {spec}: no such file (or give a map number {sorted(MAPS)})")
-    return GridWorld.from_file(spec, **env_kwargs)
-
-
-def env_kwargs(args):
-    """The GridWorld settings of train.py's --obs, --start and --edge (a run's, a comparison's)."""
-    return {"obs": args.obs, "random_start": args.start == "random", "edge": args.edge}
+    return GridWorld.from_file(spec, **settings)
 
 
 def map_label(spec):
@@ -77,38 +73,13 @@ def make_output_dir(out):
     return out
 
 
-def env_info(env):
-    """What a checkpoint records of the observations it was trained on."""
-    return {"obs": env.obs, "height": env.height, "width": env.width}
-
-
-def check_fits(agent, env, path):
-    """ValueError (one line) if a loaded agent does not fit this map and encoding."""
-    saved = agent.env_info or {"obs": "xy"}  # checkpoints before encodings were all xy
-    if saved["obs"] != env.obs:
-        raise ValueError(f"{path}: checkpoint is for --obs {saved['obs']}, not --obs {env.obs}")
-    shape = (saved.get("height"), saved.get("width"))
-    if env.obs != "xy" and shape != (env.height, env.width):
-        raise ValueError(
-            f"{path}: checkpoint is for a {shape[0]}x{shape[1]} map, this map is "
-            f"{env.height}x{env.width} (the {env.obs} encoding has one input per row/cell)"
-        )
-    if (agent.obs_dim, agent.n_actions) != (env.obs_dim, env.n_actions):
-        raise ValueError(
-            f"{path}: checkpoint is for obs_dim={agent.obs_dim}, n_actions={agent.n_actions}; "
-            f"this map needs {env.obs_dim} and {env.n_actions}"
-        )
-
-
 def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_seconds, patience):
-    """The summary.json of one run (the keys other tools read)."""
+    """The summary.json of one run (the keys other tools read); every env setting is a key."""
     return {
         "map": int(spec) if str(spec).isdigit() else str(spec),
         "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
         "seed": seed,
-        "obs": env.obs,
-        "start": "random" if env.random_start else "fixed",
-        "edge": env.edge,
+        **env.settings.as_dict(),
         "env_steps": agent.env_steps,
         "episodes": len(history),
         "converged_at_step": converged_at(evals, patience),
@@ -124,7 +95,8 @@ def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_s
 
 
 def write_outputs(out, history, summary):
-    """history.csv and summary.json, each written to a temporary name and then renamed."""
+    """history.csv and summary.json, each written to a temporary name and then renamed; returns
+    their paths."""
     out.mkdir(parents=True, exist_ok=True)
     tmp = out / "history.csv.tmp"
     with open(tmp, "w", newline="") as f:
@@ -135,6 +107,29 @@ def write_outputs(out, history, summary):
     tmp = out / "summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2) + "\n")
     os.replace(tmp, out / "summary.json")
+    return [out / "history.csv", out / "summary.json"]
+
+
+def report(env, agent, summary, route, reached, written):
+    """What train.py prints at the end of a run: the route on the map and what it achieved."""
+    moves = f"{len(route) - 1} moves"
+    if not reached:
+        moves = f"goal not reached ({moves}, then stuck)"
+    conv = summary["converged_at_step"]
+    if conv is not None:
+        converged = f"converged at env step {conv}"
+    else:
+        converged = f"not converged within {agent.env_steps} env steps"
+    return "\n".join(
+        [
+            env.render(route),
+            f"greedy route: {moves}; BFS optimum: {env.shortest_path_length()} moves",
+            converged,
+            f"{agent.env_steps} env steps, {summary['episodes']} episodes, "
+            f"{summary['wall_seconds']:.1f} s",
+            "wrote " + ", ".join(str(p) for p in written),
+        ]
+    )
 
 
 def is_complete(run_dir):

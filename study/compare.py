@@ -4,10 +4,12 @@
     python train.py --compare --ablation --seeds 5  # + the other cells of dueling x PER, + double
 
 Every run trains a fixed budget of env steps without early stopping, so both algorithms get the
-same training; the greedy route is still evaluated every 250 steps to find the convergence step
-(the first evaluation of the final unbroken run of >= 8 optimal evaluations, loop.converged_at).
-The algorithms share every hyperparameter except the two that define them (the network head and
-the replay), the paper's "control variable method" (section III-C).
+same training; the greedy route is still evaluated every --eval-every steps to find the
+convergence step (the first evaluation of the final unbroken run of >= --patience optimal
+evaluations, loop.converged_at). The algorithms share every setting except the two that define
+them (the network head and the replay), the paper's "control variable method" (section III-C).
+train.py's other flags are honoured (every Config and env setting, --preset, --steps, --out,
+--eval-every, --patience, --quiet) or refused in one line (REFUSED).
 
 Each finished run lands at once in OUT/runs/<variant>_map<M>_seed<S>/ (history.csv,
 summary.json; written under a temporary name, then renamed), so a rerun of the same command skips
@@ -28,10 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from agent import Config, DQNAgent
-from cli import count
 from loop import greedy_route, train
-from runs import (
-    env_kwargs,
+from study.runs import (
     is_complete,
     load_env,
     make_output_dir,
@@ -40,7 +40,7 @@ from runs import (
     summarize_run,
     write_outputs,
 )
-from tables import build_tables, markdown, write_table
+from study.tables import build_tables, markdown, write_table
 
 # name -> (dueling, prioritized, double). The names are runs.algo_name's.
 VARIANTS = {
@@ -51,8 +51,20 @@ VARIANTS = {
     "dueling+double": (True, True, True),  # ablation: the paper's method with a double target
 }
 PAPER_VARIANTS = ["dqn", "dueling"]
-COMPARE_STEPS = 15_000  # fixed budget per run (docs/deviations.md, 17; the first setting: 30,000)
-EVAL_EVERY, PATIENCE = 250, 8
+COMPARE_STEPS = 15_000  # fixed budget per run (docs/deviations.md, 17)
+
+# train.py's flags that a comparison cannot honour, with what to use instead.
+REFUSED = {
+    "map": "the comparison's maps are --maps",
+    "seed": "the comparison runs seeds 0..K-1: --seeds K",
+    "algo": "the comparison runs DQN and the paper's method (--ablation adds the other cells)",
+    "per": "the comparison's variants fix the replay (--ablation adds the other cells)",
+    "double": "the comparison's variants fix the target (--ablation adds dueling+double)",
+    "save": "a comparison writes no checkpoints",
+    "load": "a comparison trains every run from scratch",
+    "plot_values": "a comparison draws Figs. 6-9, not one run's values",
+    "animate": "a comparison draws Figs. 6-9, not one run's GIF",
+}
 
 
 # ------------------------------------------------------------------------- runs
@@ -62,15 +74,16 @@ def run_name(variant, spec, seed):
 
 def run_one(task):
     """Train one (variant, map, seed) for the whole budget; write its files; return a status."""
-    variant, spec, seed, steps, runs_dir, env_kw, config_kw = task
+    variant, spec, seed, setting, runs_dir = task
     final = Path(runs_dir) / run_name(variant, spec, seed)
+    steps, eval_every, patience = setting["steps"], setting["eval_every"], setting["patience"]
     try:
-        env = load_env(str(spec), **env_kw)
+        env = load_env(str(spec), **setting["env"])
         dueling, prioritized, double = VARIANTS[variant]
         agent = DQNAgent(
             env.obs_dim,
             env.n_actions,
-            Config(**config_kw).for_map(env),
+            Config(**setting["config"]).for_map(env),
             dueling=dueling,
             prioritized=prioritized,
             double=double,
@@ -78,7 +91,7 @@ def run_one(task):
         )
         t0 = time.perf_counter()
         with np.errstate(over="ignore", invalid="ignore"):
-            history, evals, _ = train(env, agent, steps, EVAL_EVERY, PATIENCE, early_stop=False)
+            history, evals, _ = train(env, agent, steps, eval_every, patience, early_stop=False)
         route, reached = greedy_route(env, agent)
         summary = summarize_run(
             spec,
@@ -90,7 +103,7 @@ def run_one(task):
             route,
             reached,
             time.perf_counter() - t0,
-            PATIENCE,
+            patience,
         )
         summary["route"] = [list(map(int, cell)) for cell in route]
         tmp = final.with_name(f".{final.name}.tmp{os.getpid()}")
@@ -164,60 +177,52 @@ def collect(runs_dir, variants, specs, seeds):
 
 
 # ------------------------------------------------------------------------- main
-def add_arguments(parser):
-    """The --compare flags of train.py (its other flags, such as --steps and --out, apply too)."""
-    g = parser.add_argument_group(
-        "comparison", "python train.py --compare: DQN vs the paper's method over seeds (compare.py)"
-    )
-    g.add_argument("--compare", action="store_true", help="run the paper's comparison")
-    g.add_argument("--seeds", type=count, default=10, help="seeds 0..K-1 (default 10)")
-    g.add_argument(
-        "--maps", nargs="+", default=["1", "2", "3", "4"], help="map numbers or files (default 1-4)"
-    )
-    g.add_argument(
-        "--jobs",
-        type=count,
-        default=os.cpu_count() or 1,
-        help="worker processes (default: the number of CPU cores)",
-    )
-    g.add_argument(
-        "--ablation", action="store_true", help="add dqn+per, dueling+uniform, dueling+double"
-    )
+def check_args(args, given, config, env_config):
+    """Validate a comparison before any run starts; ValueError (one line) on bad input.
 
-
-def check_args(args, config):
-    """Validate the --compare flags; ValueError (one line) on bad input, before any run starts.
-
-    config: the Config that every run of every variant shares (train.py's hyperparameter flags).
-    Returns (variants, envs, budget, out, config_kw) for main.
+    given: the dests of the flags written on the command line (a REFUSED one is an error);
+    config, env_config: the Config and env.EnvConfig that every run of every variant shares.
+    Returns (variants, envs, out, setting) for main; `setting` is everything that changes a
+    run, and OUT/setting.json holds it so that a rerun resumes only the same setting.
     """
+    refused = sorted(given & set(REFUSED))
+    if refused:
+        name = refused[0]
+        raise ValueError(f"--{name.replace('_', '-')} does not apply to --compare: {REFUSED[name]}")
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
-    budget = args.steps if args.steps is not None else COMPARE_STEPS
     out = Path(args.out or "results/compare")
-    envs = {map_label(spec): load_env(str(spec)) for spec in args.maps}
+    envs = {map_label(spec): load_env(str(spec), **env_config.as_dict()) for spec in args.maps}
     make_output_dir(out / "runs")
-    budget_file = out / "budget.json"
-    config_kw = json.loads(json.dumps(dataclasses.asdict(config)))  # tuples as JSON lists
-    setting = {"steps": budget, **env_kwargs(args), "config": config_kw}  # what every run is given
-    if budget_file.exists():
-        held = json.loads(budget_file.read_text())
+    setting = {
+        "steps": args.steps if args.steps is not None else COMPARE_STEPS,
+        "eval_every": args.eval_every,
+        "patience": args.patience,
+        "env": env_config.as_dict(),
+        "config": json.loads(json.dumps(dataclasses.asdict(config))),  # tuples as JSON lists
+    }
+    setting_file = out / "setting.json"
+    if (out / "budget.json").exists() and not setting_file.exists():
+        raise ValueError(f"{out} holds runs of an older version (budget.json); use another --out")
+    if setting_file.exists():
+        held = json.loads(setting_file.read_text())
         if held != setting:
-            changed = sorted(k for k in setting if held.get(k) != setting[k])
-            changed += sorted(f"config.{k}" for k in config_kw
-                              if held.get("config", {}).get(k) != config_kw[k])  # fmt: skip
+            changed = [k for k in ("steps", "eval_every", "patience") if held.get(k) != setting[k]]
+            for part in ("env", "config"):
+                changed += [f"{part}.{k}" for k, v in setting[part].items()
+                            if held.get(part, {}).get(k) != v]  # fmt: skip
             raise ValueError(
                 f"{out} holds runs of another setting ({', '.join(changed)} differ); "
                 "use another --out or delete it"
             )
-    budget_file.write_text(json.dumps(setting) + "\n")
-    return variants, envs, budget, out, config_kw
+    setting_file.write_text(json.dumps(setting) + "\n")
+    return variants, envs, out, setting
 
 
-def main(args, variants, envs, budget, out, config_kw):
+def main(args, variants, envs, out, setting):
     """The --compare command of train.py (after check_args). Returns the exit status."""
-    specs, seeds, runs_dir = args.maps, range(args.seeds), out / "runs"
+    specs, seeds, runs_dir, budget = args.maps, range(args.seeds), out / "runs", setting["steps"]
     tasks = [
-        (v, spec, seed, budget, str(runs_dir), env_kwargs(args), config_kw)
+        (v, spec, seed, setting, str(runs_dir))
         for v in variants
         for spec in specs
         for seed in seeds
@@ -241,9 +246,9 @@ def main(args, variants, envs, budget, out, config_kw):
     write_table(rows, verdicts, out, budget)
     written = [out / "table.md", out / "table.csv"]
     if found:
-        import plots  # matplotlib only when there is something to draw
+        from study.figures import comparison_figures  # matplotlib only when there is something
 
-        written += plots.comparison_figures(found, envs, variants, out, budget)
+        written += comparison_figures(found, envs, variants, out, budget)
     print(markdown(rows, verdicts, budget))
     n_done = sum(len(v) for v in found.values())
     print(

@@ -13,8 +13,8 @@ import os
 
 import numpy as np
 
-from runs import map_label
-from stats import bootstrap_ci, permutation_test
+from study.runs import map_label
+from study.stats import bootstrap_ci, permutation_test
 
 # The paper's single-run numbers, maps 1-4 (section IV; Tables I and II, Fig. 9). Its maps are
 # not ours (its Fig. 6 is not in the text), so they stand beside ours for reference only.

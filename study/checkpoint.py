@@ -1,0 +1,121 @@
+"""Checkpoints: an agent and the env it was trained in, to an .npz file and back.
+
+A checkpoint holds the online and target parameters, the RMSprop state, the Config, the
+algorithm's flags, the counters, the random generator's state and every env setting
+(env.EnvConfig) with the map's size. The replay memory is not saved: a loaded agent refills it
+before learning again. Nothing is unpickled on load.
+
+    save(agent, "run.npz", env)
+    agent, env_record = load("run.npz"); check_fits(env_record, agent, env, "run.npz")
+"""
+
+import dataclasses
+import json
+import os
+
+import numpy as np
+
+from agent import Config, DQNAgent
+
+FORMAT = "usv-dqn-checkpoint-3"  # 3: every env setting; 2: the encoding and the map size only
+OLD_FORMATS = ("usv-dqn-checkpoint-2",)
+
+
+def _param_groups(agent):
+    return (
+        ("online", agent.online.params),
+        ("target", agent.target.params),
+        ("rms_v", agent.optimizer.v),
+    )
+
+
+def env_record(env):
+    """What a checkpoint records of its env: every EnvConfig setting, and the map's size."""
+    return {**env.settings.as_dict(), "height": env.height, "width": env.width}
+
+
+def save(agent, path, env):
+    """Write the agent and env_record(env) to `path` (under a temporary name, then renamed)."""
+    arrays = {"format": np.array(FORMAT)}
+    for prefix, params in _param_groups(agent):
+        for k, p in params.items():
+            arrays[f"{prefix}/{k}"] = p
+    meta = {
+        "config": dataclasses.asdict(agent.config),
+        "obs_dim": agent.obs_dim,
+        "n_actions": agent.n_actions,
+        "dueling": agent.dueling,
+        "prioritized": agent.prioritized,
+        "double": agent.double,
+        "seed": agent.seed,
+        "env_steps": agent.env_steps,
+        "learn_steps": agent.learn_steps,
+        "beta": getattr(agent.memory, "beta", None),
+        "rng_state": agent.rng.bit_generator.state,
+        "env": env_record(env),
+    }
+    arrays["meta"] = np.array(json.dumps(meta))
+    tmp = f"{path}.tmp.npz"
+    np.savez(tmp, **arrays)
+    os.replace(tmp, path)
+
+
+def load(path):
+    """(agent, env record) from a file written by `save`; ValueError (one line) on a bad file.
+
+    The env record of a format-2 checkpoint holds only the encoding and the map size.
+    """
+    if not os.path.isfile(path):
+        raise ValueError(f"{path}: no such checkpoint file")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            arrays = {k: data[k] for k in data.files}
+        if str(arrays.get("format")) not in (FORMAT, *OLD_FORMATS):
+            raise ValueError("missing format marker")
+        meta = json.loads(str(arrays["meta"]))
+        config = Config(**meta["config"])
+    except Exception as e:  # a zip that is not ours, a text file, a truncated file, ...
+        raise ValueError(f"{path}: not a checkpoint written by study.checkpoint.save ({e})") from None
+    agent = DQNAgent(
+        meta["obs_dim"],
+        meta["n_actions"],
+        config,
+        dueling=meta["dueling"],
+        prioritized=meta["prioritized"],
+        double=meta["double"],
+        seed=meta["seed"],
+    )
+    for prefix, params in _param_groups(agent):
+        for k, p in params.items():
+            saved = arrays.get(f"{prefix}/{k}")
+            if saved is None or saved.shape != p.shape:
+                got = "missing" if saved is None else f"shape {saved.shape}"
+                raise ValueError(f"{path}: {prefix}/{k} is {got}, expected shape {p.shape}")
+            p[...] = saved
+    agent.env_steps, agent.learn_steps = meta["env_steps"], meta["learn_steps"]
+    if meta["beta"] is not None and agent.prioritized:
+        agent.memory.beta = meta["beta"]
+    agent.rng.bit_generator.state = meta["rng_state"]
+    return agent, meta.get("env") or {"obs": "xy"}  # format 2 without a record: all were xy
+
+
+def check_fits(record, agent, env, path):
+    """ValueError (one line) if a loaded agent does not fit this env: its settings, its size."""
+    for name, value in env.settings.as_dict().items():
+        if name in record and record[name] != value:
+            shown = "none" if record[name] is None else record[name]
+            raise ValueError(
+                f"{path}: the checkpoint was trained with --{name.replace('_', '-')} {shown}, "
+                f"not {'none' if value is None else value}"
+            )
+    shape = (record.get("height"), record.get("width"))
+    if env.obs != "xy" and shape != (env.height, env.width):
+        raise ValueError(
+            f"{path}: checkpoint is for a {shape[0]}x{shape[1]} map, this map is "
+            f"{env.height}x{env.width} (the {env.obs} encoding has one input per row/cell)"
+        )
+    if (agent.obs_dim, agent.n_actions) != (env.obs_dim, env.n_actions):
+        raise ValueError(
+            f"{path}: checkpoint is for obs_dim={agent.obs_dim}, n_actions={agent.n_actions}; "
+            f"this map needs {env.obs_dim} and {env.n_actions}"
+        )

@@ -1,0 +1,126 @@
+"""Command-line building blocks: one-line errors, checked numbers, and flags made from dataclasses.
+
+A user's bad input (a negative step count, a learning rate of "fast") gets one line on stderr
+and exit status 2, never a traceback. Every field of a settings dataclass (agent.Config,
+env.EnvConfig) becomes a flag of the same name, with the field's help, type, choices and check:
+a new field brings its flag with it.
+
+    p = Parser(); add_setting_flags(p, Config); args = p.parse_args(["--lr", "1e-3"])
+    given = given_dests(p, argv)             # the flags the user wrote, defaults left out
+"""
+
+import argparse
+import dataclasses
+import math
+import types
+
+
+class Parser(argparse.ArgumentParser):
+    def __init__(self, **kwargs):
+        super().__init__(allow_abbrev=False, **kwargs)  # --lr is --lr, never a prefix of --lr-x
+
+    def error(self, message):
+        """One line on stderr and exit status 2, instead of usage plus error."""
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def number(kind, low, high=math.inf, low_open=False, what="positive"):
+    """An argparse type: a finite `kind` (int or float) in [low, high], or (low, high] if low_open."""
+
+    def parse(text):
+        try:
+            value = kind(text)
+        except ValueError:
+            noun = "a whole number" if kind is int else "a number"
+            raise argparse.ArgumentTypeError(f"expected {noun}, got {text!r}") from None
+        above_low = value > low if low_open else value >= low
+        if not (math.isfinite(value) and above_low and value <= high):
+            raise argparse.ArgumentTypeError(f"must be {what}, got {text!r}")
+        return value
+
+    return parse
+
+
+count = number(int, 0, low_open=True)  # 1, 2, 3, ...
+seed = number(int, 0, what="0 or more")
+
+
+# ------------------------------------------------------------------------- flags from fields
+def flag(name):
+    """'memory_size' -> '--memory-size'."""
+    return "--" + name.replace("_", "-")
+
+
+def _base_type(f):
+    """The type a field's flag parses (float for `float | None`), and whether None is allowed."""
+    kind = f.type
+    if isinstance(kind, types.UnionType):
+        kind = next(t for t in kind.__args__ if t is not type(None))
+    return kind, f.default is None
+
+
+def field_type(f):
+    """An argparse type for one value of field f: parsed as the field's type, then its check."""
+    kind, optional = _base_type(f)
+    if kind is tuple:  # a tuple field (the hidden sizes) takes several whole numbers
+        return count
+    check = f.metadata.get("check")
+    noun = {int: "a whole number", float: "a number"}.get(kind)
+
+    def parse(text):
+        if optional and text.lower() == "none":
+            return None
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {noun}, got {text!r}") from None
+        if kind is float and not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+        if check is not None and not check[0](value):
+            raise argparse.ArgumentTypeError(f"must be {check[1]}, got {text!r}")
+        return value
+
+    return parse
+
+
+def add_setting_flags(parser, settings_class, title):
+    """A flag for every field of `settings_class`, in a group named `title`; no default is set
+    on the parser (argparse.SUPPRESS), so that only the flags given appear in the namespace."""
+    group = parser.add_argument_group(title)
+    for f in dataclasses.fields(settings_class):
+        _, optional = _base_type(f)
+        default = f.default
+        shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
+        text = f"{f.metadata['help']} (default {'none' if default is None else shown})"
+        text = text.replace("%", "%%")
+        kwargs = {"help": text, "default": argparse.SUPPRESS}
+        if f.metadata.get("choices") is not None:
+            kwargs["choices"] = f.metadata["choices"]
+        else:
+            kwargs["type"] = field_type(f)
+            kwargs["metavar"] = f.name.upper() + ("|none" if optional else "")
+        if f.type is tuple:
+            kwargs["nargs"] = len(default)
+            kwargs["metavar"] = "H"
+        group.add_argument(flag(f.name), dest=f.name, **kwargs)
+
+
+def settings_of(settings_class, args, base=None):
+    """An instance of settings_class: `base` (a preset's values), then every field's flag given."""
+    names = {f.name for f in dataclasses.fields(settings_class)}
+    values = {k: v for k, v in (base or {}).items() if k in names}
+    values.update({k: v for k, v in vars(args).items() if k in names})
+    return settings_class(**values)
+
+
+def given_dests(parser, argv):
+    """The dests of the flags written on the command line (parsed again with every default
+    suppressed: what is left in the namespace was given)."""
+    saved = [(action, action.default) for action in parser._actions]
+    try:
+        for action, _ in saved:
+            action.default = argparse.SUPPRESS
+        return set(vars(parser.parse_args(argv)))
+    finally:
+        for action, default in saved:
+            action.default = default
