@@ -1,5 +1,8 @@
-"""The modules form layers that point one way (STYLE.md, convention 13), read from the source.
+"""The two floors and their layers, read from the source.
 
+The top level holds the paper's concepts and the one script; the study package beneath them
+holds what measures. Imports point one way: down the layers, and from the study to the paper,
+never from a paper module to the study (train.py, the script on top, is the one exception).
 Every `import` and `from ... import` of a project module counts, also one inside a function:
 a cycle hidden in a function is still a cycle for a reader following the code.
 """
@@ -10,43 +13,63 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-MODULES = sorted(p.stem for p in ROOT.glob("*.py"))
+TOP = sorted(p.stem for p in ROOT.glob("*.py"))
+STUDY = sorted(f"study.{p.stem}" for p in (ROOT / "study").glob("*.py") if p.stem != "__init__")
+MODULES = TOP + STUDY
 
-# Each module may import only modules of a lower layer. The teaching core imports nothing of the
-# project; plots draws what it is given; train.py is the top.
+# Each module may import only modules of a lower layer. The paper's core imports nothing of the
+# project; plots draws what it is given; the study builds on the paper; train.py is the top.
 LAYERS = {
     "env": 0,
     "sumtree": 0,
     "network": 0,
-    "cli": 0,
-    "stats": 0,
     "plots": 0,
     "exercises": 0,
     "agent": 1,
     "loop": 2,
-    "runs": 3,
-    "tables": 4,
-    "compare": 5,
+    "study.cli": 3,
+    "study.stats": 3,
+    "study.figures": 3,
+    "study.runs": 3,
+    "study.checkpoint": 3,
+    "study.tables": 4,
+    "study.compare": 5,
     "train": 6,
 }
+# The paper's floor: one module per concept, the lab's entry and the one script. A new concept
+# module (a dynamic sea, say) joins this list with its layer above.
+PAPER_FLOOR = {"env", "sumtree", "network", "agent", "loop", "plots", "exercises", "train"}
 
 
 def project_imports(path):
-    """The project modules (repository root) that the file at `path` imports, anywhere in it."""
+    """The project modules that the file at `path` imports, anywhere in it ('study.x' for the
+    package's modules, whether written `import study.x`, `from study import x` or
+    `from study.x import y`)."""
     found = set()
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
         if isinstance(node, ast.Import):
             names = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            names = [node.module]
+            if node.module == "study":
+                names = [f"study.{alias.name}" for alias in node.names]
+            else:
+                names = [node.module]
         else:
             continue
-        found.update(n.split(".")[0] for n in names if n.split(".")[0] in MODULES)
+        for name in names:
+            parts = name.split(".")
+            key = ".".join(parts[:2]) if parts[0] == "study" else parts[0]
+            if key in MODULES or key == "study":
+                found.add(key)
     return found
 
 
+def module_path(module):
+    return ROOT / (module.replace(".", "/") + ".py")
+
+
 def import_graph():
-    return {m: project_imports(ROOT / f"{m}.py") for m in MODULES}
+    return {m: project_imports(module_path(m)) for m in MODULES}
 
 
 def find_cycle(graph):
@@ -81,11 +104,41 @@ def test_cycle_finder_finds_a_planted_cycle():
     assert find_cycle({"a": {"b"}, "b": set(), "c": {"a", "b"}}) is None
 
 
-def test_project_imports_reads_function_level_imports(tmp_path):
-    """An import inside a function counts as much as one at the top."""
+def test_project_imports_reads_every_form(tmp_path):
+    """An import inside a function counts as much as one at the top; the three ways of naming
+    a study module are one and the same."""
     f = tmp_path / "m.py"
-    f.write_text("import numpy as np\nfrom agent import DQNAgent\ndef g():\n    import plots\n")
-    assert project_imports(f) == {"agent", "plots"}
+    f.write_text(
+        "import numpy as np\nfrom agent import DQNAgent\nfrom study import runs\n"
+        "import study.stats\ndef g():\n    import plots\n    from study.compare import main\n"
+    )
+    assert project_imports(f) == {"agent", "plots", "study.runs", "study.stats", "study.compare"}
+
+
+def test_the_top_level_is_the_papers_floor():
+    """At most the paper's concepts, the lab and the script at the top: what measures is below."""
+    extra = sorted(set(TOP) - PAPER_FLOOR)
+    assert not extra, f"top-level modules {extra} belong in study/ (or are a new concept: list it)"
+
+
+def test_no_paper_module_imports_the_study():
+    """Only train.py, the script, reaches down into the study; a paper module never does."""
+    graph = import_graph()
+    offenders = {
+        m: sorted(n for n in graph[m] if n.startswith("study"))
+        for m in TOP
+        if m != "train" and any(n.startswith("study") for n in graph[m])
+    }
+    assert not offenders, f"paper modules that import the study package: {offenders}"
+
+
+def test_a_single_run_does_not_load_the_comparison():
+    """train.py imports study.compare inside main, under --compare, not at its top."""
+    tree = ast.parse((ROOT / "train.py").read_text())
+    top = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
+    names = {a.name for n in top for a in n.names}
+    names |= {n.module for n in top if isinstance(n, ast.ImportFrom)}
+    assert "compare" not in names and "study.compare" not in names, "train.py imports compare"
 
 
 def test_no_import_cycle():
@@ -102,7 +155,7 @@ def test_every_module_has_a_layer():
 def test_imports_point_down(module):
     up = {m for m in import_graph()[module] if LAYERS.get(m, 99) >= LAYERS.get(module, -1)}
     assert not up, (
-        f"{module}.py (layer {LAYERS.get(module)}) imports {sorted(up)} of the same or a higher "
+        f"{module} (layer {LAYERS.get(module)}) imports {sorted(up)} of the same or a higher "
         f"layer: move what they share down (layers: {LAYERS})"
     )
 

@@ -1,0 +1,205 @@
+"""train.py's flags: one per setting, honoured or refused in every mode, presets under the flags.
+
+Every field of agent.Config and env.EnvConfig must have a flag (made from the field), and every
+flag of the parser must either change what a run or a comparison does or be refused in one
+line: a flag that is given is never dropped.
+"""
+
+import dataclasses
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+import train
+from agent import Config
+from env import EnvConfig
+from study import checkpoint, compare
+from study.cli import flag, given_dests
+
+ROOT = Path(__file__).resolve().parent.parent
+PARSER = train.build_parser()
+OPTIONS = [a for a in PARSER._actions if a.option_strings and a.dest != "help"]
+RUN_OWN = {"map", "algo", "per", "double", "preset", "steps", "seed", "out", "save", "quiet",
+           "plot_values", "animate", "no_early_stop", "eval_every", "patience"}  # fmt: skip
+
+
+def other_value(action, tmp_path):
+    """Command-line words that set `action` to a valid value other than its default."""
+    name = action.option_strings[0]
+    if action.nargs == 0:  # store_true / store_false
+        return [name]
+    fields = {f.name: f for f in dataclasses.fields(Config) + dataclasses.fields(EnvConfig)}
+    special = {
+        "map": ["3"],
+        "preset": ["paper"],
+        "out": [str(tmp_path / "elsewhere")],
+        "save": [str(tmp_path / "a.npz")],
+        "load": [str(tmp_path / "missing.npz")],
+        "maps": ["1", "2"],
+        "hidden": ["50", "20"],
+    }
+    if action.dest in special:
+        return [name, *special[action.dest]]
+    f = fields.get(action.dest)
+    default = f.default if f is not None else action.default
+    if action.choices:
+        return [name, next(c for c in action.choices if c != default)]
+    if default is None:
+        return [name, "5"]
+    if isinstance(default, float):
+        return [name, repr(default / 2)]
+    return [name, str(default + 1)]
+
+
+def test_every_setting_has_a_flag_in_help():
+    """`python train.py --help` lists --<field> for every Config and EnvConfig field."""
+    proc = subprocess.run(
+        [sys.executable, "train.py", "--help"], cwd=ROOT, capture_output=True, text=True
+    )
+    assert proc.returncode == 0, proc.stderr
+    for f in dataclasses.fields(Config) + dataclasses.fields(EnvConfig):
+        assert flag(f.name) in proc.stdout, f"--help lists no flag for the field {f.name}"
+
+
+def test_given_dests_sees_a_flag_given_at_its_default():
+    """--seed 0 is given even though 0 is the default: the refusal checks rely on this."""
+    assert given_dests(PARSER, ["--seed", "0", "--quiet"]) == {"seed", "quiet"}
+    assert given_dests(PARSER, ["--lr=0.001"]) == {"lr"}
+    assert given_dests(PARSER, []) == set()
+
+
+def compare_plan(argv, tmp_path):
+    """What --compare would do with argv (check_args), or the one-line error it gives."""
+    argv = ["--compare", "--out", str(tmp_path / "cmp"), *argv]
+    args = PARSER.parse_args(argv)
+    given = given_dests(PARSER, argv)
+    try:
+        return compare.check_args(args, given, *train.settings(args)), args
+    except ValueError as e:
+        return str(e), args
+
+
+def test_compare_honours_or_refuses_every_flag(tmp_path):
+    """Each flag beside --compare either changes the recorded setting (or what main() reads:
+    the variants, the maps, the output directory, the seeds, the workers, the progress) or is
+    refused in one line that names it."""
+    (base_variants, base_envs, base_out, base_setting), base_args = compare_plan([], tmp_path)
+    for action in OPTIONS:
+        if action.dest in ("compare", "out"):
+            continue
+        words = other_value(action, tmp_path)
+        (tmp_path / "cmp" / "setting.json").unlink(missing_ok=True)
+        plan, args = compare_plan(words, tmp_path)
+        if isinstance(plan, str):
+            assert plan.startswith(action.option_strings[0].split("=")[0].rstrip()) or (
+                f"--{action.dest.replace('_', '-')}" in plan
+            ), f"{words}: refused without naming the flag: {plan}"
+            assert action.dest in compare.REFUSED, f"{words} refused, but not listed: {plan}"
+            continue
+        variants, envs, out, setting = plan
+        changed = (
+            setting != base_setting
+            or variants != base_variants
+            or list(envs) != list(base_envs)
+            or out != base_out
+            or action.dest in ("seeds", "jobs", "quiet", "no_early_stop")
+            and getattr(args, action.dest) != getattr(base_args, action.dest)
+        )
+        assert changed, f"{words} was accepted by --compare but changes nothing"
+    out_plan, _ = compare_plan(["--out", str(tmp_path / "o2")], tmp_path)
+    assert out_plan[2] == tmp_path / "o2"
+
+
+def test_compare_records_what_changes_a_run(tmp_path):
+    """setting.json holds the budget, the evaluation, every env setting and every Config field."""
+    plan, _ = compare_plan(["--eval-every", "100", "--patience", "3", "--edge", "stay",
+                            "--collision", "end", "--max-steps", "99", "--alpha", "0"], tmp_path)  # fmt: skip
+    held = json.loads((tmp_path / "cmp" / "setting.json").read_text())
+    assert (held["eval_every"], held["patience"]) == (100, 3)
+    assert held["env"] == {**EnvConfig().as_dict(), "edge": "stay", "collision": "end",
+                           "max_steps": 99}  # fmt: skip
+    assert held["config"]["alpha"] == 0.0 and set(held["config"]) == {
+        f.name for f in dataclasses.fields(Config)
+    }
+    again, _ = compare_plan(["--collision", "stay"], tmp_path)
+    assert isinstance(again, str) and "holds runs of another setting" in again
+    assert "env.collision" in again and "eval_every" in again
+
+
+@pytest.mark.parametrize("action", OPTIONS, ids=lambda a: a.option_strings[0])
+def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
+    """Without --compare: a comparison-only flag is refused in one line; a setting's flag
+    reaches the agent's Config or the env's settings; the rest are the run's own."""
+    if action.dest in ("compare", "load"):
+        return  # --compare switches mode; --load has its own test below
+    words = other_value(action, tmp_path)
+    argv = [*words, "--out", str(tmp_path / "run")] if action.dest != "out" else words
+    args = PARSER.parse_args(argv)
+    given = given_dests(PARSER, argv)
+    if action.dest in train.COMPARE_ONLY:
+        with pytest.raises(ValueError, match=f"{action.option_strings[0]}: applies only"):
+            train.build(args, given)
+        return
+    env, agent, out = train.build(args, given)
+    config_names = {f.name for f in dataclasses.fields(Config)}
+    env_names = {f.name for f in dataclasses.fields(EnvConfig)}
+    if action.dest in config_names:
+        assert getattr(agent.config, action.dest) != getattr(Config(), action.dest)
+    elif action.dest in env_names:
+        assert getattr(env.settings, action.dest) != getattr(EnvConfig(), action.dest)
+    else:  # read by train.main (or build) itself; a flag added to the parser must be placed
+        assert action.dest in RUN_OWN, f"{words}: neither refused nor read by a single run"
+
+
+def test_a_preset_sets_and_a_flag_beside_it_wins():
+    """--preset paper gives section III-C's values; --lr beside it overrides only the lr."""
+    config, env_config = train.settings(PARSER.parse_args(["--preset", "paper"]))
+    assert (config.lr, config.gamma, config.memory_size, config.hidden) == (1e-4, 0.9, 3000, (50, 20))
+    assert (config.alpha, config.beta, config.beta_increment, config.tau) == (0.6, 0.4, 0.001, 0.01)
+    assert (env_config.obs, env_config.start, env_config.edge) == ("xy", "fixed", "stay")
+    config, env_config = train.settings(PARSER.parse_args(["--preset", "paper", "--lr", "0.001",
+                                                           "--obs", "rowcol"]))  # fmt: skip
+    assert (config.lr, config.gamma, env_config.obs) == (0.001, 0.9, "rowcol")
+    standard, _ = train.settings(PARSER.parse_args(["--preset", "standard"]))
+    assert (standard.loss, standard.rms_rho, standard.lr) == ("huber", 0.99, Config().lr)
+
+
+def test_every_preset_key_is_a_setting():
+    """A misspelt preset key would be dropped silently: each must be a Config or EnvConfig field."""
+    names = {f.name for f in dataclasses.fields(Config) + dataclasses.fields(EnvConfig)}
+    for preset, values in train.PRESETS.items():
+        assert set(values) <= names, f"preset {preset}: {sorted(set(values) - names)}"
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "train.py", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=240)  # fmt: skip
+
+
+def test_load_uses_the_checkpoints_env_settings_and_refuses_others(tmp_path):
+    """--load keeps the checkpoint's algorithm, hyperparameters and env rules: the env flags not
+    given come from the checkpoint (said in one line), a different one or a hyperparameter flag
+    is refused in one line."""
+    ckpt = tmp_path / "a.npz"
+    proc = run("--map", 2, "--edge", "stay", "--start", "fixed", "--collision", "end", "--steps",
+               200, "--learn-start", 50, "--quiet", "--out", tmp_path / "a", "--save", ckpt)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    proc = run("--map", 2, "--load", ckpt, "--out", tmp_path / "b")
+    assert proc.returncode == 0, proc.stderr
+    assert "env settings obs rowcol, start fixed, edge stay, collision end" in proc.stdout
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert (summary["edge"], summary["start"], summary["collision"]) == ("stay", "fixed", "end")
+    for args, message in (
+        (["--edge", "collide"], "trained with --edge stay, not collide"),
+        (["--lr", "0.1"], "--lr: a loaded checkpoint keeps"),
+        (["--algo", "dqn"], "--algo: a loaded checkpoint keeps"),
+        (["--preset", "paper"], "--preset: a loaded checkpoint keeps"),
+    ):
+        proc = run("--map", 2, "--load", ckpt, "--out", tmp_path / "c", *args)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1 and message in lines[0], (args, lines)
+    agent, record = checkpoint.load(ckpt)
+    assert record["edge"] == "stay" and agent.env_steps == 200
