@@ -81,7 +81,11 @@ def setting(default, help, check=None, choices=None):
 
 @dataclass
 class Config:
-    """Every hyperparameter. The paper's values (section III-C) unless docs/deviations.md lists one."""
+    """Every hyperparameter: the paper's value (section III-C) unless docs/deviations.md says why not.
+
+    Each field holds its default, a one-line help and what it accepts (setting); train.py makes
+    a flag of each (--memory-size for memory_size), and a checkpoint stores them all.
+    """
 
     lr: float = setting(3e-4, "RMSprop learning rate (deviations 5, 25)", ABOVE_0)
     gamma: float = setting(0.95, "discount factor (deviations 23)", IN_0_1)
@@ -96,9 +100,9 @@ class Config:
     )
     alpha: float = setting(0.6, "PER: how much prioritisation, 0 = uniform (Eq. 5)", AT_LEAST_0)
     beta: float = setting(0.4, "PER: initial importance-sampling exponent (Eq. 6)", IN_0_1)
-    beta_increment: float = setting(0.001, "PER: beta grows by this per sample, up to 1", AT_LEAST_0)
+    beta_increment: float = setting(0.001, "PER: beta grows by this per batch, to 1", AT_LEAST_0)
     priority_eps: float = setting(0.01, "PER: p_j = |delta_j| + priority_eps", ABOVE_0)
-    tau: float = setting(0.01, "soft target update rate (when target_update is None)", IN_0_1_OPEN_0)
+    tau: float = setting(0.01, "soft target update rate (unless target_update)", IN_0_1_OPEN_0)
     target_update: int | None = setting(
         None, "a hard target copy every this many learning steps instead", AT_LEAST_1
     )
@@ -117,7 +121,8 @@ class Config:
         self.hidden = tuple(int(h) for h in self.hidden)
         bad = []
         for f in fields(self):
-            value, check, choices = getattr(self, f.name), f.metadata["check"], f.metadata["choices"]
+            value, meta = getattr(self, f.name), f.metadata
+            check, choices = meta["check"], meta["choices"]
             if value is None and f.default is None:
                 continue  # None: the field's own default (the map's decay, no clipping, ...)
             if choices is not None and value not in choices:

@@ -184,7 +184,7 @@ class EnvConfig:
     start: str = _setting(
         "random", "training episodes start at S, or at a random open cell", START_MODES
     )
-    edge: str = _setting("collide", "a move off the map: a collision (-10) or stay for 0", EDGE_MODES)
+    edge: str = _setting("collide", "a move off the map: collide (-10) or stay (0)", EDGE_MODES)
     collision: str = _setting(
         "stay", "after a collision: bounce back and go on, or end the episode", COLLISION_MODES
     )
@@ -194,7 +194,8 @@ class EnvConfig:
 
     def __post_init__(self):
         for f in fields(self):
-            value, choices, check = getattr(self, f.name), f.metadata["choices"], f.metadata["check"]
+            value, meta = getattr(self, f.name), f.metadata
+            choices, check = meta["choices"], meta["check"]
             if choices is not None and value not in choices:
                 raise ValueError(f"{f.name} must be one of {choices}, got {value!r}")
             if check is not None and value is not None:
@@ -225,7 +226,7 @@ class GridWorld:
             raise ValueError(f"layout must be a map number {sorted(MAPS)} or a layout string")
         unknown = sorted(set(settings) - {f.name for f in fields(EnvConfig)})
         if unknown:
-            raise ValueError(f"unknown GridWorld setting(s) {unknown}; the settings are EnvConfig's")
+            raise ValueError(f"unknown GridWorld setting(s) {unknown}; see env.EnvConfig")
         self.settings = EnvConfig(**settings)
         self.grid, self.start, self.goal = parse_layout(layout, source or "layout")
         self.height, self.width = self.grid.shape

@@ -262,7 +262,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         return indices, self._batch(indices), w.astype(self.dtype, copy=False)
 
     def update_priorities(self, indices, td_errors):
-        """New priorities from the TD errors of a learning step: leaf_j = (|delta_j| + priority_eps)^alpha."""
+        """New priorities from a learning step's TD errors: leaf j <- (|delta_j| + priority_eps)^alpha."""
         delta = np.asarray(td_errors, dtype=np.float64)
         if not np.isfinite(delta).all():
             raise ValueError("TD errors must be finite to become priorities")

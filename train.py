@@ -1,13 +1,11 @@
 """Train a USV to plan a route with DQN or the paper's Dueling DQN with tree sampling.
 
     python train.py --map 2 --algo dueling      # the paper's method: dueling network + PER
-    python train.py --map 3 --algo dqn          # its baseline: plain network, uniform replay
-    python train.py --map 2 --preset paper      # the paper's section III-C as written
+    python train.py --map 2 --preset paper      # ... with section III-C's settings as written
     python train.py --compare                   # the paper's comparison over seeds
 
-Reads top to bottom: the flags, the env and the agent, training, the outputs. Every field of
-agent.Config and env.EnvConfig is a flag of its own (study/cli.py makes them); the loop is
-loop.train, a run's files study/runs.py, the comparison study/compare.py.
+Reads top to bottom: the flags (one per field of agent.Config and env.EnvConfig), the env and
+the agent, training (loop.train), the outputs (study/runs.py, plots.py).
 """
 
 import os
@@ -26,24 +24,24 @@ from agent import Config, DQNAgent  # noqa: E402
 from env import EnvConfig  # noqa: E402
 from loop import EVAL_EVERY, PATIENCE, Progress, default_steps, greedy_route, train  # noqa: E402
 from study import checkpoint, runs  # noqa: E402
-from study.cli import Parser, add_setting_flags, count, given_dests, seed, settings_of  # noqa: E402
+from study.cli import Parser, add_setting_flags, count, given_dests, refuse, seed, settings_of  # noqa: E402,E501
 
-# --preset NAME: settings under the flags given beside it (docs/deviations.md, "Presets").
+# --preset NAME: settings under the flags given beside it (the table of docs/deviations.md).
 PRESETS = {
-    "paper": {  # section III-C as written; where it is silent, its most literal reading
-        **dict(lr=1e-4, gamma=0.9, tau=0.01, epsilon_start=0.5, batch_size=64, memory_size=3000),
-        **dict(alpha=0.6, beta=0.4, beta_increment=0.001, hidden=(50, 20)),
-        **dict(obs="xy", start="fixed", edge="stay"),  # the location as two coordinates, from S
-    },
-    "standard": {"loss": "huber", "rms_rho": 0.99},  # a standard-strength DQN (Stable-Baselines3)
+    "paper": dict(  # section III-C as written; where it is silent, its most literal reading
+        lr=1e-4, gamma=0.9, tau=0.01, epsilon_start=0.5, batch_size=64, memory_size=3000,
+        alpha=0.6, beta=0.4, beta_increment=0.001, hidden=(50, 20),
+        obs="xy", start="fixed", edge="stay",  # the location as two coordinates, from S
+    ),  # fmt: skip
+    "standard": dict(loss="huber", rms_rho=0.99),  # a standard-strength DQN (Stable-Baselines3)
 }
 COMPARE_ONLY = {"seeds", "maps", "jobs", "ablation"}
-KEPT_BY_LOAD = {f.name for f in fields(Config)} | {"algo", "per", "double", "preset"}
+KEPT_BY_LOAD = {f.name for f in fields(Config)} | {"algo", "per", "double", "preset", "seed"}
 
 
 # ------------------------------------------------------------------------- the flags
 def build_parser():
-    p = Parser(description="Train DQN or Dueling DQN with tree (prioritized) sampling on a USV map.")
+    p = Parser(description="Train DQN or Dueling DQN with tree sampling on a USV grid map.")
     add = p.add_argument
     add("--map", default="2", help="map number 1-4 or a map file (default 2)")
     add("--algo", choices=["dueling", "dqn"], default="dueling", help="dueling + PER or plain DQN")
@@ -51,7 +49,7 @@ def build_parser():
     add("--no-per", dest="per", action="store_false", help="uniform replay (default: dqn)")
     add("--double", action="store_true", help="double-DQN target (van Hasselt et al. 2016)")
     add("--preset", choices=sorted(PRESETS), help="named settings; flags beside it override them")
-    add("--steps", type=count, help="env steps (default: loop.default_steps; --load: this many more)")
+    add("--steps", type=count, help="env steps (default: the map's; --load: this many more)")
     add("--seed", type=seed, default=0, help="random seed (default 0)")
     add("--out", help="output directory (default results/map<N>-<algo>-seed<S>/)")
     add("--save", metavar="FILE.npz", help="write a checkpoint (study/checkpoint.py) at the end")
@@ -79,18 +77,13 @@ def settings(args, base=None):
     return settings_of(Config, args, under), settings_of(EnvConfig, args, under)
 
 
-def refuse(flags, why):
-    if flags:
-        raise ValueError(f"--{sorted(flags)[0].replace('_', '-')}: {why}")
-
-
 # ------------------------------------------------------------------------- env and agent
 def build(args, given):
     """The env, the agent (new, or from --load) and the output directory; ValueError if bad."""
     refuse(given & COMPARE_ONLY, "applies only with --compare")
     record = None
     if args.load:
-        refuse(given & KEPT_BY_LOAD, "a loaded checkpoint keeps its algorithm and hyperparameters")
+        refuse(given & KEPT_BY_LOAD, "a loaded checkpoint keeps its algorithm, settings and seed")
         agent, record = checkpoint.load(args.load)
     config, env_config = settings(args, record)
     env = runs.load_env(args.map, **env_config.as_dict())
@@ -104,7 +97,7 @@ def build(args, given):
         agent = DQNAgent(env.obs_dim, env.n_actions, config.for_map(env), dueling=dueling,
                          prioritized=per, double=args.double, seed=args.seed)  # fmt: skip
     name = runs.algo_name(agent.dueling, agent.prioritized, agent.double)
-    out = Path(args.out or f"results/map{runs.map_label(args.map)}-{name}-seed{args.seed}")
+    out = Path(args.out or f"results/map{runs.map_label(args.map)}-{name}-seed{agent.seed}")
     runs.make_output_dir(out)
     if args.save and not os.access(Path(args.save).resolve().parent, os.W_OK):
         raise ValueError(f"--save {args.save}: its directory does not exist or is not writable")
@@ -135,8 +128,10 @@ def main(argv=None):
     t0 = time.perf_counter()
     try:
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run ends by name
-            history, evals, interrupted = train(env, agent, steps, args.eval_every, args.patience,
-                                                not args.no_early_stop, progress, on_eval)  # fmt: skip
+            history, evals, interrupted = train(
+                env, agent, steps, args.eval_every, args.patience, not args.no_early_stop,
+                progress, on_eval,
+            )  # fmt: skip
     except FloatingPointError as e:
         parser.exit(1, f"{parser.prog}: error: {e}\n")
     finally:
@@ -146,7 +141,7 @@ def main(argv=None):
     # --------------------------------------------------------------------- outputs
     route, reached = greedy_route(env, agent)
     summary = runs.summarize_run(
-        args.map, args.seed, env, agent, history, evals, route, reached, wall, args.patience
+        args.map, agent.seed, env, agent, history, evals, route, reached, wall, args.patience
     )
     written = runs.write_outputs(out, history, summary)
     if args.save:
@@ -155,7 +150,7 @@ def main(argv=None):
     if history or args.plot_values:
         import plots  # matplotlib only when there is something to draw
 
-        title = f"map {args.map}, {summary['algo']}, seed {args.seed}"
+        title = f"map {args.map}, {summary['algo']}, seed {agent.seed}"
         written += plots.run_figures(env, agent, history, route, reached, snapshots, out, title,
                                      values=args.plot_values)  # fmt: skip
     print(runs.report(env, agent, summary, route, reached, written))

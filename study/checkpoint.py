@@ -75,7 +75,7 @@ def load(path):
         meta = json.loads(str(arrays["meta"]))
         config = Config(**meta["config"])
     except Exception as e:  # a zip that is not ours, a text file, a truncated file, ...
-        raise ValueError(f"{path}: not a checkpoint written by study.checkpoint.save ({e})") from None
+        raise ValueError(f"{path}: not a checkpoint written by checkpoint.save ({e})") from None
     agent = DQNAgent(
         meta["obs_dim"],
         meta["n_actions"],

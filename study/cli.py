@@ -45,6 +45,12 @@ count = number(int, 0, low_open=True)  # 1, 2, 3, ...
 seed = number(int, 0, what="0 or more")
 
 
+def refuse(dests, why):
+    """ValueError "--flag: why" naming the first of the flags `dests` given, if any."""
+    if dests:
+        raise ValueError(f"{flag(sorted(dests)[0])}: {why}")
+
+
 # ------------------------------------------------------------------------- flags from fields
 def flag(name):
     """'memory_size' -> '--memory-size'."""

@@ -1,5 +1,5 @@
-"""The docs cannot drift from the code: quoted code is the code, and the README's line counts
-are the files' real counts.
+"""The docs cannot drift from the code: quoted code is the code, the README's file table lists
+every module, and docs/deviations.md's preset table is train.py's preset and the defaults.
 
 A quote is a line of a ```python block in the README, EXERCISES.md or docs/, and, in
 EXERCISES.md and docs/reading_guide.md, an inline `...` span that is a Python statement with an
@@ -24,7 +24,8 @@ def squeeze(text):
 def code_lines():
     """Every line of the project's Python files, whitespace removed."""
     lines = set()
-    for path in [*ROOT.glob("*.py"), *ROOT.glob("experiments/*.py"), *ROOT.glob("benchmarks/*.py")]:
+    folders = ("*.py", "study/*.py", "experiments/*.py", "benchmarks/*.py")
+    for path in [p for pattern in folders for p in ROOT.glob(pattern)]:
         lines.update(squeeze(line) for line in path.read_text().splitlines())
     lines.discard("")
     return lines
@@ -73,15 +74,42 @@ def test_inline_statements_are_in_the_code(doc):
     assert not missing, f"{doc.name} quotes statements that no code line contains: {missing}"
 
 
-def test_readme_file_table_counts_are_the_real_line_counts():
-    rows = re.findall(r"^\| `([\w/.]+\.py)` \| (\d+) \|", (ROOT / "README.md").read_text(), re.M)
-    assert len(rows) >= 10, f"the README's file table should list the modules; found {rows}"
-    wrong = {
-        name: (int(n), len((ROOT / name).read_text().splitlines()))
-        for name, n in rows
-        if int(n) != len((ROOT / name).read_text().splitlines())
-    }
-    assert not wrong, f"README file table: {{file: (says, has)}} = {wrong}"
-    listed = {name for name, _ in rows}
-    unlisted = sorted(p.name for p in ROOT.glob("*.py") if p.name not in listed)
+def test_readme_file_table_lists_every_module():
+    """Each module of both floors has a row in the README's file table (no line counts there:
+    they would turn every code edit into a README edit)."""
+    text = (ROOT / "README.md").read_text()
+    listed = set(re.findall(r"^\| `([\w/.]+\.py)`", text, re.M))
+    modules = [p.name for p in ROOT.glob("*.py")]
+    modules += [f"study/{p.name}" for p in (ROOT / "study").glob("*.py") if p.name != "__init__.py"]
+    unlisted = sorted(m for m in modules if m not in listed)
     assert not unlisted, f"modules missing from the README's file table: {unlisted}"
+    gone = sorted(m for m in listed if not (ROOT / m).exists())
+    assert not gone, f"the README's file table lists files that do not exist: {gone}"
+
+
+def shown(value):
+    """A setting's value as the preset table writes it: (50, 20) -> '50 20', 1e-4 -> '0.0001'."""
+    return " ".join(map(str, value)) if isinstance(value, tuple) else str(value)
+
+
+def test_the_preset_table_is_the_preset_and_the_defaults():
+    """docs/deviations.md's `--preset paper` table: one row per setting the preset sets, with the
+    preset's value and the default, both as the code has them."""
+    import dataclasses
+
+    import train
+    from agent import Config
+    from env import EnvConfig
+
+    rows = re.findall(
+        r"^\| `--([\w-]+)` \| ([^|]+) \| ([^|]+) \| [^|]+ \|$",
+        (ROOT / "docs" / "deviations.md").read_text(),
+        re.M,
+    )
+    table = {name.replace("-", "_"): (paper.strip(), default.strip()) for name, paper, default in rows}
+    paper = train.PRESETS["paper"]
+    assert set(table) == set(paper), f"rows {sorted(table)} vs the preset's {sorted(paper)}"
+    defaults = {f.name: f.default for f in dataclasses.fields(Config) + dataclasses.fields(EnvConfig)}
+    for name, (says_paper, says_default) in table.items():
+        assert says_paper == shown(paper[name]), f"--{name}: table {says_paper}, preset {paper[name]}"
+        assert says_default == shown(defaults[name]), f"--{name}: table {says_default}, default {defaults[name]}"
