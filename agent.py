@@ -5,10 +5,10 @@ One learning step, as the paper's algorithm lists it:
   2. TD target y_j = r_j + gamma * (1 - done_j) * Q(s'_j, a'; theta^-), a' = argmax Q(s'_j, .; theta^-)
      (Eq. 1, Mnih et al. 2015), or a' = argmax Q(s'_j, .; theta) with double=True
      (van Hasselt et al. 2016; the form of the paper's TD error in section II-C); with n-step
-     returns (n_step > 1, off by default) r_j is a sum of n discounted rewards and gamma is gamma^n;
+     returns (n_step > 1) r_j is a sum of n discounted rewards and gamma is gamma^n;
   3. TD error delta_j = y_j - Q(s_j, a_j; theta); loss = mean_j w_j * delta_j^2, where w_j are
      the importance-sampling weights (Eq. 6; all 1 for uniform replay); loss="huber" replaces
-     delta^2 by the Huber loss, and clip_grad rescales a long gradient (both off by default);
+     delta^2 by the Huber loss, and clip_grad, if set, rescales a long gradient;
   4. backprop by hand (Eq. 2), one RMSprop step, new priorities |delta_j|, target update
      (soft, theta^- <- tau theta + (1 - tau) theta^-, or a hard copy every `target_update` steps).
 

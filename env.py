@@ -3,22 +3,23 @@
 The unmanned surface vessel (USV) moves one cell UP, DOWN, LEFT or RIGHT on a grid of open water
 ('.') and obstacles ('#', the paper's black blocks), from a start 'S' to a target point 'G'.
 Rewards are the paper's (section III-B): +10 on reaching the target point (the episode ends),
--10 for a collision with an obstacle, 0 otherwise. The observation is the USV's location only, as in
-the paper ("the current USV location information as input"), in one of three encodings (`obs`):
+-10 for a collision with an obstacle, 0 otherwise. The observation is the USV's location only, as
+in the paper ("the current USV location information as input"), in one of three encodings (`obs`):
 its (row, column) scaled to [-1, 1] ("xy", the paper's literal reading), a one-hot vector of the
 cell ("onehot"), or a one-hot row beside a one-hot column ("rowcol", the default: with two
 coordinates the network cannot draw the walls of cluttered maps; docs/deviations.md, item 21).
-Training episodes start at a random open cell by default (exploring starts, item 22); the
+Training episodes start at a random open cell (start="random", exploring starts, item 22); the
 route that is evaluated always starts at S.
 
 Two choices the paper leaves open (docs/deviations.md, items 6 and 31):
-- collision="stay" (default): the USV bounces back to the cell it came from and the episode goes
+- collision="stay": the USV bounces back to the cell it came from and the episode goes
   on; collision="end" terminates the episode, as in the classic maze.
-- edge="collide" (default): the edge of the map is a shore, a move off it is a collision like
+- edge="collide": the edge of the map is a shore, a move off it is a collision like
   an obstacle (-10, then the collision rule); edge="stay" keeps the USV in place with reward 0.
 
-These settings besides the map are the fields of EnvConfig, each with its default, its help
-and its check; train.py's flags, a checkpoint and summary.json are made from them.
+These settings besides the map are the fields of EnvConfig, each with its default (the first
+reading above), its help and its check; train.py's flags, a checkpoint and summary.json are
+made from them.
 
 The API follows the Gymnasium conventions without depending on it:
 
