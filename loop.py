@@ -77,7 +77,7 @@ def train(
             action = agent.act(obs)
             next_obs, reward, terminated, truncated, _ = env.step(action)
             agent.remember(obs, action, reward, next_obs, terminated, truncated)
-            # learn: sample by priority, TD target, one gradient step, new priorities
+            # learn: sample a batch (by priority with PER), TD target, one gradient step
             if agent.env_steps % agent.config.learn_every == 0:
                 episodes.add_loss(agent.learn())
             episodes.add_reward(reward)

@@ -24,7 +24,8 @@ from agent import Config, DQNAgent  # noqa: E402
 from env import EnvConfig  # noqa: E402
 from loop import EVAL_EVERY, PATIENCE, Progress, default_steps, greedy_route, train  # noqa: E402
 from study import checkpoint, runs  # noqa: E402
-from study.cli import Parser, add_setting_flags, count, given_dests, refuse, seed, settings_of  # noqa: E402,E501
+from study.cli import Parser, add_setting_flags, count, given_dests, refuse, seed  # noqa: E402
+from study.cli import settings_of  # noqa: E402
 
 # --preset NAME: settings under the flags given beside it (the table of docs/deviations.md).
 PRESETS = {
@@ -89,7 +90,9 @@ def build(args, given):
     env = runs.load_env(args.map, **env_config.as_dict())
     if args.load:
         checkpoint.check_fits(record, agent, env, args.load)
-        shown = ", ".join(f"{k} {v}" for k, v in env_config.as_dict().items())
+        shown = ", ".join(f"{k} {str(v).lower()}" for k, v in env_config.as_dict().items())
+        unrecorded = [k for k in env_config.as_dict() if k not in record]  # an older checkpoint
+        shown += f" ({', '.join(unrecorded)} not recorded: the flags')" if unrecorded else ""
         print(f"loaded {args.load}: {agent.env_steps} env steps; env settings {shown}")
     else:
         dueling = args.algo == "dueling"

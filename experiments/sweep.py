@@ -8,6 +8,7 @@ Used to choose the shared settings that replace paper values which do not work
 
 import argparse
 import csv
+import dataclasses
 import itertools
 import multiprocessing as mp
 import os
@@ -23,11 +24,12 @@ import numpy as np  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from agent import Config, DQNAgent  # noqa: E402
+from env import EnvConfig  # noqa: E402
 from loop import converged_at, default_steps, greedy_route, is_optimal, train  # noqa: E402
 from study.runs import load_env  # noqa: E402
 
-ENV_KEYS = ("collision", "max_steps", "start", "obs", "edge")
-AGENT_KEYS = ("double",)  # DQNAgent arguments; every other key is a Config field
+ENV_KEYS = tuple(f.name for f in dataclasses.fields(EnvConfig))  # every other key is Config's
+AGENT_KEYS = ("double",)  # DQNAgent arguments
 
 
 def parse_value(text):

@@ -92,3 +92,24 @@ def test_check_fits_refuses_other_env_settings(tmp_path, other, named):
     checkpoint.check_fits(record, loaded, GridWorld(3), "a.npz")  # same rules, other map: fits
     with pytest.raises(ValueError, match=named):
         checkpoint.check_fits(record, loaded, GridWorld(2, **other), "a.npz")
+
+
+def test_a_format_2_checkpoint_still_loads(tmp_path):
+    """A checkpoint of the previous format (encoding and map size only) loads; the settings it
+    does not record are absent from its record, so check_fits cannot refuse them."""
+    import json
+
+    env = GridWorld(2)
+    agent = DQNAgent(env.obs_dim, env.n_actions, seed=0)
+    checkpoint.save(agent, tmp_path / "new.npz", env)
+    with np.load(tmp_path / "new.npz") as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays["meta"]))
+    meta["env"] = {"obs": "rowcol", "height": 10, "width": 10}
+    arrays["meta"], arrays["format"] = np.array(json.dumps(meta)), np.array("usv-dqn-checkpoint-2")
+    np.savez(tmp_path / "old.npz", **arrays)
+    loaded, record = checkpoint.load(tmp_path / "old.npz")
+    assert record == {"obs": "rowcol", "height": 10, "width": 10}
+    checkpoint.check_fits(record, loaded, GridWorld(2, edge="stay"), "old.npz")
+    with pytest.raises(ValueError, match="--obs rowcol, not xy"):
+        checkpoint.check_fits(record, loaded, GridWorld(2, obs="xy"), "old.npz")
