@@ -94,6 +94,12 @@ def build_tables(found, variants, specs, budget):
         p = permutation_test(a, b)
         ma, mb = np.median(a), np.median(b)
         na, nb = sum(map(math.isfinite, a)), sum(map(math.isfinite, b))
+        if na == nb == 0:
+            verdicts[label] = (
+                f"map {label}: neither algorithm converged within the budget (0/{len(a)} and "
+                f"0/{len(b)} seeds): no claim to test"
+            )
+            continue
         if p < 0.05:
             word = "faster than DQN"
         elif permutation_test(b, a) < 0.05:  # the one-sided test the other way round

@@ -264,5 +264,5 @@ def test_verdicts_follow_the_rank_test():
     _, verdicts = tables.build_tables(found, ["dqn", "dueling"], ["1", "2", "3", "4"], 10_500)
     assert "converged faster than DQN" in verdicts["1"] and "5/5 vs 0/5" in verdicts["1"]
     assert "neither clearly faster nor slower" in verdicts["2"]
-    assert "neither clearly faster nor slower" in verdicts["3"] and "median >10.5k" in verdicts["3"]
+    assert "neither algorithm converged" in verdicts["3"] and "no claim to test" in verdicts["3"]
     assert "converged slower than DQN" in verdicts["4"]
