@@ -108,8 +108,9 @@ def test_small_comparison_writes_every_output(small):
     assert all(r["seeds"] == "2" for r in rows)
     assert {float(r["paper_episode_steps"]) for r in rows} == {175.3, 111.3, 196.2, 170.4}
     md = (out / "table.md").read_text()
-    assert md.count("| dueling |") == 2 and "map 1: the paper's method" in md
-    assert "permutation test on the convergence steps, p =" in md
+    assert md.count("| dueling |") == 2
+    verdicts = [line for line in md.splitlines() if line.startswith("- map ")]
+    assert [v.split(":")[0] for v in verdicts] == ["- map 1", "- map 3"], "one verdict per map"
     for name in FIGURES:
         assert_png(out / name)
     assert not (out / "ablation.png").exists(), "no ablation figure without --ablation"
