@@ -90,20 +90,18 @@ def build(args, given):
     env = runs.load_env(args.map, **env_config.as_dict())
     if args.load:
         checkpoint.check_fits(record, agent, env, args.load)
-        shown = ", ".join(f"{k} {str(v).lower()}" for k, v in env_config.as_dict().items())
-        unrecorded = [k for k in env_config.as_dict() if k not in record]  # an older checkpoint
-        shown += f" ({', '.join(unrecorded)} not recorded: the flags')" if unrecorded else ""
-        print(f"loaded {args.load}: {agent.env_steps} env steps; env settings {shown}")
+        print(checkpoint.describe(args.load, agent, record, env))
     else:
         dueling = args.algo == "dueling"
         per = dueling if args.per is None else args.per  # the paper pairs the two
         agent = DQNAgent(env.obs_dim, env.n_actions, config.for_map(env), dueling=dueling,
                          prioritized=per, double=args.double, seed=args.seed)  # fmt: skip
     name = runs.algo_name(agent.dueling, agent.prioritized, agent.double)
+    name += f"-{args.preset}" if args.preset else ""  # a preset's run never overwrites another's
     out = Path(args.out or f"results/map{runs.map_label(args.map)}-{name}-seed{agent.seed}")
     runs.make_output_dir(out)
-    if args.save and not os.access(Path(args.save).resolve().parent, os.W_OK):
-        raise ValueError(f"--save {args.save}: its directory does not exist or is not writable")
+    if args.save:
+        checkpoint.check_writable(args.save)
     return env, agent, out
 
 
@@ -131,10 +129,8 @@ def main(argv=None):
     t0 = time.perf_counter()
     try:
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run ends by name
-            history, evals, interrupted = train(
-                env, agent, steps, args.eval_every, args.patience, not args.no_early_stop,
-                progress, on_eval,
-            )  # fmt: skip
+            history, evals, interrupted = train(env, agent, steps, args.eval_every, args.patience,
+                                                not args.no_early_stop, progress, on_eval)  # fmt: skip
     except FloatingPointError as e:
         parser.exit(1, f"{parser.prog}: error: {e}\n")
     finally:

@@ -99,6 +99,20 @@ def load(path):
     return agent, meta.get("env") or {"obs": "xy"}  # format 2 without a record: all were xy
 
 
+def check_writable(path):
+    """ValueError (one line) if a checkpoint cannot be written at `path`: checked before training."""
+    if not os.access(os.path.dirname(os.path.abspath(path)), os.W_OK):
+        raise ValueError(f"--save {path}: its directory does not exist or is not writable")
+
+
+def describe(path, agent, record, env):
+    """One line on a loaded checkpoint: its steps, and the env settings the run goes on in."""
+    shown = ", ".join(f"{k} {str(v).lower()}" for k, v in env.settings.as_dict().items())
+    unrecorded = [k for k in env.settings.as_dict() if k not in record]  # an older checkpoint
+    shown += f" ({', '.join(unrecorded)} not recorded: the flags')" if unrecorded else ""
+    return f"loaded {path}: {agent.env_steps} env steps; env settings {shown}"
+
+
 def check_fits(record, agent, env, path):
     """ValueError (one line) if a loaded agent does not fit this env: its settings, its size."""
     for name, value in env.settings.as_dict().items():

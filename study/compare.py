@@ -190,7 +190,7 @@ def check_args(args, given, config, env_config):
         name = refused[0]
         raise ValueError(f"--{name.replace('_', '-')} does not apply to --compare: {REFUSED[name]}")
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
-    out = Path(args.out or "results/compare")
+    out = Path(args.out or "results/compare" + (f"-{args.preset}" if args.preset else ""))
     envs = {map_label(spec): load_env(str(spec), **env_config.as_dict()) for spec in args.maps}
     make_output_dir(out / "runs")
     setting = {

@@ -203,3 +203,16 @@ def test_load_uses_the_checkpoints_env_settings_and_refuses_others(tmp_path):
         assert proc.returncode == 2 and len(lines) == 1 and message in lines[0], (args, lines)
     agent, record = checkpoint.load(ckpt)
     assert record["edge"] == "stay" and agent.env_steps == 200
+
+
+def test_a_preset_writes_to_its_own_directory(tmp_path, monkeypatch):
+    """The default output directory names the preset, so that `--preset paper` never
+    overwrites the defaults' run of the same map and seed (nor --compare's folder)."""
+    monkeypatch.chdir(tmp_path)  # the default directories are relative: make them here
+    args = PARSER.parse_args(["--preset", "paper", "--map", "3"])
+    _, _, out = train.build(args, {"preset", "map"})
+    assert out.name == "map3-dueling-paper-seed0"
+    argv = ["--compare", "--preset", "paper"]
+    plan = compare.check_args(PARSER.parse_args(argv), given_dests(PARSER, argv),
+                              *train.settings(PARSER.parse_args(argv)))  # fmt: skip
+    assert plan[2] == Path("results/compare-paper")
