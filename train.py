@@ -129,8 +129,9 @@ def main(argv=None):
     t0 = time.perf_counter()
     try:
         with np.errstate(over="ignore", invalid="ignore"):  # a diverging run ends by name
-            history, evals, interrupted = train(env, agent, steps, args.eval_every, args.patience,
-                                                not args.no_early_stop, progress, on_eval)  # fmt: skip
+            history, evals, interrupted = train(env, agent, steps, args.eval_every,
+                                                args.patience, not args.no_early_stop,
+                                                progress, on_eval)  # fmt: skip
     except FloatingPointError as e:
         parser.exit(1, f"{parser.prog}: error: {e}\n")
     finally:
