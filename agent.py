@@ -71,6 +71,14 @@ IN_0_1_OPEN_1 = (lambda v: 0 <= v < 1, "at least 0 and below 1")
 TWO_SIZES = (lambda v: len(v) == 2 and min(v) > 0, "two sizes above 0")
 
 
+def _passes(test, value):
+    """test(value), with a value of the wrong type (a string for a rate, say) failing it."""
+    try:
+        return bool(test(value))
+    except TypeError:
+        return False
+
+
 def setting(default, help, check=None, choices=None):
     """A Config field: its default, a one-line help (train.py's --help), and what it accepts.
 
@@ -127,7 +135,7 @@ class Config:
                 continue  # None: the field's own default (the map's decay, no clipping, ...)
             if choices is not None and value not in choices:
                 bad.append(f"{f.name}={value!r} (one of {', '.join(choices)})")
-            elif check is not None and not check[0](value):
+            elif check is not None and not _passes(check[0], value):
                 bad.append(f"{f.name}={value!r} (must be {check[1]})")
         if bad:
             raise ValueError(f"invalid config value(s): {'; '.join(bad)}")

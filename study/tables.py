@@ -39,6 +39,13 @@ def conv_steps(summaries):
     ]
 
 
+def mean_of(values):
+    """The mean of the values that are not None (a run with no finished episode has none), or
+    nan if there are none."""
+    present = [v for v in values if v is not None]
+    return float(np.mean(present)) if present else math.nan
+
+
 def _fmt_step(x, budget):
     return f">{budget / 1000:g}k" if not math.isfinite(x) else f"{x / 1000:.1f}k"
 
@@ -68,8 +75,8 @@ def build_tables(found, variants, specs, budget):
                     "converged_at_median": float(np.median(conv)),
                     "converged_at_ci_low": lo,
                     "converged_at_ci_high": hi,
-                    "mean_episode_steps": float(np.mean(steps)),
-                    "mean_episode_ms": 1000 * float(np.mean(seconds)),
+                    "mean_episode_steps": mean_of(steps),
+                    "mean_episode_ms": 1000 * mean_of(seconds),
                     "final_route_optimal": sum(
                         g == s["optimal_path_length"] for g, s in zip(greedy, runs)
                     ),

@@ -267,3 +267,13 @@ def test_verdicts_follow_the_rank_test():
     assert "neither clearly faster nor slower" in verdicts["2"]
     assert "neither algorithm converged" in verdicts["3"] and "no claim to test" in verdicts["3"]
     assert "converged slower than DQN" in verdicts["4"]
+
+
+def test_a_budget_shorter_than_any_episode_still_gives_a_table(tmp_path):
+    """With 5 env steps no episode finishes: the runs have no mean episode length, and the table
+    says nan for it instead of stopping with a traceback."""
+    proc = run("--seeds", 1, "--maps", 1, "--steps", 5, "--jobs", 1, "--out", tmp_path)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+    with open(tmp_path / "table.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["mean_episode_steps"] for r in rows] == ["nan", "nan"]
