@@ -104,7 +104,7 @@ class Config:
     epsilon_start: float = setting(0.5, "probability of a random action at the start", IN_0_1)
     epsilon_end: float = setting(0.05, "... at the end of its linear decay", IN_0_1)
     epsilon_decay_steps: int | None = setting(
-        None, "env steps of the epsilon decay; None: the map's (Config.for_map)", AT_LEAST_1
+        None, "env steps of the epsilon decay; none: the map's (Config.for_map)", AT_LEAST_1
     )
     alpha: float = setting(0.6, "PER: how much prioritisation, 0 = uniform (Eq. 5)", AT_LEAST_0)
     beta: float = setting(0.4, "PER: initial importance-sampling exponent (Eq. 6)", IN_0_1)

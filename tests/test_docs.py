@@ -113,3 +113,38 @@ def test_the_preset_table_is_the_preset_and_the_defaults():
     for name, (says_paper, says_default) in table.items():
         assert says_paper == shown(paper[name]), f"--{name}: table {says_paper}, preset {paper[name]}"
         assert says_default == shown(defaults[name]), f"--{name}: table {says_default}, default {defaults[name]}"
+
+
+def train_commands(text):
+    """The `python train.py ...` commands of a page: in backticks or on a line of a code block,
+    up to a closing backtick or a comment; those with a shell variable are left out."""
+    found = []
+    for m in re.finditer(r"python train\.py([^`\n]*)", text):
+        words = m.group(1).split("#")[0].strip()
+        if "$" not in words and "|" not in words:
+            found.append(words)
+    return found
+
+
+def test_every_train_command_in_the_docs_parses():
+    """A command the docs give runs with today's flags: each parses with train.py's parser (a
+    renamed or removed flag would fail here, not on a reader's machine)."""
+    import shlex
+
+    import train
+
+    parser = train.build_parser()
+    bad = []
+    for doc in DOCS:
+        for words in train_commands(doc.read_text()):
+            try:
+                parser.parse_args(shlex.split(words))
+            except SystemExit as e:  # --help exits 0: that is the command working
+                if e.code != 0:
+                    bad.append(f"{doc.name}: python train.py {words}")
+    assert not bad, "commands that no longer parse:\n" + "\n".join(bad)
+
+
+def test_the_command_finder_finds_commands():
+    page = "Run `python train.py --map 2 --lr 1e-3` or\n    python train.py --compare  # all\n"
+    assert train_commands(page) == ["--map 2 --lr 1e-3", "--compare"]
