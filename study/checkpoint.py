@@ -16,6 +16,7 @@ import os
 import numpy as np
 
 from agent import Config, DQNAgent
+from study.cli import flag
 
 FORMAT = "usv-dqn-checkpoint-3"  # 3: every env setting; 2: the encoding and the map size only
 OLD_FORMATS = ("usv-dqn-checkpoint-2",)
@@ -119,7 +120,7 @@ def check_fits(record, agent, env, path):
         if name in record and record[name] != value:
             shown = "none" if record[name] is None else record[name]
             raise ValueError(
-                f"{path}: the checkpoint was trained with --{name.replace('_', '-')} {shown}, "
+                f"{path}: the checkpoint was trained with {flag(name)} {shown}, "
                 f"not {'none' if value is None else value}"
             )
     shape = (record.get("height"), record.get("width"))

@@ -31,6 +31,7 @@ import numpy as np
 
 from agent import Config, DQNAgent
 from loop import greedy_route, train
+from study.cli import flag
 from study.runs import (
     is_complete,
     load_env,
@@ -188,7 +189,7 @@ def check_args(args, given, config, env_config):
     refused = sorted(given & set(REFUSED))
     if refused:
         name = refused[0]
-        raise ValueError(f"--{name.replace('_', '-')} does not apply to --compare: {REFUSED[name]}")
+        raise ValueError(f"{flag(name)} does not apply to --compare: {REFUSED[name]}")
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
     out = Path(args.out or "results/compare" + (f"-{args.preset}" if args.preset else ""))
     envs = {map_label(spec): load_env(str(spec), **env_config.as_dict()) for spec in args.maps}

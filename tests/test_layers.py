@@ -25,9 +25,9 @@ LAYERS = {
     "network": 0,
     "plots": 0,
     "exercises": 0,
+    "study.cli": 0,  # the standard library only: a helper the study's modules share
     "agent": 1,
     "loop": 2,
-    "study.cli": 3,
     "study.stats": 3,
     "study.figures": 3,
     "study.runs": 3,
