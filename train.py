@@ -153,7 +153,7 @@ def main(argv=None):
         title = f"map {args.map}, {summary['algo']}, seed {agent.seed}"
         written += plots.run_figures(env, agent, history, route, reached, snapshots, out, title,
                                      values=args.plot_values)  # fmt: skip
-    print(runs.report(env, agent, summary, route, reached, written))
+    print(runs.report(env, summary, route, written))
     if interrupted:
         print("interrupted: the files above hold the training so far", file=sys.stderr)
         return 130

@@ -110,23 +110,23 @@ def write_outputs(out, history, summary):
     return [out / "history.csv", out / "summary.json"]
 
 
-def report(env, agent, summary, route, reached, written):
-    """What train.py prints at the end of a run: the route on the map and what it achieved."""
+def report(env, summary, route, written):
+    """What train.py prints at the end of a run: the route on the map and what it achieved
+    (the numbers from summarize_run's summary)."""
     moves = f"{len(route) - 1} moves"
-    if not reached:
+    if not summary["reached_goal"]:
         moves = f"goal not reached ({moves}, then stuck)"
-    conv = summary["converged_at_step"]
+    conv, steps = summary["converged_at_step"], summary["env_steps"]
     if conv is not None:
         converged = f"converged at env step {conv}"
     else:
-        converged = f"not converged within {agent.env_steps} env steps"
+        converged = f"not converged within {steps} env steps"
     return "\n".join(
         [
             env.render(route),
-            f"greedy route: {moves}; BFS optimum: {env.shortest_path_length()} moves",
+            f"greedy route: {moves}; BFS optimum: {summary['optimal_path_length']} moves",
             converged,
-            f"{agent.env_steps} env steps, {summary['episodes']} episodes, "
-            f"{summary['wall_seconds']:.1f} s",
+            f"{steps} env steps, {summary['episodes']} episodes, {summary['wall_seconds']:.1f} s",
             "wrote " + ", ".join(str(p) for p in written),
         ]
     )
