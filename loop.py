@@ -2,7 +2,9 @@
 
 The paper's algorithm (section II-C) as one loop over env steps: choose an epsilon-greedy action,
 store the transition, take a learning step, and every `eval_every` steps follow the greedy route
-from S to see whether it is the BFS optimum. train.py wraps it in a command line.
+from S to see whether it is the BFS optimum (on a dynamic sea, sea.py: whether the greedy policy
+from S at every start phase meets the exact optimum in time, plan.judge). train.py wraps it in a
+command line.
 
     env = GridWorld(2); agent = DQNAgent(env.obs_dim, env.n_actions, dueling=True, prioritized=True)
     history, evals, interrupted = train(env, agent, default_steps(env)); converged_at(evals)
@@ -12,6 +14,9 @@ import sys
 import time
 
 import numpy as np
+
+import plan
+from sea import Sea
 
 DEFAULT_STEPS = 80_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
 STEPS_PER_CELL = 200  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
@@ -50,6 +55,16 @@ def is_optimal(route, reached, optimal_length):
     return reached and len(route) - 1 == optimal_length
 
 
+def evaluate(env, agent):
+    """(optimal, route, reached, metrics) of the greedy policy: on a static map the route from S
+    against the BFS optimum (metrics None); on a Sea plan.judge's verdict and metrics."""
+    if isinstance(env, Sea):
+        metrics = plan.judge(env, agent)
+        return metrics["solved"], metrics["route"], metrics["reached"], metrics
+    route, reached = greedy_route(env, agent)
+    return is_optimal(route, reached, env.shortest_path_length()), route, reached, None
+
+
 # ------------------------------------------------------------------------- training loop
 def train(
     env,
@@ -68,7 +83,6 @@ def train(
     on_eval, if given, is called as on_eval(env_step, route, reached) at every evaluation;
     progress (a Progress) gets a line now and then. Ctrl-C ends training with interrupted True.
     """
-    optimal_length = env.shortest_path_length()
     episodes, evals, streak = Episodes(agent), [], 0
     obs, _ = env.reset(seed=agent.seed)
     try:
@@ -87,8 +101,7 @@ def train(
                 obs, _ = env.reset()
             # evaluate: the greedy route from S, against the BFS optimum
             if t % eval_every == 0:
-                route, reached = greedy_route(env, agent)
-                optimal = is_optimal(route, reached, optimal_length)
+                optimal, route, reached, _ = evaluate(env, agent)
                 evals.append((agent.env_steps, optimal))
                 if on_eval is not None:
                     on_eval(agent.env_steps, route, reached)

@@ -22,7 +22,8 @@ import numpy as np  # noqa: E402
 
 from agent import Config, DQNAgent  # noqa: E402
 from env import EnvConfig  # noqa: E402
-from loop import EVAL_EVERY, PATIENCE, Progress, default_steps, greedy_route, train  # noqa: E402
+from loop import EVAL_EVERY, PATIENCE, Progress, default_steps, evaluate, train  # noqa: E402
+from sea import SEA_SETTINGS, SeaConfig  # noqa: E402
 from study import checkpoint, runs  # noqa: E402
 from study.cli import Parser, add_setting_flags, count, given_dests, refuse, seed  # noqa: E402
 from study.cli import settings_of  # noqa: E402
@@ -62,6 +63,7 @@ def build_parser():
     add("--eval-every", type=count, default=EVAL_EVERY, help="env steps between greedy evaluations")
     add("--patience", type=count, default=PATIENCE, help="stop after this many optimal ones")
     add_setting_flags(p, EnvConfig, "env settings (env.EnvConfig)")
+    add_setting_flags(p, SeaConfig, "dynamic sea (sea.SeaConfig)", SEA_SETTINGS)
     add_setting_flags(p, Config, "hyperparameters (agent.Config)")
     g = p.add_argument_group("comparison (study/compare.py)")
     g.add_argument("--compare", action="store_true", help="DQN vs the paper's method over seeds")
@@ -73,9 +75,12 @@ def build_parser():
 
 
 def settings(args, base=None):
-    """(Config, EnvConfig): `base` (a checkpoint's env record), the preset, then the flags."""
+    """(Config, env settings): `base` (a checkpoint's env record), the preset, then the flags;
+    the settings as keywords of runs.load_env, a sea's only where given (a static map has none)."""
     under = {**(base or {}), **PRESETS.get(args.preset, {})}
-    return settings_of(Config, args, under), settings_of(EnvConfig, args, under)
+    env = settings_of(EnvConfig, args, under).as_dict()
+    env.update({k: v for k, v in {**under, **vars(args)}.items() if k in SEA_SETTINGS})
+    return settings_of(Config, args, under), env
 
 
 # ------------------------------------------------------------------------- env and agent
@@ -86,8 +91,8 @@ def build(args, given):
     if args.load:
         refuse(given & KEPT_BY_LOAD, "a loaded checkpoint keeps its algorithm, settings and seed")
         agent, record = checkpoint.load(args.load)
-    config, env_config = settings(args, record)
-    env = runs.load_env(args.map, **env_config.as_dict())
+    config, env_settings = settings(args, record)
+    env = runs.load_env(args.map, **env_settings)
     if args.load:
         checkpoint.check_fits(record, agent, env, args.load)
         print(checkpoint.describe(args.load, agent, record, env))
@@ -139,9 +144,10 @@ def main(argv=None):
     wall = time.perf_counter() - t0
 
     # --------------------------------------------------------------------- outputs
-    route, reached = greedy_route(env, agent)
+    _, route, reached, metrics = evaluate(env, agent)
     summary = runs.summarize_run(
-        args.map, agent.seed, env, agent, history, evals, route, reached, wall, args.patience
+        args.map, agent.seed, env, agent, history, evals, route, reached, wall, args.patience,
+        metrics,
     )
     written = runs.write_outputs(out, history, summary)
     if args.save:

@@ -25,10 +25,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 
 from agent import Config, DQNAgent  # noqa: E402
 from env import EnvConfig  # noqa: E402
-from loop import converged_at, default_steps, greedy_route, is_optimal, train  # noqa: E402
+from loop import converged_at, default_steps, evaluate, train  # noqa: E402
+from sea import SEA_SETTINGS  # noqa: E402
 from study.runs import load_env  # noqa: E402
 
-ENV_KEYS = tuple(f.name for f in dataclasses.fields(EnvConfig))  # every other key is Config's
+ENV_KEYS = tuple(f.name for f in dataclasses.fields(EnvConfig)) + SEA_SETTINGS  # others: Config
+SEA_COLUMNS = ("success", "optimal_share", "time_spl", "return", "v_star")  # plan.judge's
 AGENT_KEYS = ("double",)  # DQNAgent arguments
 
 
@@ -70,10 +72,10 @@ def run_one(task):
     t0 = time.perf_counter()
     steps = steps if steps is not None else default_steps(env)
     _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)
-    route, reached = greedy_route(env, agent)
-    optimal = is_optimal(route, reached, env.shortest_path_length())
+    optimal, _, _, metrics = evaluate(env, agent)
     wall = time.perf_counter() - t0
-    return setting, map_spec, optimal, converged_at(evals, patience), wall, seed
+    sea = [("" if metrics is None or metrics[k] is None else f"{metrics[k]:.4f}") for k in SEA_COLUMNS]
+    return setting, map_spec, optimal, converged_at(evals, patience), wall, seed, sea
 
 
 def main():
@@ -118,15 +120,16 @@ def main():
     ]
     results, csv_rows = {}, []
     with mp.Pool(args.jobs) as pool:
-        for setting, map_spec, optimal, conv, wall, seed in pool.imap_unordered(run_one, tasks):
+        for setting, map_spec, optimal, conv, wall, seed, sea in pool.imap_unordered(run_one, tasks):
             results.setdefault(tuple(setting.items()), []).append((map_spec, optimal, conv, wall))
             csv_rows.append(
-                [label(setting), map_spec, args.algo, seed, optimal, conv, f"{wall:.2f}"]
+                [label(setting), map_spec, args.algo, seed, optimal, conv, f"{wall:.2f}", *sea]
             )
     if args.csv:
         with open(args.csv, "w", newline="") as f:
             writer = csv.writer(f)
-            writer.writerow(["setting", "map", "algo", "seed", "optimal", "converged_at", "wall_s"])
+            writer.writerow(["setting", "map", "algo", "seed", "optimal", "converged_at", "wall_s",
+                             *SEA_COLUMNS])  # fmt: skip
             writer.writerows(sorted(csv_rows, key=lambda r: (r[0], r[1], r[3])))
     budget = args.steps or "default"
     print(f"algo {args.algo}, maps {' '.join(args.maps)}, seeds {list(seeds)}, {budget} steps")

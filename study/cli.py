@@ -89,11 +89,14 @@ def field_type(f):
     return parse
 
 
-def add_setting_flags(parser, settings_class, title):
-    """A flag for every field of `settings_class`, in a group named `title`; no default is set
-    on the parser (argparse.SUPPRESS), so that only the flags given appear in the namespace."""
+def add_setting_flags(parser, settings_class, title, names=None):
+    """A flag for every field of `settings_class` (or those in `names`), in a group named
+    `title`; no default is set on the parser (argparse.SUPPRESS), so that only the flags given
+    appear in the namespace."""
     group = parser.add_argument_group(title)
     for f in dataclasses.fields(settings_class):
+        if names is not None and f.name not in names:
+            continue
         _, optional = _base_type(f)
         default = f.default
         shown = " ".join(map(str, default)) if isinstance(default, tuple) else default

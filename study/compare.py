@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from agent import Config, DQNAgent
-from loop import greedy_route, train
+from loop import evaluate, train
 from study.cli import flag
 from study.runs import (
     is_complete,
@@ -93,7 +93,7 @@ def run_one(task):
         t0 = time.perf_counter()
         with np.errstate(over="ignore", invalid="ignore"):
             history, evals, _ = train(env, agent, steps, eval_every, patience, early_stop=False)
-        route, reached = greedy_route(env, agent)
+        _, route, reached, metrics = evaluate(env, agent)
         summary = summarize_run(
             spec,
             seed,
@@ -105,6 +105,7 @@ def run_one(task):
             reached,
             time.perf_counter() - t0,
             patience,
+            metrics,
         )
         summary["route"] = [list(map(int, cell)) for cell in route]
         tmp = final.with_name(f".{final.name}.tmp{os.getpid()}")
@@ -178,11 +179,12 @@ def collect(runs_dir, variants, specs, seeds):
 
 
 # ------------------------------------------------------------------------- main
-def check_args(args, given, config, env_config):
+def check_args(args, given, config, env_settings):
     """Validate a comparison before any run starts; ValueError (one line) on bad input.
 
     given: the dests of the flags written on the command line (a REFUSED one is an error);
-    config, env_config: the Config and env.EnvConfig that every run of every variant shares.
+    config, env_settings: the Config and the env settings (runs.load_env's keywords) that every
+    run of every variant shares.
     Returns (variants, envs, out, setting) for main; `setting` is everything that changes a
     run, and OUT/setting.json holds it so that a rerun resumes only the same setting.
     """
@@ -192,13 +194,13 @@ def check_args(args, given, config, env_config):
         raise ValueError(f"{flag(name)} does not apply to --compare: {REFUSED[name]}")
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
     out = Path(args.out or "results/compare" + (f"-{args.preset}" if args.preset else ""))
-    envs = {map_label(spec): load_env(str(spec), **env_config.as_dict()) for spec in args.maps}
+    envs = {map_label(spec): load_env(str(spec), **env_settings) for spec in args.maps}
     make_output_dir(out / "runs")
     setting = {
         "steps": args.steps if args.steps is not None else COMPARE_STEPS,
         "eval_every": args.eval_every,
         "patience": args.patience,
-        "env": env_config.as_dict(),
+        "env": env_settings,
         "config": json.loads(json.dumps(dataclasses.asdict(config))),  # tuples as JSON lists
     }
     setting_file = out / "setting.json"

@@ -17,6 +17,8 @@ import numpy as np
 
 from env import MAPS, GridWorld
 from loop import converged_at
+from sea import SEA_SETTINGS, Sea, is_sea_text
+from study.cli import flag
 
 # The columns of history.csv, one row per episode (loop.train's history dicts).
 HISTORY_FIELDS = [
@@ -34,8 +36,15 @@ HISTORY_FIELDS = [
 
 
 def load_env(spec, **settings):
-    """A GridWorld from a map number ('1'-'4') or a map file path, with env.EnvConfig's settings
-    as keywords; ValueError naming the problem."""
+    """A GridWorld from a map number ('1'-'4') or a map file path, or a Sea (sea.py) from a file
+    with lane or current lines; settings: env.EnvConfig's (and on a sea, sea.SeaConfig's) as
+    keywords. ValueError naming the problem."""
+    sea_given = sorted(set(settings) & set(SEA_SETTINGS))
+    if sea_given and not _is_sea_file(spec):
+        raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea (a map file with "
+                         f"lane or current lines); {spec} is a static map")  # fmt: skip
+    if _is_sea_file(spec):
+        return Sea.from_file(spec, **settings)
     if spec.strip().lstrip("-").isdigit():
         number = int(spec)
         if number not in MAPS:
@@ -46,6 +55,14 @@ def load_env(spec, **settings):
     if not os.path.exists(spec):
         raise ValueError(f"map file {spec}: no such file (or give a map number {sorted(MAPS)})")
     return GridWorld.from_file(spec, **settings)
+
+
+def _is_sea_file(spec):
+    try:
+        with open(spec, encoding="utf-8") as f:
+            return is_sea_text(f.read())
+    except (OSError, UnicodeDecodeError):
+        return False  # a map number, or a file load_env reports on
 
 
 def map_label(spec):
@@ -73,9 +90,12 @@ def make_output_dir(out):
     return out
 
 
-def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_seconds, patience):
-    """The summary.json of one run (the keys other tools read); every env setting is a key."""
-    return {
+def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_seconds, patience,
+                  metrics=None):  # fmt: skip
+    """The summary.json of one run (the keys other tools read); every env setting is a key.
+
+    metrics: on a dynamic sea, plan.judge's numbers of the final greedy policy (key "sea")."""
+    summary = {
         "map": int(spec) if str(spec).isdigit() else str(spec),
         "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
         "seed": seed,
@@ -92,6 +112,12 @@ def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_s
         ),
         "wall_seconds": wall_seconds,
     }
+    if metrics is not None:
+        summary["sea"] = {k: v for k, v in metrics.items() if k not in ("route", "reached")}
+        summary["sea"]["t_star"] = [int(t) for t in env.reference().t_star_from_s if t < np.inf]
+        summary["sea"]["period"] = env.period
+        summary["sea"]["stochastic"] = env.stochastic
+    return summary
 
 
 def write_outputs(out, history, summary):
@@ -121,15 +147,28 @@ def report(env, summary, route, written):
         converged = f"converged at env step {conv}"
     else:
         converged = f"not converged within {steps} env steps"
+    lines = [env.render(route), f"greedy route: {moves}; BFS optimum: {summary['optimal_path_length']} moves"]
+    if "sea" in summary:
+        lines[1] = sea_report(summary["sea"], moves)
     return "\n".join(
         [
-            env.render(route),
-            f"greedy route: {moves}; BFS optimum: {summary['optimal_path_length']} moves",
+            *lines,
             converged,
             f"{steps} env steps, {summary['episodes']} episodes, {summary['wall_seconds']:.1f} s",
             "wrote " + ", ".join(str(p) for p in written),
         ]
     )
+
+
+def sea_report(m, moves):
+    """The lines of a dynamic sea's result: the metrics of plan.judge."""
+    rollouts = "" if not m["stochastic"] else f" ({m['phases']} phases x 50 rollouts)"
+    line = (f"from S at {m['phases']} start phases{rollouts}: success {m['success']:.0%}, "
+            f"vessel collisions {m['vessel_collision']:.0%}, timeouts {m['timeout']:.0%}")  # fmt: skip
+    if m["time_spl"] is not None:
+        line += f"; T = T* at {m['optimal_share']:.0%} of phases, time-SPL {m['time_spl']:.3f}"
+    line += f"; return {m['return']:.2f} against V* {m['v_star']:.2f}"
+    return f"greedy route from S in the first phase: {moves}\n{line}"
 
 
 def is_complete(run_dir):

@@ -1,0 +1,205 @@
+"""The exact optimum of a dynamic sea (sea.py), and a greedy policy judged against it.
+
+On a static map the optimum is a BFS route; on a sea it depends on when the USV sets out. The
+states are (cell, phase), P phases per cell, and from them:
+- time-expanded breadth-first search (deterministic seas): T*(s), the fewest steps from state s
+  to G without a vessel collision, built one layer at a time: layer k holds the states with an
+  action whose outcome is G, or a state of layer k - 1, one phase later;
+- value iteration (any sea): V*(s) = max_a Q*(s, a), Q*(s, a) = sum_o p_o (r_o + gamma (1 -
+  done_o) V*(s'_o)), under the env's own rewards, actions and discount (Sutton & Barto 4.4).
+Both plan with Sea.outcomes, the very outcomes Sea.step draws from, so a bump into a wall that
+keeps the USV in place is a way to wait exactly when the env's collision and edge rules make it
+one. The episode limit (max_steps) is left out: it truncates, it is not part of the MDP.
+
+judge(sea, agent) follows the greedy policy from S at every start phase and reports success,
+vessel collisions, timeouts, the share of phases with T = T*, time-SPL and (stochastic seas)
+the return against V*.
+
+    ref = Reference(sea); ref.t_star_from_s     # T*(S, phi0) for every phase phi0
+    metrics = judge(sea, agent)                 # {"success": 1.0, "time_spl": 0.97, ...}
+"""
+
+import numpy as np
+
+ROLLOUTS = 50  # greedy rollouts per start phase on a sea with stochastic currents
+SOLVED_SPL = 0.95  # a deterministic sea is solved at success 1, time-SPL >= this, and ...
+SOLVED_OPTIMAL_SHARE = 0.8  # ... T = T* on at least this share of the start phases
+SOLVED_SUCCESS = 0.98  # a stochastic sea: success >= this and mean return >= SOLVED_SPL V*
+
+
+class Reference:
+    """The sea as arrays over states s = (r * W + c) * P + phase, and its exact optimum.
+
+    next: (S, A, 2) next state of each of the (at most two) outcomes; prob, reward, done,
+    arrive (done at G): the same shape. T: (S,) T*(s) (inf: G cannot be reached, or only by
+    chance, see viable). viable: (S,) G is reachable with a probability above 0.
+    """
+
+    def __init__(self, sea):
+        H, W, P, A = sea.height, sea.width, sea.period, sea.n_actions
+        self.sea, self.n_states = sea, H * W * P
+        S = self.n_states
+        self.next = np.zeros((S, A, 2), dtype=np.int64)
+        self.prob = np.zeros((S, A, 2))
+        self.reward = np.zeros((S, A, 2))
+        self.done = np.ones((S, A, 2), dtype=bool)  # land and G: nothing follows
+        self.arrive = np.zeros((S, A, 2), dtype=bool)
+        self.vessel = np.zeros((S, A, 2), dtype=bool)  # the outcome is a collision with a vessel
+        self.open = np.zeros(S, dtype=bool)  # a state the USV can be in: open water, no vessel
+        for r in range(H):
+            for c in range(W):
+                if sea.grid[r, c] or (r, c) == sea.goal:
+                    continue
+                for phase in range(P):
+                    s = self.index(r, c, phase)
+                    self.open[s] = not sea.occupied[phase, r, c]
+                    for a in range(A):
+                        outcomes = sea.outcomes((r, c), phase, a)
+                        for k, (p, cell, rew, done, hit) in enumerate(outcomes):
+                            self.next[s, a, k] = self.index(*cell, (phase + 1) % P)
+                            self.prob[s, a, k], self.reward[s, a, k] = p, rew
+                            self.done[s, a, k], self.vessel[s, a, k] = done, hit
+                            self.arrive[s, a, k] = done and not hit and cell == sea.goal
+        self._values = {}  # gamma -> (V*, Q*)
+        self.T = self.time_expanded_bfs(certain=True)
+        self.viable = np.isfinite(self.time_expanded_bfs(certain=False)) & self.open
+        s_states = self.index(*sea.start, np.arange(P))
+        self.s_phases = np.flatnonzero(self.viable[s_states])  # start phases from which S works
+        if len(self.s_phases) == 0:
+            raise ValueError(
+                f"{sea.source}: in no start phase can the USV get from S to G without a "
+                "collision, whatever it does"
+            )
+        self.t_star_from_s = self.T[s_states]  # (P,) T*(S, phi0); inf at phases not viable
+        viable = np.flatnonzero(self.viable)
+        self.starts = np.stack([viable // P // W, viable // P % W, viable % P], axis=1)  # (n, 3)
+
+    def index(self, r, c, phase):
+        return (r * self.sea.width + c) * self.sea.period + phase
+
+    def time_expanded_bfs(self, certain=True):
+        """T(s), steps to G, one BFS layer per sweep; inf where G is never reached.
+
+        certain=True: T*, through outcomes of probability 1 only (a deterministic sea's every
+        outcome). certain=False: through any outcome of probability above 0 (viability).
+        """
+        T = np.full(self.n_states, np.inf)
+        usable = self.prob >= 1.0 if certain else self.prob > 0.0  # (S, A, 2)
+        for k in range(1, self.n_states + 1):
+            # an outcome that arrives now takes 1 step; one into layer k - 1 takes k
+            reach = self.arrive | (~self.done & (T[self.next] == k - 1))
+            layer = (usable & reach).any(axis=(1, 2)) & np.isinf(T)
+            if not layer.any():
+                return T
+            T[layer] = k
+        return T
+
+    def value_iteration(self, gamma, tol=1e-10):
+        """(V*, Q*): V* (S,), Q* (S, A) for discount gamma, swept until a change below tol."""
+        if gamma not in self._values:
+            V = np.zeros(self.n_states)
+            for _ in range(100_000):
+                Q = (self.prob * (self.reward + gamma * ~self.done * V[self.next])).sum(axis=2)
+                V, change = Q.max(axis=1), np.max(np.abs(Q.max(axis=1) - V))
+                if change < tol:
+                    break
+            self._values[gamma] = V, Q
+        return self._values[gamma]
+
+
+def greedy_actions(sea, agent):
+    """argmax_a Q(s, a) for every state: (S,) from one batched forward pass."""
+    obs = sea._state_obs.reshape(-1, sea.obs_dim)  # (H * W * P, obs_dim), in state order
+    return np.argmax(agent.q_values(obs), axis=1)
+
+
+def rollouts(ref, actions, starts, rng, max_steps):
+    """Follow `actions` (S,) from each state of `starts` (n,) until done or max_steps.
+
+    Returns (arrived, vessel, steps, ret): (n,) each; ret is the discounted return with the
+    agent's gamma, filled in by judge. A deterministic rollout that returns to a state it has
+    visited loops for ever and is stopped there (a timeout).
+    """
+    n = len(starts)
+    s, alive = starts.copy(), np.ones(n, dtype=bool)
+    arrived, vessel = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    steps, rewards = np.zeros(n, dtype=np.int64), []
+    seen = np.zeros((n, ref.n_states), dtype=bool) if not ref.sea.stochastic else None
+    rows = np.arange(n)
+    for _ in range(max_steps):
+        if seen is not None:
+            alive &= ~seen[rows, s]
+            seen[rows, s] = True
+        if not alive.any():
+            break
+        a = actions[s]
+        k = (rng.random(n) >= ref.prob[s, a, 0]).astype(np.int64)  # which outcome: drift or not
+        r, done = ref.reward[s, a, k], ref.done[s, a, k]
+        rewards.append(np.where(alive, r, 0.0))
+        steps += alive
+        arrived |= alive & ref.arrive[s, a, k]
+        vessel |= alive & ref.vessel[s, a, k]
+        s = np.where(alive, ref.next[s, a, k], s)
+        alive &= ~done
+    return arrived, vessel, steps, np.array(rewards).reshape(-1, n)
+
+
+def judge(sea, agent, gamma=None):
+    """The greedy policy from S at every viable start phase, against the exact optimum.
+
+    Returns {"success", "vessel_collision", "timeout": rates over the rollouts; "optimal_share":
+    share of phases with T = T*, "time_spl": mean over phases of success * T* / max(T, T*)
+    (None on a stochastic sea); "return", "v_star": mean discounted return and mean V*(S, phi0);
+    "solved": the bars of SOLVED_*; "route": the greedy route from S in the first start phase}.
+    """
+    ref = sea.reference()
+    gamma = agent.config.gamma if gamma is None else gamma
+    actions = greedy_actions(sea, agent)
+    phases = ref.s_phases
+    n = ROLLOUTS if sea.stochastic else 1
+    starts = np.repeat(ref.index(*sea.start, phases), n)  # (phases * n,)
+    rng = np.random.default_rng(0)  # the same draws at every evaluation
+    arrived, vessel, steps, rewards = rollouts(ref, actions, starts, rng, sea.max_steps)
+    ret = (gamma ** np.arange(len(rewards)))[:, None] * rewards
+    V, _ = ref.value_iteration(gamma)
+    metrics = {
+        "phases": len(phases),
+        "success": float(arrived.mean()),
+        "vessel_collision": float(vessel.mean()),
+        "timeout": float((~arrived & ~vessel).mean()),
+        "return": float(ret.sum(axis=0).mean()),
+        "v_star": float(V[ref.index(*sea.start, phases)].mean()),
+        "optimal_share": None,
+        "time_spl": None,
+    }
+    if sea.stochastic:
+        metrics["solved"] = bool(metrics["success"] >= SOLVED_SUCCESS
+                                 and metrics["return"] >= SOLVED_SPL * metrics["v_star"])  # fmt: skip
+    else:
+        t_star = ref.t_star_from_s[phases]
+        metrics["optimal_share"] = float((arrived & (steps == t_star)).mean())
+        metrics["time_spl"] = float((arrived * t_star / np.maximum(steps, t_star)).mean())
+        metrics["solved"] = bool(
+            metrics["success"] == 1.0
+            and metrics["time_spl"] >= SOLVED_SPL
+            and metrics["optimal_share"] >= SOLVED_OPTIMAL_SHARE
+        )
+    metrics["route"], metrics["reached"] = greedy_route(sea, actions, phases[0])
+    return metrics
+
+
+def greedy_route(sea, actions, phase):
+    """(cells from S, reached G) following `actions` from (S, phase) with no drift drawn."""
+    ref, cell, route = sea.reference(), sea.start, [sea.start]
+    s, seen = ref.index(*sea.start, phase), set()
+    while s not in seen and len(route) <= sea.max_steps:
+        seen.add(s)
+        a = actions[s]
+        k = int(ref.prob[s, a, 0] < 0.5)  # the likelier outcome
+        nxt, done, arrive = ref.next[s, a, k], ref.done[s, a, k], ref.arrive[s, a, k]
+        cell = divmod(int(nxt) // sea.period, sea.width)
+        route.append(cell)
+        if done:
+            return route, bool(arrive)
+        s = nxt
+    return route, False

@@ -1,0 +1,342 @@
+"""A dynamic sea: vessels on traffic lanes and currents on top of a map (the paper's section V).
+
+The paper's environment is static; its section V names the next step, "a complex and changing
+ocean environment". A Sea is a GridWorld (env.py) with two additions:
+- traffic: scripted vessels on lanes, one cell per step, never giving way (the USV is always the
+  give-way vessel). A vessel's cell is a function of the phase t mod P, with the sea's period P
+  at most MAX_PERIOD, so the world is a finite MDP over (cell, phase);
+- currents: cells where, after its own move, the USV is set one more cell in the current's
+  direction with probability p (p = 1: deterministic); never onto land, off the map or off G.
+and an optional fifth action, STAY (stay="yes"; the paper's four moves remain the default).
+
+One step from (cell u0, phase phi), in this order:
+  1. own move: GridWorld.move (the static rules: obstacles, the edge, reaching G ends it);
+  2. drift: in a current, one more cell with probability p;
+  3. vessels move: phase phi -> phi + 1 (mod P);
+  4. collision: the USV ends in a vessel's cell, or swaps cells with a vessel (it goes u0 -> u1
+     while a vessel goes u1 -> u0): reward -10 and the episode ends. Entering the cell a vessel
+     has just left is no collision. A collision and G in one step: the collision counts;
+  5. goal: at G, +10 and the episode ends.
+The step's reward is -10 if either collision rule of steps 1 or 4 applied, else +10 at G, else 0.
+
+The observation (phase=): the location in the map's encoding followed by a one-hot phase
+("onehot", Markov: the exact state), or the location alone ("none", the control that cannot
+tell one phase from another). The text format of lanes and currents is in `parse_sea`;
+plan.py holds the exact reference (time-expanded search, value iteration).
+
+    sea = Sea.from_file("maps/sea_ferries_12.txt")
+    obs, info = sea.reset(seed=0); obs, reward, terminated, truncated, info = sea.step(STAY)
+"""
+
+import math
+import re
+from dataclasses import dataclass
+
+import numpy as np
+
+from env import MOVES, REWARD_COLLISION, REWARD_GOAL, EnvConfig, GridWorld, _setting
+
+STAY = 4  # the fifth action, with stay="yes"
+MAX_PERIOD = 24  # the longest period of the traffic: P phases, so H * W * P states
+DIRECTIONS = {"up": 0, "down": 1, "left": 2, "right": 3}  # a current's set, as env's actions
+PHASE_OBS = ("onehot", "none")
+_MAP_ROW = re.compile(r"[SG#.]+")
+
+
+@dataclass(frozen=True)
+class SeaConfig(EnvConfig):
+    """A Sea's settings: env.EnvConfig's and two of its own."""
+
+    phase: str = _setting("onehot", "the sea's phase in the input, or none (location only)",
+                          PHASE_OBS)  # fmt: skip
+    stay: str = _setting("no", "a fifth action, STAY (dynamic seas only)", ("no", "yes"))
+
+
+SEA_SETTINGS = ("phase", "stay")  # the fields SeaConfig adds to EnvConfig
+
+
+# ------------------------------------------------------------------------- the text format
+def parse_sea(text, source="sea"):
+    """Split a sea file into its map (env.parse_layout's format) and its traffic and currents.
+
+    The map comes first: its rows hold only 'S', 'G', '#' and '.'. The first line with anything
+    else (a word, a space) begins the sea, one item per line (0-based row,col; '#' followed by a
+    space starts a comment, on a line of its own or after an item):
+        lane R,C R,C ... back|loop [at K ...]
+            a vessel's track through the waypoints, along rows and columns, one cell per step;
+            "back": there and back (period 2 * (cells - 1)); "loop": round to the first
+            waypoint again (period = cells). "at K": a vessel that starts K steps along the
+            track (several K: several vessels on the lane; default one vessel at 0).
+        current R,C R,C up|down|left|right [p]
+            the rectangle between two corners sets the USV one cell per step with probability
+            p (default 1).
+    Returns (map text, lanes, currents): lanes a list of (line, cells, kind, offsets), currents
+    a list of (line, (r0, c0, r1, c1), direction, p). Raises ValueError naming the line.
+    """
+    lines = text.splitlines()
+    first = next(
+        (
+            i
+            for i, line in enumerate(lines)
+            if line.strip() and not _MAP_ROW.fullmatch(line.rstrip())
+        ),
+        len(lines),
+    )
+    lanes, currents = [], []
+    for i in range(first, len(lines)):
+        words = re.split(r"#(\s|$)", lines[i])[0].split()
+        where = f"{source}, line {i + 1}"
+        if not words:
+            continue
+        if words[0] == "lane":
+            lanes.append((i + 1, *_parse_lane(words[1:], where)))
+        elif words[0] == "current":
+            currents.append((i + 1, *_parse_current(words[1:], where)))
+        else:
+            raise ValueError(f"{where}: {words[0]!r} is neither a map row ('S', 'G', '#', '.') nor "
+                             "a sea item (lane, current, '# ' comment)")  # fmt: skip
+    return "\n".join(lines[:first]), lanes, currents
+
+
+def _cell(word, where):
+    m = re.fullmatch(r"(\d+),(\d+)", word)
+    if not m:
+        raise ValueError(f"{where}: expected a cell as row,col (e.g. 3,0), got {word!r}")
+    return int(m[1]), int(m[2])
+
+
+def _parse_lane(words, where):
+    kinds = [k for k, w in enumerate(words) if w in ("back", "loop")]
+    if len(kinds) != 1:
+        raise ValueError(f"{where}: a lane is 'lane R,C R,C ... back|loop [at K ...]'")
+    k = kinds[0]
+    waypoints, kind, rest = [_cell(w, where) for w in words[:k]], words[k], words[k + 1 :]
+    if len(waypoints) < 2:
+        raise ValueError(f"{where}: a lane needs at least two waypoints")
+    offsets = [0]
+    if rest:
+        if rest[0] != "at" or len(rest) < 2 or not all(w.isdigit() for w in rest[1:]):
+            raise ValueError(
+                f"{where}: after back|loop expected 'at K ...', got {' '.join(rest)!r}"
+            )
+        offsets = [int(w) for w in rest[1:]]
+    stops = waypoints + ([waypoints[0]] if kind == "loop" else [])
+    track = [waypoints[0]]
+    for (r0, c0), (r1, c1) in zip(stops, stops[1:]):
+        if r0 != r1 and c0 != c1:
+            raise ValueError(f"{where}: waypoints {r0},{c0} and {r1},{c1} share no row or column")
+        n = max(abs(r1 - r0), abs(c1 - c0))
+        track += [(r0 + (r1 - r0) * s // n, c0 + (c1 - c0) * s // n) for s in range(1, n + 1)]
+    if kind == "loop":
+        track.pop()  # the last cell is the first again
+    cycle = track + track[-2:0:-1] if kind == "back" else track  # one period of the vessel
+    if len(set(track)) < len(track) or len(cycle) < 2:
+        raise ValueError(f"{where}: a lane's track must not cross itself or stand still")
+    return cycle, kind, offsets
+
+
+def _parse_current(words, where):
+    if len(words) not in (3, 4) or words[2] not in DIRECTIONS:
+        raise ValueError(f"{where}: a current is 'current R,C R,C up|down|left|right [p]'")
+    (r0, c0), (r1, c1) = _cell(words[0], where), _cell(words[1], where)
+    try:
+        p = float(words[3]) if len(words) == 4 else 1.0
+    except ValueError:
+        p = math.nan
+    if not 0 < p <= 1:
+        raise ValueError(f"{where}: a current's probability must be above 0 and at most 1")
+    return (min(r0, r1), min(c0, c1), max(r0, r1), max(c0, c1)), DIRECTIONS[words[2]], p
+
+
+def is_sea_text(text):
+    """Whether a map file's text has lane or current lines (a Sea), or is a static map."""
+    return any(re.match(r"\s*(lane|current)\b", line) for line in text.splitlines())
+
+
+# ------------------------------------------------------------------------- the sea
+class Sea(GridWorld):
+    """A GridWorld with traffic and currents (the module docstring gives the step).
+
+    text: a sea in parse_sea's format. settings: SeaConfig's fields (EnvConfig's, phase, stay).
+    position and phase together are the state; reset() draws the start phase.
+    """
+
+    def __init__(self, text, *, source=None, phase="onehot", stay="no", **settings):
+        self.source = source = source or "sea"
+        map_text, lanes, currents = parse_sea(text, source)
+        super().__init__(map_text, source=source, **settings)
+        self.settings = SeaConfig(**self.settings.as_dict(), phase=phase, stay=stay)
+        self.phase_obs, self.n_actions = phase, 5 if stay == "yes" else 4
+        H, W = self.height, self.width
+        self._lay_traffic(lanes, source)
+        self._lay_currents(currents, source)
+        self.obs_dim += self.period if phase == "onehot" else 0
+        rows, cols, phases = np.indices((H, W, self.period))
+        self._state_obs = self.encode(rows, cols, phases)  # (H, W, P, obs_dim)
+        self._reference = None  # plan.reference(self), computed once when asked for
+        self.phase = None
+
+    def _lay_traffic(self, lanes, source):
+        """vessels: (n, P, 2) cells of each vessel at each phase; occupied: (P, H, W) bool."""
+        periods = [len(cycle) for _, cycle, _, _ in lanes]
+        self.period = math.lcm(*periods) if periods else 1
+        if self.period > MAX_PERIOD:
+            raise ValueError(
+                f"{source}: the lanes' periods {periods} make a period of {self.period}; "
+                f"the largest supported is {MAX_PERIOD}"
+            )
+        tracks = []
+        for line, cycle, _, offsets in lanes:
+            where = f"{source}, line {line}"
+            for r, c in cycle:
+                if not (0 <= r < self.height and 0 <= c < self.width):
+                    raise ValueError(f"{where}: lane cell {r},{c} is off the {self.height}x"
+                                     f"{self.width} map")  # fmt: skip
+                if self.grid[r, c]:
+                    raise ValueError(f"{where}: lane cell {r},{c} is land ('#')")
+                for name, cell in (("start S", self.start), ("goal G", self.goal)):
+                    if (r, c) == cell:
+                        raise ValueError(f"{where}: the lane crosses the {name} at {r},{c}")
+            for k in offsets:
+                tracks.append([cycle[(k + t) % len(cycle)] for t in range(self.period)])
+        self.vessels = np.array(tracks, dtype=np.int64).reshape(-1, self.period, 2)  # (n, P, 2)
+        self.occupied = np.zeros((self.period, self.height, self.width), dtype=bool)  # (P, H, W)
+        # came_from[phi, r, c]: the cell (as r * W + c) the vessel at (r, c) in phase phi
+        # held in phase phi - 1, or -1: what the swap rule of step 4 asks
+        self.came_from = np.full((self.period, self.height, self.width), -1, dtype=np.int64)
+        for track in self.vessels:
+            for phi, (r, c) in enumerate(track):
+                if self.occupied[phi, r, c]:
+                    raise ValueError(f"{source}: two vessels meet at {r},{c} in phase {phi}")
+                self.occupied[phi, r, c] = True
+                pr, pc = track[phi - 1]
+                self.came_from[phi, r, c] = pr * self.width + pc
+
+    def _lay_currents(self, currents, source):
+        """drift_to[r, c]: where a current sets the USV (itself if nowhere); drift_p[r, c]."""
+        H, W = self.height, self.width
+        rows, cols = np.indices((H, W))
+        self.drift_to = np.stack([rows, cols], axis=-1)  # (H, W, 2)
+        self.drift_p = np.zeros((H, W))  # (H, W)
+        for line, (r0, c0, r1, c1), direction, p in currents:
+            if r1 >= H or c1 >= W:
+                raise ValueError(f"{source}, line {line}: the current reaches off the {H}x{W} map")
+            dr, dc = MOVES[direction]
+            for r in range(r0, r1 + 1):
+                for c in range(c0, c1 + 1):
+                    nr, nc = r + dr, c + dc
+                    blocked = not (0 <= nr < H and 0 <= nc < W) or self.grid[nr, nc]
+                    if self.grid[r, c] or (r, c) == self.goal or blocked:
+                        continue  # never onto land, off the map or off G
+                    self.drift_to[r, c] = (nr, nc)
+                    self.drift_p[r, c] = p
+        self.stochastic = bool(((self.drift_p > 0) & (self.drift_p < 1)).any())
+
+    @classmethod
+    def from_file(cls, path, **settings):
+        """Read a sea from a text file in parse_sea's format."""
+        try:
+            with open(path, encoding="utf-8") as f:
+                text = f.read()
+        except (OSError, UnicodeDecodeError) as e:
+            raise ValueError(f"{path}: cannot read sea file ({e})") from None
+        return cls(text, source=str(path), **settings)
+
+    def encode(self, row, col, phase=None):
+        """Observation of (row, col) in phase: the map's location encoding, then (phase="onehot")
+        a one-hot phase; arrays give (..., obs_dim)."""
+        location = super().encode(row, col)
+        if phase is None or self.phase_obs == "none":
+            return location
+        return np.concatenate([location, np.eye(self.period)[np.asarray(phase)]], axis=-1)
+
+    # --------------------------------------------------------------------- one step
+    def own_move(self, cell, action):
+        """Step 1: (cell, reward, terminated) of the USV's own move (STAY: no move, reward 0)."""
+        if action == STAY:
+            return cell, 0.0, False
+        return self.move(cell, action)
+
+    def settle(self, u0, u1, phase, reward):
+        """Steps 3-5 after the USV went u0 -> u1 in `phase`: (u1, reward, terminated, vessel hit)."""
+        nxt = (phase + 1) % self.period  # step 3: the vessels move
+        swapped = u1 != u0 and self.came_from[nxt][u0] == u1[0] * self.width + u1[1]
+        if self.occupied[nxt][u1] or swapped:  # step 4: the collision counts before the goal
+            return u1, REWARD_COLLISION, True, True
+        if u1 == self.goal:  # step 5
+            return u1, (REWARD_GOAL if reward != REWARD_COLLISION else reward), True, False
+        return u1, reward, False, False
+
+    def outcomes(self, cell, phase, action):
+        """Every outcome of one step: [(probability, next cell, reward, terminated, vessel hit)],
+        from which step() draws; plan.py plans with exactly these."""
+        moved, reward, terminated = self.own_move(cell, action)
+        if terminated:  # reached G, or hit an obstacle under collision="end"
+            return [(1.0, moved, reward, True, False)]
+        p = self.drift_p[moved]
+        drifted = tuple(int(x) for x in self.drift_to[moved])
+        branches = [(1.0 - p, moved), (p, drifted)] if 0 < p < 1 else [(1.0, drifted)]
+        return [(prob, *self.settle(cell, u1, phase, reward)) for prob, u1 in branches]
+
+    def reset(self, seed=None):
+        """Start an episode: at S (start="fixed") or at a random open cell (start="random"), in a
+        random phase; never in a state from which every action sequence collides (plan.py)."""
+        if seed is not None:
+            self.rng = np.random.default_rng(seed)
+        starts = self.reference().starts if self.random_start else self.reference().s_phases
+        pick = starts[self.rng.integers(len(starts))]
+        if self.random_start:
+            self.position, self.phase = (int(pick[0]), int(pick[1])), int(pick[2])
+        else:
+            self.position, self.phase = self.start, int(pick)
+        self.steps, self._done = 0, False
+        return self._state_obs[self.position + (self.phase,)].copy(), self._info(False, False)
+
+    def step(self, action):
+        """Apply an action (0-3, or 0-4 with STAY); returns (obs, reward, terminated, truncated,
+        info); info has the position, the phase and whether it collided (with a vessel)."""
+        valid = isinstance(action, (int, np.integer)) and not isinstance(action, bool)
+        if not valid or not 0 <= action < self.n_actions:
+            names = "UP, DOWN, LEFT, RIGHT" + (", STAY" if self.n_actions == 5 else "")
+            raise ValueError(f"action must be an integer 0-{self.n_actions - 1} ({names}), "
+                             f"got {action!r}")  # fmt: skip
+        if self.position is None or self._done:
+            raise RuntimeError("call reset() to start an episode before step()")
+        u0 = self.position
+        moved, reward, terminated = self.own_move(u0, int(action))
+        vessel = False
+        if not terminated:
+            u1 = moved  # step 2: drift with probability p
+            if self.drift_p[moved] > 0 and self.rng.random() < self.drift_p[moved]:
+                u1 = (int(self.drift_to[moved][0]), int(self.drift_to[moved][1]))
+            moved, reward, terminated, vessel = self.settle(u0, u1, self.phase, reward)
+        self.position, self.phase = moved, (self.phase + 1) % self.period
+        self.steps += 1
+        truncated = not terminated and self.steps >= self.max_steps
+        self._done = terminated or truncated
+        info = self._info(reward == REWARD_COLLISION, vessel)
+        return self._state_obs[moved + (self.phase,)].copy(), reward, terminated, truncated, info
+
+    def _info(self, collision, vessel):
+        return {"position": self.position, "phase": self.phase, "collision": collision,
+                "vessel_collision": vessel}  # fmt: skip
+
+    def reference(self):
+        """The exact optimum in time (plan.Reference), computed once."""
+        if self._reference is None:
+            from plan import Reference  # plan builds on sea: imported when first asked
+
+            self._reference = Reference(self)
+        return self._reference
+
+    def render(self, path=None, phase=0):
+        """The map as text with the vessels of `phase` as 'V' and currents as arrows."""
+        chars = np.array([list(line) for line in super().render(path).splitlines()])
+        arrows = np.array(["^", "v", "<", ">"])
+        for r, c in zip(*np.nonzero(self.drift_p > 0)):
+            if chars[r, c] == ".":
+                dr, dc = self.drift_to[r, c] - (r, c)
+                chars[r, c] = arrows[[(-1, 0), (1, 0), (0, -1), (0, 1)].index((dr, dc))]
+        for r, c in self.vessels[:, phase % self.period]:
+            chars[r, c] = "V"
+        return "\n".join("".join(row) for row in chars)
