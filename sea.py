@@ -173,8 +173,8 @@ class Sea(GridWorld):
         self.obs_dim += self.period if phase == "onehot" else 0
         rows, cols, phases = np.indices((H, W, self.period))
         self._state_obs = self.encode(rows, cols, phases)  # (H, W, P, obs_dim)
-        self._reference = None  # plan.reference(self), computed once when asked for
-        self.phase = None
+        self.phase, self._reference = None, None
+        self.reference()  # the exact optimum, at once: it refuses a sea whose S is doomed
 
     def _lay_traffic(self, lanes, source):
         """vessels: (n, P, 2) cells of each vessel at each phase; occupied: (P, H, W) bool."""

@@ -1,0 +1,216 @@
+"""The dynamic sea (sea.py): its text format, the order of a step, and its errors.
+
+Each step case is a tiny sea drawn by hand, so the expected outcome can be checked on paper.
+"""
+
+import numpy as np
+import pytest
+
+from env import DOWN, LEFT, RIGHT, UP, GridWorld
+from sea import MAX_PERIOD, STAY, Sea, parse_sea
+
+# A 3 x 5 sea: one vessel going back and forth on row 1 between columns 1 and 3 (period 4).
+#   phase 0: (1,1)  phase 1: (1,2)  phase 2: (1,3)  phase 3: (1,2)
+LANE = """\
+S....
+.....
+....G
+lane 1,1 1,3 back
+"""
+
+
+def at(sea, cell, phase):
+    """Put the USV at (cell, phase), as if an episode had arrived there."""
+    sea.reset(seed=0)
+    sea.position, sea.phase = cell, phase
+    return sea
+
+
+def test_lane_back_and_forth_has_period_two_per_cell_less_one():
+    """A lane of 3 cells there and back: period 2 * (3 - 1) = 4, cells as drawn above."""
+    sea = Sea(LANE)
+    assert sea.period == 4
+    assert [tuple(c) for c in sea.vessels[0]] == [(1, 1), (1, 2), (1, 3), (1, 2)]
+
+
+def test_loop_lane_and_offsets():
+    """A 2 x 2 ring has period 4; 'at 2' puts a second vessel two steps along it."""
+    sea = Sea("S...\n....\n....\n...G\nlane 1,1 1,2 2,2 2,1 loop at 0 2\n")
+    assert sea.period == 4
+    assert [tuple(c) for c in sea.vessels[0]] == [(1, 1), (1, 2), (2, 2), (2, 1)]
+    assert [tuple(c) for c in sea.vessels[1]] == [(2, 2), (2, 1), (1, 1), (1, 2)]
+
+
+def test_the_sea_part_leaves_the_map_rows_to_env():
+    """Map rows come first and are env.parse_layout's; comments may stand on their own line."""
+    text, lanes, currents = parse_sea(LANE + "# a comment\ncurrent 0,0 0,4 down 0.5 # east\n")
+    assert text == "S....\n.....\n....G"
+    assert len(lanes) == 1 and currents == [(6, (0, 0, 0, 4), DOWN, 0.5)]
+
+
+def test_vessel_moving_into_the_usvs_new_cell_collides():
+    """USV (0,2) DOWN to (1,2) in phase 0; the vessel goes (1,1) -> (1,2): -10, the end."""
+    sea = at(Sea(LANE), (0, 2), 0)
+    _, reward, terminated, _, info = sea.step(DOWN)
+    assert (reward, terminated, info["vessel_collision"]) == (-10.0, True, True)
+
+
+def test_swapping_cells_with_a_vessel_collides():
+    """Phase 0: the vessel goes (1,1) -> (1,2) while the USV goes (1,2) -> (1,1); neither ends
+    in the other's cell, but they pass through each other."""
+    sea = at(Sea(LANE), (1, 2), 0)
+    _, reward, terminated, _, info = sea.step(LEFT)
+    assert (reward, terminated, info["vessel_collision"]) == (-10.0, True, True)
+
+
+def test_entering_the_cell_a_vessel_has_just_left_is_no_collision():
+    """Phase 1: the vessel goes (1,2) -> (1,3); the USV goes (0,2) -> (1,2), just behind it."""
+    sea = at(Sea(LANE), (0, 2), 1)
+    _, reward, terminated, _, info = sea.step(DOWN)
+    assert (reward, terminated, info["position"], info["phase"]) == (0.0, False, (1, 2), 2)
+
+
+def test_following_a_vessel_across_its_cell_is_no_swap():
+    """Phase 0: the vessel goes (1,1) -> (1,2); the USV goes (1,0) -> (1,1), into its old cell."""
+    sea = at(Sea(LANE), (1, 0), 0)
+    _, reward, terminated, _, _ = sea.step(RIGHT)
+    assert (reward, terminated) == (0.0, False)
+
+
+def test_stay_waits_one_phase_and_is_refused_without_the_setting():
+    """STAY keeps the cell and advances the phase; with four actions it is not an action."""
+    sea = at(Sea(LANE, stay="yes"), (0, 0), 0)
+    assert sea.n_actions == 5
+    _, reward, _, _, info = sea.step(STAY)
+    assert (reward, info["position"], info["phase"]) == (0.0, (0, 0), 1)
+    four = at(Sea(LANE), (0, 0), 0)
+    with pytest.raises(ValueError, match="0-3"):
+        four.step(STAY)
+
+
+# A 3 x 4 sea with a current over row 1 that sets the USV east with probability 1.
+CURRENT = """\
+S...
+....
+#..G
+current 1,0 1,3 right
+"""
+
+
+def test_drift_after_the_own_move():
+    """(0,0) DOWN to (1,0), then the current sets it to (1,1)."""
+    sea = at(Sea(CURRENT), (0, 0), 0)
+    _, _, _, _, info = sea.step(DOWN)
+    assert info["position"] == (1, 1)
+
+
+def test_drift_never_off_the_map_or_off_the_goal():
+    """At (1,3) the current would set the USV off the map: it stays; reaching G ends the step."""
+    sea = Sea(CURRENT)
+    assert tuple(sea.drift_to[1, 3]) == (1, 3) and sea.drift_p[1, 3] == 0
+    at(sea, (1, 3), 0)
+    _, reward, terminated, _, info = sea.step(DOWN)
+    assert (reward, terminated, info["position"]) == (10.0, True, (2, 3))
+
+
+def test_drift_never_onto_land():
+    """A current setting south from row 1 over column 0 would go onto the '#' at (2,0)."""
+    sea = Sea("S...\n....\n#..G\ncurrent 1,0 1,2 down\n")
+    assert sea.drift_p[1, 0] == 0 and sea.drift_p[1, 1] == 1.0
+    assert tuple(sea.drift_to[1, 1]) == (2, 1)
+
+
+def test_drift_into_a_vessel_collides():
+    """The USV moves (0,1) DOWN to (1,1); the current sets it to (1,2), where the vessel arrives."""
+    sea = at(Sea("S....\n.....\n....G\nlane 1,3 1,2 back\ncurrent 1,0 1,4 right\n"), (0, 1), 0)
+    _, reward, terminated, _, info = sea.step(DOWN)
+    assert (reward, terminated, info["position"], info["vessel_collision"]) == (
+        -10.0,
+        True,
+        (1, 2),
+        True,
+    )
+
+
+def test_stochastic_current_drifts_at_its_rate():
+    """p = 0.3: over 4000 seeded steps from (0,0) DOWN, the drift share is 0.3 within 4 sigma."""
+    sea = Sea("S...\n....\n...G\ncurrent 1,0 1,2 right 0.3\n")
+    sea.reset(seed=1)
+    drifted = 0
+    for _ in range(4000):
+        sea.position, sea.phase, sea.steps, sea._done = (0, 0), 0, 0, False
+        drifted += sea.step(DOWN)[4]["position"] == (1, 1)
+    sigma = np.sqrt(0.3 * 0.7 / 4000)
+    assert abs(drifted / 4000 - 0.3) < 4 * sigma, f"drift share {drifted / 4000}"
+
+
+def test_collision_counts_before_the_goal():
+    """settle() checks vessels before G: with a vessel on G (which a sea file may not draw), the
+    step that reaches G is a collision."""
+    sea = Sea(LANE)
+    sea.occupied[1, 2, 4] = True  # a vessel on G in phase 1
+    assert sea.settle((1, 4), (2, 4), 0, 0.0) == ((2, 4), -10.0, True, True)
+
+
+def test_phase_in_the_observation_or_the_location_alone():
+    """phase=onehot: GridWorld's rowcol encoding then a one-hot phase; phase=none: rowcol only."""
+    sea = at(Sea(LANE), (0, 2), 1)
+    obs = sea.step(DOWN)[0]
+    static = GridWorld("S....\n.....\n....G")
+    assert obs.shape == (static.obs_dim + 4,)
+    np.testing.assert_array_equal(obs[: static.obs_dim], static.encode(1, 2))
+    np.testing.assert_array_equal(obs[static.obs_dim :], [0, 0, 1, 0])
+    blind = Sea(LANE, phase="none")
+    assert blind.obs_dim == static.obs_dim
+
+
+def test_reset_never_starts_in_a_vessel_or_a_doomed_state():
+    """Random starts: 500 resets never put the USV on a vessel's cell of its phase."""
+    sea = Sea(LANE)
+    sea.reset(seed=3)
+    for _ in range(500):
+        sea.reset()
+        assert not sea.occupied[sea.phase][sea.position]
+        assert sea.reference().viable[sea.reference().index(*sea.position, sea.phase)]
+
+
+def test_static_rules_still_apply():
+    """An obstacle bump under the defaults is -10 and the USV stays (GridWorld.move)."""
+    sea = at(Sea("S#..\n....\n...G\nlane 1,1 1,2 back\n"), (0, 0), 0)
+    _, reward, terminated, _, info = sea.step(RIGHT)
+    assert (reward, terminated, info["position"]) == (-10.0, False, (0, 0))
+    assert sea.step(UP)[1] == -10.0  # the edge is a shore by default
+
+
+@pytest.mark.parametrize(
+    "text, named",
+    [
+        ("S....\n.#...\n....G\nlane 1,0 1,3 back\n", "is land"),
+        ("S....\n.....\n....G\nlane 1,0 1,7 back\n", "off the 3x5 map"),
+        ("S....\n.....\n....G\nlane 0,0 0,3 back\n", "crosses the start S"),
+        ("S....\n.....\n....G\nlane 2,1 2,4 back\n", "crosses the goal G"),
+        ("S....\n.....\n....G\nlane 1,0 2,1 back\n", "share no row or column"),
+        ("S....\n.....\n....G\ncurrent 1,0 1,4 sideways\n", "a current is"),
+        ("S....\n.....\n....G\ncurrent 1,0 1,4 up 1.5\n", "probability"),
+        ("S....\n.....\n....G\ncurrent 1,0 1,9 up\n", "reaches off"),
+        ("S....\n.....\n....G\nferry 1,0 1,4\n", "neither a map row"),
+        ("S....\n.....\n....G\nlane 1,0 1,4 back at x\n", "at K"),
+        ("S.\n..\n.G\nlane 0,1 1,1 back\nlane 1,0 1,1 back\n", "meet"),
+        # a one-cell-wide channel with a vessel shuttling between S and G: no way past it
+        ("S...G\nlane 0,1 0,3 back\n", "in no start phase"),
+    ],
+)
+def test_bad_sea_is_one_clear_error(text, named):
+    """Each malformed or impossible sea raises ValueError with words that name the problem."""
+    with pytest.raises(ValueError, match=named):
+        Sea(text)
+
+
+def test_period_over_the_bound_is_refused():
+    """Lanes of periods 4 and 10 (lcm 20) are fine; 4 and 14 (lcm 28) exceed MAX_PERIOD."""
+    ok = "S.......\n........\n........\n.......G\nlane 1,0 1,2 back\nlane 2,0 2,5 back\n"
+    assert Sea(ok).period == 20
+    bad = ok.replace("2,5", "2,7")
+    assert MAX_PERIOD < 28
+    with pytest.raises(ValueError, match="period of 28"):
+        Sea(bad)
