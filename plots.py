@@ -5,8 +5,11 @@
 - plot_values: V(s) or max_a Q(s, a) over the grid with the greedy action of every cell
   (values.png, --plot-values);
 - animate_routes: a GIF of the greedy route at evaluations during training (route.gif, --animate);
+- animate_sea: on a dynamic sea (sea.py), a GIF of the final greedy episode, one frame per step,
+  the USV threading between the moving vessels (sea.gif, --animate);
 - run_figures: those of them that a run asked for, into its output directory.
-draw_map draws a map into an axes; the comparison's figures (study/figures.py) build on it.
+draw_map draws a map into an axes (draw_sea adds the vessels and currents); the comparison's
+figures (study/figures.py) build on it.
 
     plot_learning_curves(history, "curves.png", title="map 2, dueling")
     plot_route(env, route, "route.png")
@@ -17,6 +20,8 @@ import matplotlib
 matplotlib.use("Agg")  # files only, no screen needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+
+from sea import Sea  # noqa: E402
 
 
 def _smooth(y, window):
@@ -75,10 +80,26 @@ def draw_map(ax, env, route=None, optimal=None, reached=True):
     ax.tick_params(which="both", length=0, labelbottom=False, labelleft=False)
 
 
+def draw_sea(ax, sea, phase=0):
+    """A sea's lanes (thin lines), its vessels in `phase` (squares) and currents (arrows)."""
+    for track in sea.vessels:
+        ax.plot(track[:, 1], track[:, 0], color="C4", lw=1, alpha=0.5)
+    if len(sea.vessels):
+        cells = sea.vessels[:, phase % sea.period]
+        ax.plot(cells[:, 1], cells[:, 0], "s", color="C4", ms=7, label="vessel")
+    rows, cols = np.nonzero(sea.drift_p > 0)
+    if len(rows):
+        d = sea.drift_to[rows, cols] - np.stack([rows, cols], axis=1)
+        ax.quiver(cols, rows, d[:, 1], -d[:, 0], sea.drift_p[rows, cols], cmap="Blues",
+                  clim=(0, 1.2), pivot="middle", scale=2.5, scale_units="xy", width=0.004)  # fmt: skip
+
+
 def plot_route(env, route, path, title="", reached=True):
     """The learned greedy route beside the BFS-optimal one, on the map."""
     fig, ax = plt.subplots(figsize=(5, 5.4))
     draw_map(ax, env, route, env.shortest_path(), reached)
+    if isinstance(env, Sea):  # a dynamic sea: the vessels of the route's first phase
+        draw_sea(ax, env, int(env.reference().s_phases[0]))
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=8)
     ax.set_title(title)
     fig.tight_layout()
@@ -158,6 +179,50 @@ def animate_routes(env, snapshots, path, title=""):
     plt.close(fig)
 
 
+def animate_sea(sea, agent, path, title="", phase=None):
+    """A GIF of one greedy episode from S on a sea, one frame per step: the USV, the vessels of
+    each phase, the track so far. phase: the start phase (default: the first one in which the
+    static shortest route meets a vessel, where timing matters; else the first)."""
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    phase = _telling_phase(sea) if phase is None else phase
+    obs, info = sea.reset(seed=0, options={"phase": phase})
+    frames, done = [(info["position"], info["phase"], "")], False
+    while not done:
+        obs, reward, terminated, truncated, info = sea.step(agent.act(obs, greedy=True))
+        done = terminated or truncated
+        outcome = {10.0: "reached G", -10.0: "collision"}.get(reward, "") if done else ""
+        frames.append((info["position"], info["phase"], outcome or ("timeout" if done else "")))
+    t_star = sea.reference().t_star_from_s[phase]
+    fig, ax = plt.subplots(figsize=(5, 5.4))
+
+    def draw(i):
+        ax.clear()
+        cell, ph, outcome = frames[min(i, len(frames) - 1)]
+        trail = [f[0] for f in frames[: min(i, len(frames) - 1) + 1]]
+        draw_map(ax, sea, trail, reached=True)
+        draw_sea(ax, sea, ph)
+        ax.plot(cell[1], cell[0], "o", color="C0", ms=9, mec="white", label="USV")
+        best = f", T* {t_star:.0f}" if np.isfinite(t_star) else ""
+        ax.set_title(f"{title}\nstart phase {phase}, step {min(i, len(frames) - 1)}{best} "
+                     f"{outcome}", fontsize=10)  # fmt: skip
+
+    anim = FuncAnimation(fig, draw, frames=len(frames) + 4, interval=400)
+    anim.save(path, writer=PillowWriter(fps=3), dpi=70)
+    plt.close(fig)
+
+
+def _telling_phase(sea):
+    """The first start phase in which the static shortest route meets a vessel, else the first."""
+    route = sea.shortest_path()
+    for phase in sea.reference().s_phases:
+        for t, (a, b) in enumerate(zip(route, route[1:])):
+            u1, ph = b, (int(phase) + t) % sea.period
+            if sea.settle(a, u1, ph, 0.0)[3]:
+                return int(phase)
+    return int(sea.reference().s_phases[0])
+
+
 def run_figures(env, agent, history, route, reached, snapshots, out, title, values=False):
     """curves.png and route.png (if there was training), values.png (if `values`) and route.gif
     (12 of the snapshots and the final route, if any) in `out`; returns the paths written."""
@@ -169,7 +234,10 @@ def run_figures(env, agent, history, route, reached, snapshots, out, title, valu
     if values:
         plot_values(env, agent, out / "values.png", title)
         written.append(out / "values.png")
-    if snapshots:
+    if snapshots and isinstance(env, Sea):
+        animate_sea(env, agent, out / "sea.gif", title)
+        written.append(out / "sea.gif")
+    elif snapshots:
         keep = np.unique(np.linspace(0, len(snapshots) - 1, 12).round().astype(int))
         frames = [snapshots[i] for i in keep] + [(agent.env_steps, route, reached)]
         animate_routes(env, frames, out / "route.gif", title)

@@ -259,13 +259,16 @@ class Sea(GridWorld):
 
     def settle(self, u0, u1, phase, reward):
         """Steps 3-5 after the USV went u0 -> u1 in `phase`: (u1, reward, terminated, vessel hit)."""
-        nxt = (phase + 1) % self.period  # step 3: the vessels move
+        # EXERCISE 10: the swap-aware collision check with moving vessels (paper section V)
+        nxt = (phase + 1) % self.period  # step 3: the vessels move to their cells of phase + 1
+        # a swap: the vessel now in u0 came from u1 (cells as r * W + c in came_from)
         swapped = u1 != u0 and self.came_from[nxt][u0] == u1[0] * self.width + u1[1]
         if self.occupied[nxt][u1] or swapped:  # step 4: the collision counts before the goal
             return u1, REWARD_COLLISION, True, True
         if u1 == self.goal:  # step 5
             return u1, (REWARD_GOAL if reward != REWARD_COLLISION else reward), True, False
         return u1, reward, False, False
+        # END EXERCISE
 
     def outcomes(self, cell, phase, action):
         """Every outcome of one step: [(probability, next cell, reward, terminated, vessel hit)],
@@ -278,14 +281,17 @@ class Sea(GridWorld):
         branches = [(1.0 - p, moved), (p, drifted)] if 0 < p < 1 else [(1.0, drifted)]
         return [(prob, *self.settle(cell, u1, phase, reward)) for prob, u1 in branches]
 
-    def reset(self, seed=None):
+    def reset(self, seed=None, options=None):
         """Start an episode: at S (start="fixed") or at a random open cell (start="random"), in a
-        random phase; never in a state from which every action sequence collides (plan.py)."""
+        random phase; never in a state from which every action sequence collides (plan.py).
+        options={"phase": k}: at S in phase k (an evaluation's start)."""
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         starts = self.reference().starts if self.random_start else self.reference().s_phases
         pick = starts[self.rng.integers(len(starts))]
-        if self.random_start:
+        if options and "phase" in options:
+            self.position, self.phase = self.start, int(options["phase"]) % self.period
+        elif self.random_start:
             self.position, self.phase = (int(pick[0]), int(pick[1])), int(pick[2])
         else:
             self.position, self.phase = self.start, int(pick)

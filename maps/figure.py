@@ -1,6 +1,8 @@
-"""Draw the suite of cluttered maps (every maps/*.txt but the held-out ones) with their BFS routes.
+"""Draw the suite of cluttered maps (every maps/*.txt but the held-out ones) with their BFS routes,
+or (--seas) the dynamic suite, maps/seas/*.txt, with its lanes, vessels in phase 0 and currents.
 
 python maps/figure.py docs/figures/suite_maps.png
+python maps/figure.py docs/figures/suite_seas.png --seas
 """
 
 import sys
@@ -10,13 +12,20 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # the teaching modules
 
 from env import GridWorld  # noqa: E402
+from sea import Sea  # noqa: E402
 from study.figures import plot_maps  # noqa: E402
 
 SUITE = sorted(p for p in (ROOT / "maps").glob("*.txt") if not p.stem.startswith("heldout"))
+SEAS = sorted((ROOT / "maps" / "seas").glob("*.txt"))
 
 if __name__ == "__main__":
-    if len(sys.argv) != 2:
-        sys.exit("usage: python maps/figure.py OUT.png")
-    envs = {p.stem: GridWorld.from_file(p) for p in SUITE}
-    title = "The cluttered suite (black: obstacles; green: a BFS-optimal route)"
+    if len(sys.argv) not in (2, 3) or sys.argv[2:] not in ([], ["--seas"]):
+        sys.exit("usage: python maps/figure.py OUT.png [--seas]")
+    if sys.argv[2:]:
+        envs = {p.stem: Sea.from_file(p) for p in SEAS}
+        title = ("The dynamic suite (purple: lanes and vessels in phase 0; blue arrows: currents; "
+                 "green: the static BFS route)")  # fmt: skip
+    else:
+        envs = {p.stem: GridWorld.from_file(p) for p in SUITE}
+        title = "The cluttered suite (black: obstacles; green: a BFS-optimal route)"
     print(plot_maps(envs, Path(sys.argv[1]), title, optimal=True))

@@ -2,20 +2,27 @@
 
     python maps/generate.py --size 16 --density 0.25 --seed 3 > m.txt     # islands and piers
     python maps/generate.py --size 15 --kind maze --loops 0.1 --seed 1     # channels, several routes
+    python maps/generate.py --size 12 --traffic 2 --seed 5 > sea.txt         # + ferries (sea.py)
 
 islands: rectangles of obstacles (1-3 x 1-4 cells, like islands, piers and breakwaters) are
 dropped until `density` of the cells are obstacles; S and G are then two open cells at least
 `size` moves apart along the shortest route. maze: a random depth-first maze of corridors one cell
 wide, with a fraction `loops` of its inner walls knocked out so that there are several routes;
-S and G in opposite corners. A draw that does not fit (no route, too short) is drawn again from
-the same generator, so one seed always gives the same map.
+S and G in opposite corners. --traffic K adds K ferry lanes (sea.py's format) that cross the
+static shortest route, each at right angles to the route where it crosses, so that following the
+static plan collides in some start phases. A draw that does not fit (no route, too short, a
+sea that sea.Sea refuses, a static plan that never collides) is drawn again from the same
+generator, so one seed always gives the same map.
 """
 
 import argparse
 import sys
 from collections import deque
+from pathlib import Path
 
 import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # sea.py, for --traffic
 
 MOVES = ((-1, 0), (1, 0), (0, -1), (0, 1))
 
@@ -96,16 +103,83 @@ def maze(size, loops, rng):
     return render(grid, (0, 0), goal)
 
 
+LANE_CELLS = (3, 4, 5, 7)  # there-and-back periods 4, 6, 8, 12: any mix has a period <= 24
+
+
+def route_of(grid, start, goal):
+    """The cells of one shortest route from start to goal (BFS distances walked back)."""
+    dist = distances(grid, goal)
+    route = [start]
+    while route[-1] != goal:
+        r, c = route[-1]
+        route.append(next((r + dr, c + dc) for dr, dc in MOVES
+                          if 0 <= r + dr < grid.shape[0] and 0 <= c + dc < grid.shape[1]
+                          and dist[r + dr, c + dc] == dist[r, c] - 1))  # fmt: skip
+    return route
+
+
+def traffic(text, n_lanes, rng, tries=500):
+    """`text` (a map) with n_lanes ferry lanes across its static shortest route (see above)."""
+    from sea import Sea
+
+    rows = text.split()
+    grid = np.array([[ch == "#" for ch in row] for row in rows])
+    find = lambda ch: next((r, row.index(ch)) for r, row in enumerate(rows) if ch in row)  # noqa: E731
+    start, goal = find("S"), find("G")
+    route = route_of(grid, start, goal)
+    for _ in range(tries):
+        lanes = []
+        for k in rng.choice(np.arange(2, len(route) - 2), size=n_lanes, replace=False):
+            (r, c), (nr, nc) = route[k], route[k + 1]
+            dr, dc = (1, 0) if r == nr else (0, 1)  # at right angles to the route here
+            length = int(rng.choice(LANE_CELLS))
+            first = int(rng.integers(-length + 1, 1))
+            cells = [(r + dr * s, c + dc * s) for s in range(first, first + length)]
+            if all(0 <= a < grid.shape[0] and 0 <= b < grid.shape[1] and not grid[a, b]
+                   and (a, b) not in (start, goal) for a, b in cells):  # fmt: skip
+                period = 2 * (length - 1)
+                (a0, b0), (a1, b1) = cells[0], cells[-1]
+                lanes.append(f"lane {a0},{b0} {a1},{b1} back at {rng.integers(period)}")
+        if len(lanes) < n_lanes:
+            continue
+        sea_text = text + "# ferries across the static shortest route\n" + "\n".join(lanes) + "\n"
+        try:
+            sea = Sea(sea_text)
+        except ValueError:
+            continue
+        if static_plan_collides(sea, route):
+            return sea_text
+    raise ValueError(f"no sea with {n_lanes} lanes across the route in {tries} draws")
+
+
+def static_plan_collides(sea, route):
+    """Whether following the static route from S meets a vessel in some start phase."""
+    moves = [MOVES.index((b[0] - a[0], b[1] - a[1])) for a, b in zip(route, route[1:])]
+    for phase in sea.reference().s_phases:
+        sea.reset(seed=0)
+        sea.position, sea.phase = sea.start, int(phase)
+        for action in moves:
+            _, _, terminated, _, info = sea.step(action)
+            if info["vessel_collision"]:
+                return True
+            if terminated:
+                break
+    return False
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--size", type=int, default=16, help="cells per side (default 16)")
     p.add_argument("--kind", choices=["islands", "maze"], default="islands")
     p.add_argument("--density", type=float, default=0.25, help="islands: obstacle fraction")
     p.add_argument("--loops", type=float, default=0.1, help="maze: fraction of walls removed")
+    p.add_argument("--traffic", type=int, default=0, help="ferry lanes across the route (sea.py)")
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
     if not 4 <= args.size <= 100:
         p.exit(2, f"{p.prog}: error: --size must be 4-100, got {args.size}\n")
+    if not 0 <= args.traffic <= 6:
+        p.exit(2, f"{p.prog}: error: --traffic must be 0-6 lanes, got {args.traffic}\n")
     if not 0 <= args.density < 0.6 or not 0 <= args.loops <= 1:
         p.exit(2, f"{p.prog}: error: --density must be in [0, 0.6) and --loops in [0, 1]\n")
     rng = np.random.default_rng(args.seed)
@@ -114,6 +188,8 @@ def main(argv=None):
             text = islands(args.size, args.density, rng)
         else:
             text = maze(args.size, args.loops, rng)
+        if args.traffic:
+            text = traffic(text, args.traffic, rng)
     except ValueError as e:
         p.exit(2, f"{p.prog}: error: {e}\n")
     sys.stdout.write(text)

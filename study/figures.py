@@ -13,7 +13,8 @@ import warnings
 import matplotlib.pyplot as plt
 import numpy as np
 
-from plots import draw_map  # plots sets matplotlib's file-only backend
+from plots import draw_map, draw_sea  # plots sets matplotlib's file-only backend
+from sea import Sea
 
 
 COLORS = {
@@ -66,10 +67,14 @@ def plot_maps(envs, path, title, optimal=False):
     for ax, (label, env) in zip(axes, envs.items()):
         draw_map(ax, env, optimal=env.shortest_path() if optimal else None)
         small = {"fontsize": 10} if len(label) > 2 else {}  # room for file names
-        ax.set_title(
-            f"map {label}: {env.height}x{env.width}, BFS route {env.shortest_path_length()} moves",
-            **small,
-        )
+        text = f"map {label}: {env.height}x{env.width}, BFS route {env.shortest_path_length()} moves"
+        if isinstance(env, Sea):
+            draw_sea(ax, env)
+            t = env.reference().t_star_from_s[env.reference().s_phases]
+            times = f"T* {t.min():.0f}-{t.max():.0f}" if np.isfinite(t).all() else "stochastic"
+            text = (f"{label}: {env.height}x{env.width}, period {env.period}\n"
+                    f"static BFS {env.shortest_path_length()}, {times}")  # fmt: skip
+        ax.set_title(text, **small)
     axes[0].legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=8)
     fig.suptitle(title)
     return _save(fig, path)

@@ -294,4 +294,47 @@ MISTAKES = [
         "edge='collide' lets the USV leave the map for free",
     ),
     (9, "env.py", 'self.collision == "end"', "False", "collision='end' does not end the episode"),
+    # ------------------------------------------------------------ 10: vessels in the step
+    (
+        10,
+        "sea.py",
+        "self.occupied[nxt][u1]",
+        "self.occupied[phase][u1]",
+        "the USV's new cell checked against where the vessels were, not where they move to",
+    ),
+    (
+        10,
+        "sea.py",
+        "swapped = u1 != u0 and self.came_from[nxt][u0] == u1[0] * self.width + u1[1]",
+        "swapped = False",
+        "no swap check: USV and vessel pass through each other unharmed",
+    ),
+    (
+        10,
+        "sea.py",
+        "self.came_from[nxt][u0] == u1[0] * self.width + u1[1]",
+        "self.came_from[nxt][u1] == u0[0] * self.width + u0[1]",
+        "the swap rule turned round: following a vessel into the cell it left is a collision",
+    ),
+    (
+        10,
+        "sea.py",
+        "if self.occupied[nxt][u1] or swapped:",
+        "if (self.occupied[nxt][u1] or swapped) and u1 != self.goal:",
+        "G checked before the vessels: a collision on arrival counts as reaching G",
+    ),
+    (
+        10,
+        "sea.py",
+        "nxt = (phase + 1) % self.period",
+        "nxt = phase + 1",
+        "the phase does not wrap round the period",
+    ),
+    (
+        10,
+        "sea.py",
+        "(REWARD_GOAL if reward != REWARD_COLLISION else reward)",
+        "REWARD_GOAL",
+        "a bump earlier in the step is forgotten when the current then sets the USV onto G",
+    ),
 ]

@@ -463,3 +463,79 @@ def test_ex9_collision_can_end_the_episode():
         -10,
         True,
     ), f'with collision="end" hitting an obstacle gives -10 and ends the episode; got {got}'
+
+
+# ------------------------------------------------------------------ exercise 10: sea.Sea.settle
+class Traffic:
+    """A stand-in for a Sea with what settle() reads: one vessel on row 1 of a 3 x 5 sea going
+    (1,1) -> (1,2) -> (1,3) -> (1,2) -> (1,1) ... (phases 0-3), and G at (2,4). Built by hand, so
+    that exercise 10 needs neither exercise 9 nor the sea's own set-up."""
+
+    period, width, goal = 4, 5, (2, 4)
+
+    def __init__(self):
+        track = [(1, 1), (1, 2), (1, 3), (1, 2)]
+        self.occupied = np.zeros((4, 3, 5), dtype=bool)
+        self.came_from = np.full((4, 3, 5), -1)
+        for phase, (r, c) in enumerate(track):
+            self.occupied[phase, r, c] = True
+            pr, pc = track[phase - 1]
+            self.came_from[phase, r, c] = pr * 5 + pc
+
+    def settle(self, u0, u1, phase, reward=0.0):
+        from sea import Sea
+
+        return tuple(Sea.settle(self, u0, u1, phase, reward))
+
+
+@pytest.mark.ex10
+@pytest.mark.parametrize(
+    "u0, u1, phase, expected, why",
+    [
+        ((0, 2), (1, 2), 0, ((1, 2), -10, True, True), "the vessel arrives in the USV's new cell"),
+        ((1, 2), (1, 1), 0, ((1, 1), -10, True, True), "USV and vessel swap cells (1,1) <-> (1,2)"),
+        ((1, 3), (1, 2), 1, ((1, 2), -10, True, True), "a swap the other way: (1,2) <-> (1,3)"),
+        ((0, 2), (1, 2), 1, ((1, 2), 0, False, False), "into the cell the vessel has just left"),
+        ((1, 0), (1, 1), 0, ((1, 1), 0, False, False), "following the vessel, one cell behind"),
+        ((0, 1), (0, 1), 0, ((0, 1), 0, False, False), "waiting beside the lane"),
+        ((0, 3), (0, 3), 1, ((0, 3), 0, False, False), "waiting above the vessel's next cell"),
+        ((1, 4), (2, 4), 2, ((2, 4), 10, True, False), "onto G with no vessel near: +10, the end"),
+    ],
+)
+def test_ex10_vessel_collisions_in_the_step_order(u0, u1, phase, expected, why):
+    got = Traffic().settle(u0, u1, phase)
+    assert got == expected, (
+        f"{why}: the USV goes {u0} -> {u1} in phase {phase} (the vessels then move to their "
+        f"cells of phase {phase + 1}); expected (cell, reward, terminated, vessel hit) "
+        f"{expected}, got {got}"
+    )
+
+
+@pytest.mark.ex10
+def test_ex10_the_phase_wraps_round_the_period():
+    """In phase 3 the vessels move to their cells of phase 0 (3 + 1 = 4 = 0 mod the period):
+    the vessel goes (1,2) -> (1,1), so a USV entering (1,1) then collides."""
+    try:
+        got = Traffic().settle((0, 1), (1, 1), 3)
+    except IndexError as e:  # phase 4 of a sea with 4 phases
+        got = f"IndexError ({e})"
+    assert got == ((1, 1), -10, True, True), f"phase 3 is followed by phase 0; got {got}"
+
+
+@pytest.mark.ex10
+def test_ex10_the_collision_counts_before_the_goal():
+    """A vessel that arrives on G as the USV does: the collision counts (-10), not the goal."""
+    sea = Traffic()
+    sea.occupied[3, 2, 4] = True
+    got = sea.settle((1, 4), (2, 4), 2)
+    assert got == ((2, 4), -10, True, True), f"collision before goal: expected -10, got {got}"
+
+
+@pytest.mark.ex10
+def test_ex10_an_earlier_collision_keeps_its_penalty():
+    """A bump into an obstacle earlier in the step (reward -10 passed in) is kept when nothing
+    else happens, and the step goes on (the static rules decided it)."""
+    got = Traffic().settle((0, 0), (0, 0), 0, reward=-10.0)
+    assert got == ((0, 0), -10, False, False), f"the reward passed in stays; got {got}"
+    got = Traffic().settle((1, 4), (2, 4), 2, reward=-10.0)  # a bump, then a current onto G
+    assert got == ((2, 4), -10, True, False), f"a bump then G: -10 and the end; got {got}"
