@@ -52,7 +52,7 @@ class Reference:
                     continue
                 for phase in range(P):
                     s = self.index(r, c, phase)
-                    self.open[s] = not sea.occupied[phase, r, c]
+                    self.open[s] = (r, c) not in sea.occupied[phase]
                     for a in range(A):
                         outcomes = sea.outcomes((r, c), phase, a)
                         for k, (p, cell, rew, done, hit) in enumerate(outcomes):

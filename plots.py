@@ -87,10 +87,12 @@ def draw_sea(ax, sea, phase=0):
     if len(sea.vessels):
         cells = sea.vessels[:, phase % sea.period]
         ax.plot(cells[:, 1], cells[:, 0], "s", color="C4", ms=7, label="vessel")
-    rows, cols = np.nonzero(sea.drift_p > 0)
-    if len(rows):
-        d = sea.drift_to[rows, cols] - np.stack([rows, cols], axis=1)
-        ax.quiver(cols, rows, d[:, 1], -d[:, 0], sea.drift_p[rows, cols], cmap="Blues",
+    if sea.currents:
+        cells = np.array(list(sea.currents))  # (n, 2)
+        d = np.array([to for to, _ in sea.currents.values()]) - cells
+        p = [p for _, p in sea.currents.values()]
+        rows, cols = cells[:, 0], cells[:, 1]
+        ax.quiver(cols, rows, d[:, 1], -d[:, 0], p, cmap="Blues",
                   clim=(0, 1.2), pivot="middle", scale=2.5, scale_units="xy", width=0.004)  # fmt: skip
 
 

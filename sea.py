@@ -200,37 +200,34 @@ class Sea(GridWorld):
             for k in offsets:
                 tracks.append([cycle[(k + t) % len(cycle)] for t in range(self.period)])
         self.vessels = np.array(tracks, dtype=np.int64).reshape(-1, self.period, 2)  # (n, P, 2)
-        self.occupied = np.zeros((self.period, self.height, self.width), dtype=bool)  # (P, H, W)
-        # came_from[phi, r, c]: the cell (as r * W + c) the vessel at (r, c) in phase phi
-        # held in phase phi - 1, or -1: what the swap rule of step 4 asks
-        self.came_from = np.full((self.period, self.height, self.width), -1, dtype=np.int64)
+        # occupied[phase]: the vessels' cells in that phase; came_from[phase]: {a vessel's cell
+        # in that phase: its cell one phase earlier}, what the swap rule of step 4 asks
+        self.occupied = [set() for _ in range(self.period)]
+        self.came_from = [{} for _ in range(self.period)]
         for track in self.vessels:
-            for phi, (r, c) in enumerate(track):
-                if self.occupied[phi, r, c]:
-                    raise ValueError(f"{source}: two vessels meet at {r},{c} in phase {phi}")
-                self.occupied[phi, r, c] = True
-                pr, pc = track[phi - 1]
-                self.came_from[phi, r, c] = pr * self.width + pc
+            cells = [(int(r), int(c)) for r, c in track]
+            for phase, cell in enumerate(cells):
+                if cell in self.occupied[phase]:
+                    raise ValueError(f"{source}: two vessels meet at {cell[0]},{cell[1]} in phase "
+                                     f"{phase}")  # fmt: skip
+                self.occupied[phase].add(cell)
+                self.came_from[phase][cell] = cells[phase - 1]
 
     def _lay_currents(self, currents, source):
-        """drift_to[r, c]: where a current sets the USV (itself if nowhere); drift_p[r, c]."""
+        """currents: {cell: (the cell the current sets the USV to, probability p)}."""
         H, W = self.height, self.width
-        rows, cols = np.indices((H, W))
-        self.drift_to = np.stack([rows, cols], axis=-1)  # (H, W, 2)
-        self.drift_p = np.zeros((H, W))  # (H, W)
+        self.currents = {}
         for line, (r0, c0, r1, c1), direction, p in currents:
             if r1 >= H or c1 >= W:
                 raise ValueError(f"{source}, line {line}: the current reaches off the {H}x{W} map")
             dr, dc = MOVES[direction]
             for r in range(r0, r1 + 1):
                 for c in range(c0, c1 + 1):
-                    nr, nc = r + dr, c + dc
-                    blocked = not (0 <= nr < H and 0 <= nc < W) or self.grid[nr, nc]
-                    if self.grid[r, c] or (r, c) == self.goal or blocked:
-                        continue  # never onto land, off the map or off G
-                    self.drift_to[r, c] = (nr, nc)
-                    self.drift_p[r, c] = p
-        self.stochastic = bool(((self.drift_p > 0) & (self.drift_p < 1)).any())
+                    to = (r + dr, c + dc)
+                    blocked = not (0 <= to[0] < H and 0 <= to[1] < W) or self.grid[to]
+                    if not (self.grid[r, c] or (r, c) == self.goal or blocked):
+                        self.currents[(r, c)] = (to, p)  # never onto land, off the map or off G
+        self.stochastic = any(p < 1 for _, p in self.currents.values())
 
     @classmethod
     def from_file(cls, path, **settings):
@@ -261,9 +258,8 @@ class Sea(GridWorld):
         """Steps 3-5 after the USV went u0 -> u1 in `phase`: (u1, reward, terminated, vessel hit)."""
         # EXERCISE 10: the swap-aware collision check with moving vessels (paper section V)
         nxt = (phase + 1) % self.period  # step 3: the vessels move to their cells of phase + 1
-        # a swap: the vessel now in u0 came from u1 (cells as r * W + c in came_from)
-        swapped = u1 != u0 and self.came_from[nxt][u0] == u1[0] * self.width + u1[1]
-        if self.occupied[nxt][u1] or swapped:  # step 4: the collision counts before the goal
+        swapped = self.came_from[nxt].get(u0) == u1  # the vessel now in u0 came from u1
+        if u1 in self.occupied[nxt] or swapped:  # step 4: the collision counts before the goal
             return u1, REWARD_COLLISION, True, True
         if u1 == self.goal:  # step 5
             return u1, (REWARD_GOAL if reward != REWARD_COLLISION else reward), True, False
@@ -276,8 +272,7 @@ class Sea(GridWorld):
         moved, reward, terminated = self.own_move(cell, action)
         if terminated:  # reached G, or hit an obstacle under collision="end"
             return [(1.0, moved, reward, True, False)]
-        p = self.drift_p[moved]
-        drifted = tuple(int(x) for x in self.drift_to[moved])
+        drifted, p = self.currents.get(moved, (moved, 0.0))
         branches = [(1.0 - p, moved), (p, drifted)] if 0 < p < 1 else [(1.0, drifted)]
         return [(prob, *self.settle(cell, u1, phase, reward)) for prob, u1 in branches]
 
@@ -312,9 +307,9 @@ class Sea(GridWorld):
         moved, reward, terminated = self.own_move(u0, int(action))
         vessel = False
         if not terminated:
-            u1 = moved  # step 2: drift with probability p
-            if self.drift_p[moved] > 0 and self.rng.random() < self.drift_p[moved]:
-                u1 = (int(self.drift_to[moved][0]), int(self.drift_to[moved][1]))
+            u1, current = moved, self.currents.get(moved)
+            if current is not None and self.rng.random() < current[1]:  # step 2: drift
+                u1 = current[0]
             moved, reward, terminated, vessel = self.settle(u0, u1, self.phase, reward)
         self.position, self.phase = moved, (self.phase + 1) % self.period
         self.steps += 1
@@ -338,11 +333,9 @@ class Sea(GridWorld):
     def render(self, path=None, phase=0):
         """The map as text with the vessels of `phase` as 'V' and currents as arrows."""
         chars = np.array([list(line) for line in super().render(path).splitlines()])
-        arrows = np.array(["^", "v", "<", ">"])
-        for r, c in zip(*np.nonzero(self.drift_p > 0)):
+        for (r, c), ((r1, c1), _) in self.currents.items():
             if chars[r, c] == ".":
-                dr, dc = self.drift_to[r, c] - (r, c)
-                chars[r, c] = arrows[[(-1, 0), (1, 0), (0, -1), (0, 1)].index((dr, dc))]
+                chars[r, c] = "^v<>"[[(-1, 0), (1, 0), (0, -1), (0, 1)].index((r1 - r, c1 - c))]
         for r, c in self.vessels[:, phase % self.period]:
             chars[r, c] = "V"
         return "\n".join("".join(row) for row in chars)

@@ -475,12 +475,8 @@ class Traffic:
 
     def __init__(self):
         track = [(1, 1), (1, 2), (1, 3), (1, 2)]
-        self.occupied = np.zeros((4, 3, 5), dtype=bool)
-        self.came_from = np.full((4, 3, 5), -1)
-        for phase, (r, c) in enumerate(track):
-            self.occupied[phase, r, c] = True
-            pr, pc = track[phase - 1]
-            self.came_from[phase, r, c] = pr * 5 + pc
+        self.occupied = [{cell} for cell in track]  # phase -> the vessels' cells
+        self.came_from = [{cell: track[phase - 1]} for phase, cell in enumerate(track)]
 
     def settle(self, u0, u1, phase, reward=0.0):
         from sea import Sea
@@ -526,7 +522,7 @@ def test_ex10_the_phase_wraps_round_the_period():
 def test_ex10_the_collision_counts_before_the_goal():
     """A vessel that arrives on G as the USV does: the collision counts (-10), not the goal."""
     sea = Traffic()
-    sea.occupied[3, 2, 4] = True
+    sea.occupied[3].add((2, 4))
     got = sea.settle((1, 4), (2, 4), 2)
     assert got == ((2, 4), -10, True, True), f"collision before goal: expected -10, got {got}"
 

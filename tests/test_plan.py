@@ -76,7 +76,7 @@ def brute_force_value(sea, cell, phase, gamma, depth):
     if depth == 0:
         return 0.0
     best = -np.inf
-    p = sea.drift_p[cell]
+    p = sea.currents.get(cell, (cell, 0.0))[1]
     for a in range(sea.n_actions):
         total = 0.0
         for draw, prob in ((0.0, p), (1.0, 1.0 - p)):
@@ -107,7 +107,7 @@ def test_step_draws_only_from_the_listed_outcomes():
     either draw is one of Sea.outcomes' (the planner's model is the env)."""
     sea = Sea("S....\n.#...\n....G\nlane 0,2 2,2 back\ncurrent 1,0 1,4 left 0.5\n", stay="yes")
     for r, c, phase, a in itertools.product(range(3), range(5), range(sea.period), range(5)):
-        if sea.grid[r, c] or (r, c) == sea.goal or sea.occupied[phase, r, c]:
+        if sea.grid[r, c] or (r, c) == sea.goal or (r, c) in sea.occupied[phase]:
             continue
         listed = {(cell, rew, done, hit) for _, cell, rew, done, hit in sea.outcomes((r, c), phase, a)}
         for draw in (0.0, 1.0):

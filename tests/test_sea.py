@@ -107,7 +107,7 @@ def test_drift_after_the_own_move():
 def test_drift_never_off_the_map_or_off_the_goal():
     """At (1,3) the current would set the USV off the map: it stays; reaching G ends the step."""
     sea = Sea(CURRENT)
-    assert tuple(sea.drift_to[1, 3]) == (1, 3) and sea.drift_p[1, 3] == 0
+    assert (1, 3) not in sea.currents and sea.currents[(1, 2)] == ((1, 3), 1.0)
     at(sea, (1, 3), 0)
     _, reward, terminated, _, info = sea.step(DOWN)
     assert (reward, terminated, info["position"]) == (10.0, True, (2, 3))
@@ -116,8 +116,7 @@ def test_drift_never_off_the_map_or_off_the_goal():
 def test_drift_never_onto_land():
     """A current setting south from row 1 over column 0 would go onto the '#' at (2,0)."""
     sea = Sea("S...\n....\n#..G\ncurrent 1,0 1,2 down\n")
-    assert sea.drift_p[1, 0] == 0 and sea.drift_p[1, 1] == 1.0
-    assert tuple(sea.drift_to[1, 1]) == (2, 1)
+    assert (1, 0) not in sea.currents and sea.currents[(1, 1)] == ((2, 1), 1.0)
 
 
 def test_drift_into_a_vessel_collides():
@@ -148,7 +147,7 @@ def test_collision_counts_before_the_goal():
     """settle() checks vessels before G: with a vessel on G (which a sea file may not draw), the
     step that reaches G is a collision."""
     sea = Sea(LANE)
-    sea.occupied[1, 2, 4] = True  # a vessel on G in phase 1
+    sea.occupied[1].add((2, 4))  # a vessel on G in phase 1
     assert sea.settle((1, 4), (2, 4), 0, 0.0) == ((2, 4), -10.0, True, True)
 
 
@@ -170,7 +169,7 @@ def test_reset_never_starts_in_a_vessel_or_a_doomed_state():
     sea.reset(seed=3)
     for _ in range(500):
         sea.reset()
-        assert not sea.occupied[sea.phase][sea.position]
+        assert sea.position not in sea.occupied[sea.phase]
         assert sea.reference().viable[sea.reference().index(*sea.position, sea.phase)]
 
 
