@@ -3,13 +3,16 @@
 On a static map the optimum is a BFS route; on a sea it depends on when the USV sets out. The
 states are (cell, phase), P phases per cell, and from them:
 - time-expanded breadth-first search (deterministic seas): T*(s), the fewest steps from state s
-  to G without a vessel collision, built one layer at a time: layer k holds the states with an
-  action whose outcome is G, or a state of layer k - 1, one phase later;
+  to G without a collision (with a vessel, an obstacle or a shore), built one layer at a time:
+  layer k holds the states with an action whose outcome is G, or a state of layer k - 1, one
+  phase later;
 - value iteration (any sea): V*(s) = max_a Q*(s, a), Q*(s, a) = sum_o p_o (r_o + gamma (1 -
   done_o) V*(s'_o)), under the env's own rewards, actions and discount (Sutton & Barto 4.4).
-Both plan with Sea.outcomes, the very outcomes Sea.step draws from, so a bump into a wall that
-keeps the USV in place is a way to wait exactly when the env's collision and edge rules make it
-one. The episode limit (max_steps) is left out: it truncates, it is not part of the MDP.
+Both plan with Sea.outcomes, the very outcomes Sea.step draws from, so waiting is what the env's
+rules allow: STAY (stay="yes"), a move there and back, or a move off the map with edge="stay"
+(no collision, reward 0); a bump that is a collision (-10) is no part of a route of T*, as a
+reward-maximizing USV would not take it either. The episode limit (max_steps) is left out: it
+truncates, it is not part of the MDP.
 
 judge(sea, agent) follows the greedy policy from S at every start phase and reports success,
 vessel collisions, timeouts, the share of phases with T = T*, time-SPL and (stochastic seas)
@@ -81,10 +84,14 @@ class Reference:
         """T(s), steps to G, one BFS layer per sweep; inf where G is never reached.
 
         certain=True: T*, through outcomes of probability 1 only (a deterministic sea's every
-        outcome). certain=False: through any outcome of probability above 0 (viability).
+        outcome) and without a collision. certain=False: through any outcome of probability
+        above 0, collisions that go on included (viability: G can be reached at all).
         """
         T = np.full(self.n_states, np.inf)
-        usable = self.prob >= 1.0 if certain else self.prob > 0.0  # (S, A, 2)
+        if certain:
+            usable = (self.prob >= 1.0) & (self.reward >= 0)  # (S, A, 2)
+        else:
+            usable = self.prob > 0.0
         for k in range(1, self.n_states + 1):
             # an outcome that arrives now takes 1 step; one into layer k - 1 takes k
             reach = self.arrive | (~self.done & (T[self.next] == k - 1))

@@ -44,15 +44,16 @@ def play(sea, cell, phase, action, draw=0.0):
 
 
 def brute_force_time(sea, phase, depth):
-    """Fewest steps from (S, phase) to G over every action sequence up to `depth`, or None."""
+    """Fewest steps from (S, phase) to G over every action sequence up to `depth` that meets
+    no collision on the way (no reward of -10), or None."""
     for d in range(1, depth + 1):
         for actions in itertools.product(range(sea.n_actions), repeat=d):
             cell, ph = sea.start, phase
             for k, a in enumerate(actions):
-                cell, ph, _, done, hit = play(sea, cell, ph, a)
-                if done:
+                cell, ph, reward, done, _ = play(sea, cell, ph, a)
+                if done or reward < 0:
                     break
-            if done and not hit and cell == sea.goal and k == d - 1:
+            if done and reward > 0 and cell == sea.goal and k == d - 1:
                 return d
     return None
 
@@ -60,7 +61,7 @@ def brute_force_time(sea, phase, depth):
 @pytest.mark.parametrize("settings", SETTINGS, ids=lambda s: str(s) or "defaults")
 @pytest.mark.parametrize("name", ["lane", "ring", "ferry+current"])
 def test_time_expanded_bfs_matches_brute_force(name, settings):
-    """T*(S, phi0) for every start phase equals the shortest action sequence that gets there."""
+    """T*(S, phi0) for every start phase equals the shortest collision-free action sequence to G."""
     sea = Sea(TINY[name], **settings)
     ref = sea.reference()
     for phase in range(sea.period):
@@ -135,12 +136,14 @@ class Oracle:
         return self.q
 
 
-def test_judge_gives_q_star_full_marks():
-    """Greedy on Q* succeeds from every phase and earns exactly V*(S, phi0)."""
-    sea = Sea(TINY["lane"])
+@pytest.mark.parametrize("name", list(TINY))
+def test_judge_gives_q_star_full_marks(name):
+    """Greedy on Q* succeeds from every phase in T* steps and earns exactly V*(S, phi0): the
+    time optimum and the reward optimum agree (the only reward on the way is -10)."""
+    sea = Sea(TINY[name])
     _, Q = sea.reference().value_iteration(0.95)
     m = plan.judge(sea, Oracle(sea, Q))
-    assert m["success"] == 1.0 and m["solved"]
+    assert (m["success"], m["optimal_share"], m["time_spl"], m["solved"]) == (1.0, 1.0, 1.0, True)
     assert m["return"] == pytest.approx(m["v_star"], abs=1e-9)
 
 
