@@ -17,9 +17,11 @@ import train
 from agent import Config
 from env import EnvConfig
 from study import checkpoint, compare
+from sea import SEA_SETTINGS, SeaConfig
 from study.cli import flag, given_dests
 
 ROOT = Path(__file__).resolve().parent.parent
+SEA = str(ROOT / "maps" / "seas" / "harbour_12.txt")
 PARSER = train.build_parser()
 OPTIONS = [a for a in PARSER._actions if a.option_strings and a.dest != "help"]
 RUN_OWN = {"map", "algo", "per", "double", "preset", "steps", "seed", "out", "save", "quiet",
@@ -31,7 +33,7 @@ def other_value(action, tmp_path):
     name = action.option_strings[0]
     if action.nargs == 0:  # store_true / store_false
         return [name]
-    fields = {f.name: f for f in dataclasses.fields(Config) + dataclasses.fields(EnvConfig)}
+    fields = {f.name: f for f in dataclasses.fields(Config) + dataclasses.fields(SeaConfig)}
     special = {
         "map": ["3"],
         "preset": ["paper"],
@@ -97,6 +99,12 @@ def test_compare_honours_or_refuses_every_flag(tmp_path):
             assert plan.startswith(action.option_strings[0].split("=")[0].rstrip()) or (
                 f"--{action.dest.replace('_', '-')}" in plan
             ), f"{words}: refused without naming the flag: {plan}"
+            if action.dest in SEA_SETTINGS:  # refused on the static maps 1-4, honoured on a sea
+                assert "applies only to a dynamic sea" in plan, plan
+                (tmp_path / "cmp" / "setting.json").unlink(missing_ok=True)
+                on_sea, _ = compare_plan([*words, "--maps", SEA], tmp_path)
+                assert on_sea[3]["env"][action.dest] == words[1], f"{words} on a sea: {on_sea}"
+                continue
             assert action.dest in compare.REFUSED, f"{words} refused, but not listed: {plan}"
             continue
         variants, envs, out, setting = plan
@@ -143,6 +151,13 @@ def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
         with pytest.raises(ValueError, match=f"{action.option_strings[0]}: applies only"):
             train.build(args, given)
         return
+    if action.dest in SEA_SETTINGS:  # refused on a static map, honoured on a sea
+        with pytest.raises(ValueError, match=f"{action.option_strings[0]}: applies only to a dyn"):
+            train.build(args, given)
+        argv += ["--map", SEA]
+        env, _, _ = train.build(PARSER.parse_args(argv), given_dests(PARSER, argv))
+        assert getattr(env.settings, action.dest) != getattr(SeaConfig(), action.dest)
+        return
     env, agent, out = train.build(args, given)
     config_names = {f.name for f in dataclasses.fields(Config)}
     env_names = {f.name for f in dataclasses.fields(EnvConfig)}
@@ -156,13 +171,13 @@ def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
 
 def test_a_preset_sets_and_a_flag_beside_it_wins():
     """--preset paper gives section III-C's values; --lr beside it overrides only the lr."""
-    config, env_config = train.settings(PARSER.parse_args(["--preset", "paper"]))
+    config, env = train.settings(PARSER.parse_args(["--preset", "paper"]))
     assert (config.lr, config.gamma, config.memory_size, config.hidden) == (1e-4, 0.9, 3000, (50, 20))
     assert (config.alpha, config.beta, config.beta_increment, config.tau) == (0.6, 0.4, 0.001, 0.01)
-    assert (env_config.obs, env_config.start, env_config.edge) == ("xy", "fixed", "stay")
-    config, env_config = train.settings(PARSER.parse_args(["--preset", "paper", "--lr", "0.001",
-                                                           "--obs", "rowcol"]))  # fmt: skip
-    assert (config.lr, config.gamma, env_config.obs) == (0.001, 0.9, "rowcol")
+    assert (env["obs"], env["start"], env["edge"]) == ("xy", "fixed", "stay")
+    config, env = train.settings(PARSER.parse_args(["--preset", "paper", "--lr", "0.001",
+                                                    "--obs", "rowcol"]))  # fmt: skip
+    assert (config.lr, config.gamma, env["obs"]) == (0.001, 0.9, "rowcol")
     standard, _ = train.settings(PARSER.parse_args(["--preset", "standard"]))
     assert (standard.loss, standard.rms_rho, standard.lr) == ("huber", 0.99, Config().lr)
 

@@ -18,16 +18,18 @@ STUDY = sorted(f"study.{p.stem}" for p in (ROOT / "study").glob("*.py") if p.ste
 MODULES = TOP + STUDY
 
 # Each module may import only modules of a lower layer. The paper's core imports nothing of the
-# project; plots draws what it is given; the study builds on the paper; train.py is the top.
+# project; the sea builds on env; the study builds on the paper; train.py is the top.
 LAYERS = {
     "env": 0,
     "sumtree": 0,
     "network": 0,
-    "plots": 0,
+    "plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
     "exercises": 0,
     "study.cli": 0,  # the standard library only: a helper the study's modules share
     "agent": 1,
+    "sea": 1,
     "loop": 2,
+    "plots": 2,  # draws what it is given (a Sea with its vessels)
     "study.stats": 3,
     "study.figures": 3,
     "study.runs": 3,
@@ -37,8 +39,9 @@ LAYERS = {
     "train": 6,
 }
 # The paper's floor: one module per concept, the lab's entry and the one script. A new concept
-# module (a dynamic sea, say) joins this list with its layer above.
-PAPER_FLOOR = {"env", "sumtree", "network", "agent", "loop", "plots", "exercises", "train"}
+# module joins this list with its layer above. sea and plan are the paper's section V.
+PAPER_FLOOR = {"env", "sumtree", "network", "agent", "loop", "plots", "exercises", "train",
+               "sea", "plan"}  # fmt: skip
 
 
 def project_imports(path):
@@ -162,5 +165,5 @@ def test_imports_point_down(module):
 
 def test_core_modules_import_nothing_of_the_project():
     graph = import_graph()
-    for module in ("env", "sumtree", "network", "plots"):
+    for module in ("env", "sumtree", "network", "plan"):
         assert graph[module] == set(), f"{module}.py imports {sorted(graph[module])}"

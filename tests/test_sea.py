@@ -3,6 +3,11 @@
 Each step case is a tiny sea drawn by hand, so the expected outcome can be checked on paper.
 """
 
+import json
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -213,3 +218,54 @@ def test_period_over_the_bound_is_refused():
     assert MAX_PERIOD < 28
     with pytest.raises(ValueError, match="period of 28"):
         Sea(bad)
+
+
+# ------------------------------------------------------------------ train.py on a sea
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def train_py(*args):
+    return subprocess.run([sys.executable, "train.py", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=240)  # fmt: skip
+
+
+def test_train_py_on_a_sea_reports_the_metrics_and_draws_the_gif(tmp_path):
+    """A short run on a sea file: the metrics against T* in the output and in summary.json
+    (every start phase judged), the sea's settings recorded, sea.gif drawn with --animate."""
+    sea_file = tmp_path / "tiny.txt"
+    sea_file.write_text(LANE)
+    out = tmp_path / "run"
+    proc = train_py("--map", sea_file, "--steps", 600, "--learn-start", 100, "--stay", "yes",
+                    "--quiet", "--animate", "--out", out)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "from S at 4 start phases: success" in proc.stdout, proc.stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["phase"], summary["stay"]) == ("onehot", "yes")
+    sea = summary["sea"]
+    assert sea["phases"] == 4 and sea["period"] == 4 and sea["t_star"] == [6, 6, 6, 6]
+    assert set(sea) >= {"success", "vessel_collision", "timeout", "optimal_share", "time_spl",
+                        "return", "v_star", "solved"}  # fmt: skip
+    assert (out / "sea.gif").stat().st_size > 0
+
+
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (["--map", "2", "--phase", "none"], "--phase: applies only to a dynamic sea"),
+        (["--map", "2", "--stay", "yes"], "--stay: applies only to a dynamic sea"),
+    ],
+)
+def test_sea_flags_on_a_static_map_are_refused_in_one_line(args, named, tmp_path):
+    proc = train_py(*args, "--out", tmp_path / "x")
+    assert proc.returncode == 2 and named in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_a_bad_sea_file_is_one_line_and_exit_2(tmp_path):
+    """A lane over land in a sea file: one line naming the file and the line, exit status 2."""
+    bad = tmp_path / "bad.txt"
+    bad.write_text("S....\n.#...\n....G\nlane 1,0 1,3 back\n")
+    proc = train_py("--map", bad, "--out", tmp_path / "x")
+    assert proc.returncode == 2, proc.stderr
+    assert f"{bad}, line 4: lane cell 1,1 is land" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
