@@ -9,7 +9,8 @@
 3. agent.learn() against the bare network work inside it (forward of the batch through the
    online and target networks, one backward, one RMSprop step, timed alone).
 4. Environment steps per second, alone and inside the training loop, and the wall time of
-   `python train.py --map 2 --algo dueling` to convergence.
+   `python train.py --map 2 --algo dueling` to convergence; a dynamic sea's step (sea.py, vessels
+   and a random current) against a static step on the same map (target <= 1.5x).
 5. Peak memory (VmHWM of /proc/self/status) of a short training run, for growing replay memories.
 
 Every time is the median of `repeats` timings, each of `number` calls, after a warm-up.
@@ -35,6 +36,7 @@ sys.path.insert(0, str(ROOT))
 
 from agent import Config, DQNAgent  # noqa: E402
 from env import GridWorld  # noqa: E402
+from sea import Sea, parse_sea  # noqa: E402
 from loop import train  # noqa: E402
 from reference import ReferencePrioritizedBuffer, ReferenceSumTree  # noqa: E402
 from sumtree import PrioritizedReplayBuffer, SumTree  # noqa: E402
@@ -193,6 +195,27 @@ def bench_env(steps):
     return alone, rates
 
 
+def bench_sea_step(steps, repeats):
+    """Seconds per env step of maps/seas/tide_16.txt (a ferry, a current with p = 0.3) and of
+    the same map without them, random actions, interleaved."""
+    text = (ROOT / "maps" / "seas" / "tide_16.txt").read_text()
+    envs = {"static": GridWorld(parse_sea(text)[0]), "sea": Sea(text)}
+    actions = np.random.default_rng(0).integers(4, size=steps)
+
+    def run(env):
+        def go():
+            env.reset(seed=0)
+            for a in actions:
+                _, _, term, trunc, _ = env.step(int(a))
+                if term or trunc:
+                    env.reset()
+
+        return go
+
+    times = interleaved({k: run(e) for k, e in envs.items()}, 1, repeats)
+    return {k: t / steps for k, t in times.items()}
+
+
 def bench_cli(out_dir):
     """Wall seconds of the README's quick-start command, to convergence, and its summary."""
     t0 = time.perf_counter()
@@ -324,6 +347,18 @@ def main():
         rows.append(
             (f"env steps/s inside training ({algo}, learning every step)", f"{rate:,.0f}", "")
         )
+
+    sea = bench_sea_step(500 if q else 20_000, repeats)
+    sea["ratio"] = sea["sea"] / sea["static"]
+    results["sea_step"] = sea
+    rows.append(
+        (
+            "env step, dynamic sea (tide_16: a ferry, a p = 0.3 current)",
+            f"{sea['sea'] * 1e6:.2f} us",
+            f"static step on the same map {sea['static'] * 1e6:.2f} us: {sea['ratio']:.2f}x "
+            "(target <= 1.5x)",
+        )
+    )
 
     if not q:
         import tempfile

@@ -91,6 +91,10 @@ def build_tables(found, variants, specs, budget):
                     "paper_converged_at": paper["converged"][k] if paper else math.nan,
                 }
             )
+            if "sea" in runs[0]:  # a dynamic sea: judged against T* from every start phase
+                rows[-1]["final_route_optimal"] = sum(s["sea"]["solved"] for s in runs)
+                rows[-1]["final_success_mean"] = mean_of([s["sea"]["success"] for s in runs])
+                rows[-1]["final_time_spl_mean"] = mean_of([s["sea"]["time_spl"] for s in runs])
     verdicts = {}
     for spec in specs:
         label = map_label(spec)
@@ -122,12 +126,14 @@ def build_tables(found, variants, specs, budget):
 
 
 def markdown(rows, verdicts, budget):
+    seas = any("final_success_mean" in r for r in rows)
+    optimal = "final route optimal (BFS; a sea: solved)" if seas else "final route optimal (BFS)"
     out = [
         f"Budget {budget:,} env steps per run, no early stopping. Convergence step: median over "
         "seeds [95% bootstrap CI]; >budget = not converged. Paper columns: its single runs on "
         "its own maps (Tables I-II, Fig. 9); its time per episode is in seconds, ours in ms.",
         "",
-        "| map | algorithm | converged | convergence step | final route optimal (BFS) | "
+        f"| map | algorithm | converged | convergence step | {optimal} | "
         "mean steps / episode | mean ms / episode | paper: steps / episode | paper: s / episode "
         "| paper: converged at |",
         "|---|---|---|---|---|---|---|---|---|---|",
@@ -147,9 +153,13 @@ def markdown(rows, verdicts, budget):
                 f"{r['paper_converged_at'] / 1000:.0f}k",
             ]
         )
+        final = f"{r['final_route_optimal']}/{r['seeds']} ({r['bfs_moves']} moves)"
+        if "final_success_mean" in r:
+            spl = r["final_time_spl_mean"]
+            spl = f", time-SPL {spl:.2f}" if not math.isnan(spl) else ""
+            final = f"{r['final_route_optimal']}/{r['seeds']} (success {r['final_success_mean']:.0%}{spl})"
         out.append(
-            f"| {r['map']} | {r['algo']} | {r['converged']}/{r['seeds']} | {conv} | "
-            f"{r['final_route_optimal']}/{r['seeds']} ({r['bfs_moves']} moves) | "
+            f"| {r['map']} | {r['algo']} | {r['converged']}/{r['seeds']} | {conv} | {final} | "
             f"{r['mean_episode_steps']:.1f} | {r['mean_episode_ms']:.1f} | "
             + " | ".join(paper)
             + " |"
@@ -162,7 +172,8 @@ def markdown(rows, verdicts, budget):
 def write_table(rows, verdicts, out, budget):
     """table.csv and table.md in `out`, each written to a temporary name and then renamed."""
     with open(out / "table.csv.tmp", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]) if rows else ["map"])
+        names = list(dict.fromkeys(k for r in rows for k in r)) or ["map"]  # a sea adds columns
+        writer = csv.DictWriter(f, fieldnames=names, restval="")
         writer.writeheader()
         writer.writerows(rows)
     os.replace(out / "table.csv.tmp", out / "table.csv")
