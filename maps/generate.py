@@ -124,13 +124,15 @@ def traffic(text, n_lanes, rng, tries=500):
 
     rows = text.split()
     grid = np.array([[ch == "#" for ch in row] for row in rows])
-    find = lambda ch: next((r, row.index(ch)) for r, row in enumerate(rows) if ch in row)  # noqa: E731
+    find = lambda ch: next(
+        (r, row.index(ch)) for r, row in enumerate(rows) if ch in row
+    )  # noqa: E731
     start, goal = find("S"), find("G")
     route = route_of(grid, start, goal)
     for _ in range(tries):
         lanes = []
         for k in rng.choice(np.arange(2, len(route) - 2), size=n_lanes, replace=False):
-            (r, c), (nr, nc) = route[k], route[k + 1]
+            (r, c), (nr, _) = route[k], route[k + 1]
             dr, dc = (1, 0) if r == nr else (0, 1)  # at right angles to the route here
             length = int(rng.choice(LANE_CELLS))
             first = int(rng.integers(-length + 1, 1))

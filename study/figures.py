@@ -16,7 +16,6 @@ import numpy as np
 from plots import draw_map, draw_sea  # plots sets matplotlib's file-only backend
 from sea import Sea
 
-
 COLORS = {
     "dqn": "C1",
     "dueling": "C0",
@@ -67,7 +66,9 @@ def plot_maps(envs, path, title, optimal=False):
     for ax, (label, env) in zip(axes, envs.items()):
         draw_map(ax, env, optimal=env.shortest_path() if optimal else None)
         small = {"fontsize": 10} if len(label) > 2 else {}  # room for file names
-        text = f"map {label}: {env.height}x{env.width}, BFS route {env.shortest_path_length()} moves"
+        text = (
+            f"map {label}: {env.height}x{env.width}, BFS route {env.shortest_path_length()} moves"
+        )
         if isinstance(env, Sea):
             draw_sea(ax, env)
             t = env.reference().t_star_from_s[env.reference().s_phases]

@@ -147,7 +147,10 @@ def report(env, summary, route, written):
         converged = f"converged at env step {conv}"
     else:
         converged = f"not converged within {steps} env steps"
-    lines = [env.render(route), f"greedy route: {moves}; BFS optimum: {summary['optimal_path_length']} moves"]
+    lines = [
+        env.render(route),
+        f"greedy route: {moves}; BFS optimum: {summary['optimal_path_length']} moves",
+    ]
     if "sea" in summary:
         lines[1] = sea_report(summary["sea"], moves)
     return "\n".join(

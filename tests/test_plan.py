@@ -68,7 +68,9 @@ def test_time_expanded_bfs_matches_brute_force(name, settings):
         expected = brute_force_time(sea, phase, depth=8)
         got = ref.t_star_from_s[phase]
         got = None if np.isinf(got) else int(got)
-        assert got == expected, f"{name} {settings}, phase {phase}: BFS {got}, brute force {expected}"
+        assert (
+            got == expected
+        ), f"{name} {settings}, phase {phase}: BFS {got}, brute force {expected}"
 
 
 def brute_force_value(sea, cell, phase, gamma, depth):
@@ -110,7 +112,9 @@ def test_step_draws_only_from_the_listed_outcomes():
     for r, c, phase, a in itertools.product(range(3), range(5), range(sea.period), range(5)):
         if sea.grid[r, c] or (r, c) == sea.goal or (r, c) in sea.occupied[phase]:
             continue
-        listed = {(cell, rew, done, hit) for _, cell, rew, done, hit in sea.outcomes((r, c), phase, a)}
+        listed = {
+            (cell, rew, done, hit) for _, cell, rew, done, hit in sea.outcomes((r, c), phase, a)
+        }
         for draw in (0.0, 1.0):
             cell, ph, rew, done, hit = play(sea, (r, c), phase, a, draw)
             assert ph == (phase + 1) % sea.period
