@@ -20,8 +20,10 @@ One step from (cell u0, phase phi), in this order:
 The step's reward is -10 if either collision rule of steps 1 or 4 applied, else +10 at G, else 0.
 
 The observation (phase=): the location in the map's encoding followed by a one-hot phase
-("onehot", Markov: the exact state), or the location alone ("none", the control that cannot
-tell one phase from another). The text format of lanes and currents is in `parse_sea`;
+("onehot", Markov: the exact state), by the phase and a radar of the vessels around the USV
+("radar", the default: still a function of the state, and what lets the network generalise
+over phases; docs/deviations.md, item 36), or the location alone ("none", the control that
+cannot tell one phase from another). The text format of lanes and currents is in `parse_sea`;
 plan.py holds the exact reference (time-expanded search, value iteration).
 
     sea = Sea.from_file("maps/sea_ferries_12.txt")
@@ -39,7 +41,8 @@ from env import MOVES, REWARD_COLLISION, REWARD_GOAL, EnvConfig, GridWorld, _set
 STAY = 4  # the fifth action, with stay="yes"
 MAX_PERIOD = 24  # the longest period of the traffic: P phases, so H * W * P states
 DIRECTIONS = {"up": 0, "down": 1, "left": 2, "right": 3}  # a current's set, as env's actions
-PHASE_OBS = ("onehot", "none")
+PHASE_OBS = ("onehot", "radar", "none")
+RADAR = 2  # radar="...": the vessels within this many cells of the USV (a 5 x 5 window)
 _MAP_ROW = re.compile(r"[SG#.]+")
 
 
@@ -47,8 +50,8 @@ _MAP_ROW = re.compile(r"[SG#.]+")
 class SeaConfig(EnvConfig):
     """A Sea's settings: env.EnvConfig's and two of its own."""
 
-    phase: str = _setting("onehot", "the sea's phase in the input, or none (location only)",
-                          PHASE_OBS)  # fmt: skip
+    phase: str = _setting("radar", "the input beside the location: the phase one-hot, the "
+                          "phase and a radar of nearby vessels, or none", PHASE_OBS)  # fmt: skip
     stay: str = _setting("no", "a fifth action, STAY (dynamic seas only)", ("no", "yes"))
 
 
@@ -161,7 +164,7 @@ class Sea(GridWorld):
     position and phase together are the state; reset() draws the start phase.
     """
 
-    def __init__(self, text, *, source=None, phase="onehot", stay="no", **settings):
+    def __init__(self, text, *, source=None, phase="radar", stay="no", **settings):
         self.source = source = source or "sea"
         map_text, lanes, currents = parse_sea(text, source)
         super().__init__(map_text, source=source, **settings)
@@ -170,7 +173,8 @@ class Sea(GridWorld):
         H, W = self.height, self.width
         self._lay_traffic(lanes, source)
         self._lay_currents(currents, source)
-        self.obs_dim += self.period if phase == "onehot" else 0
+        window = (2 * RADAR + 1) ** 2
+        self.obs_dim += {"onehot": self.period, "radar": self.period + 2 * window, "none": 0}[phase]
         rows, cols, phases = np.indices((H, W, self.period))
         self._state_obs = self.encode(rows, cols, phases)  # (H, W, P, obs_dim)
         self.phase, self._reference = None, None
@@ -240,12 +244,28 @@ class Sea(GridWorld):
         return cls(text, source=str(path), **settings)
 
     def encode(self, row, col, phase=None):
-        """Observation of (row, col) in phase: the map's location encoding, then (phase="onehot")
-        a one-hot phase; arrays give (..., obs_dim)."""
+        """Observation of (row, col) in phase; arrays give (..., obs_dim).
+
+        The map's location encoding, then with phase="onehot" a one-hot phase, and with
+        phase="radar" also the vessels in the (2 RADAR + 1)^2 window around the USV, now and one
+        step ahead (1 = a vessel's cell; a function of the state, so the input stays Markov).
+        """
         location = super().encode(row, col)
         if phase is None or self.phase_obs == "none":
             return location
-        return np.concatenate([location, np.eye(self.period)[np.asarray(phase)]], axis=-1)
+        parts = [location, np.eye(self.period)[np.asarray(phase)]]
+        if self.phase_obs == "radar":
+            grids = np.zeros((self.period, self.height + 2 * RADAR, self.width + 2 * RADAR))
+            for k, cells in enumerate(self.occupied):
+                for r, c in cells:
+                    grids[k, r + RADAR, c + RADAR] = 1.0  # (P, H + 2 RADAR, W + 2 RADAR)
+            side = 2 * RADAR + 1
+            windows = np.lib.stride_tricks.sliding_window_view(grids, (side, side), axis=(1, 2))
+            windows = windows.reshape(self.period, self.height, self.width, side * side)
+            phase = np.asarray(phase)
+            row, col = np.asarray(row), np.asarray(col)
+            parts += [windows[phase, row, col], windows[(phase + 1) % self.period, row, col]]
+        return np.concatenate(parts, axis=-1)
 
     # --------------------------------------------------------------------- one step
     def own_move(self, cell, action):

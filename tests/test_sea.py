@@ -168,6 +168,21 @@ def test_phase_in_the_observation_or_the_location_alone():
     assert blind.obs_dim == static.obs_dim
 
 
+def test_radar_shows_the_vessels_around_the_usv_now_and_one_step_ahead():
+    """phase=radar: after the one-hot phase, two 5 x 5 windows centred on the USV. At (0,2) in
+    phase 0 the vessel is at (1,1), one row down and one column left: window cell (3, 1); one
+    step ahead it is at (1,2): window cell (3, 2). Cells off the map read 0."""
+    sea = Sea(LANE, phase="radar")
+    static = GridWorld("S....\n.....\n....G")
+    assert sea.obs_dim == static.obs_dim + 4 + 2 * 25
+    obs = sea.encode(0, 2, 0)
+    now, ahead = obs[static.obs_dim + 4 :].reshape(2, 5, 5)
+    expected_now, expected_ahead = np.zeros((5, 5)), np.zeros((5, 5))
+    expected_now[3, 1], expected_ahead[3, 2] = 1, 1
+    np.testing.assert_array_equal(now, expected_now)
+    np.testing.assert_array_equal(ahead, expected_ahead)
+
+
 def test_reset_never_starts_in_a_vessel_or_a_doomed_state():
     """Random starts: 500 resets never put the USV on a vessel's cell of its phase."""
     sea = Sea(LANE)
@@ -240,7 +255,7 @@ def test_train_py_on_a_sea_reports_the_metrics_and_draws_the_gif(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "from S at 4 start phases: success" in proc.stdout, proc.stdout
     summary = json.loads((out / "summary.json").read_text())
-    assert (summary["phase"], summary["stay"]) == ("onehot", "yes")
+    assert (summary["phase"], summary["stay"]) == ("radar", "yes")
     sea = summary["sea"]
     assert sea["phases"] == 4 and sea["period"] == 4 and sea["t_star"] == [6, 6, 6, 6]
     assert set(sea) >= {"success", "vessel_collision", "timeout", "optimal_share", "time_spl",
