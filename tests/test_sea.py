@@ -158,7 +158,7 @@ def test_collision_counts_before_the_goal():
 
 def test_phase_in_the_observation_or_the_location_alone():
     """phase=onehot: GridWorld's rowcol encoding then a one-hot phase; phase=none: rowcol only."""
-    sea = at(Sea(LANE), (0, 2), 1)
+    sea = at(Sea(LANE, phase="onehot"), (0, 2), 1)
     obs = sea.step(DOWN)[0]
     static = GridWorld("S....\n.....\n....G")
     assert obs.shape == (static.obs_dim + 4,)
