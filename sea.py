@@ -10,7 +10,8 @@ ocean environment". A Sea is a GridWorld (env.py) with two additions:
 and an optional fifth action, STAY (stay="yes"; the paper's four moves remain the default).
 
 One step from (cell u0, phase phi), in this order:
-  1. own move: GridWorld.move (the static rules: obstacles, the edge, reaching G ends it);
+  1. own move: GridWorld.move (the static rules: obstacles, the edge, reaching G ends it; no
+     lane may cross S or G, so no vessel is ever there);
   2. drift: in a current, one more cell with probability p;
   3. vessels move: phase phi -> phi + 1 (mod P);
   4. collision: the USV ends in a vessel's cell, or swaps cells with a vessel (it goes u0 -> u1
@@ -24,9 +25,11 @@ The observation (phase=): the location in the map's encoding followed by a one-h
 ("radar", the default: still a function of the state, and what lets the network generalise
 over phases; docs/deviations.md, item 36), or the location alone ("none", the control that
 cannot tell one phase from another). The text format of lanes and currents is in `parse_sea`;
-plan.py holds the exact reference (time-expanded search, value iteration).
+plan.py holds the exact reference (time-expanded search, value iteration). Vessels with known
+periodic tracks are the setting of space-time A* (Silver 2005) and safe-interval path planning
+(Phillips and Likhachev 2011); the swap rule is multi-agent path finding's edge conflict.
 
-    sea = Sea.from_file("maps/sea_ferries_12.txt")
+    sea = Sea.from_file("maps/seas/harbour_12.txt", stay="yes")
     obs, info = sea.reset(seed=0); obs, reward, terminated, truncated, info = sea.step(STAY)
 """
 
@@ -181,7 +184,7 @@ class Sea(GridWorld):
         self.reference()  # the exact optimum, at once: it refuses a sea whose S is doomed
 
     def _lay_traffic(self, lanes, source):
-        """vessels: (n, P, 2) cells of each vessel at each phase; occupied: (P, H, W) bool."""
+        """vessels: (n, P, 2) cells of each vessel at each phase; occupied and came_from."""
         periods = [len(cycle) for _, cycle, _, _ in lanes]
         self.period = math.lcm(*periods) if periods else 1
         if self.period > MAX_PERIOD:
