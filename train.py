@@ -3,6 +3,7 @@
     python train.py --map 2 --algo dueling      # the paper's method: dueling network + PER
     python train.py --map 2 --preset paper      # ... with section III-C's settings as written
     python train.py --compare                   # the paper's comparison over seeds
+    python train.py --map maps/seas/harbour_12.txt --animate   # a dynamic sea (sea.py)
 
 Reads top to bottom: the flags (one per field of agent.Config and env.EnvConfig), the env and
 the agent, training (loop.train), the outputs (study/runs.py, plots.py).
