@@ -92,6 +92,9 @@ def build(args, given):
     if args.load:
         refuse(given & KEPT_BY_LOAD, "a loaded checkpoint keeps its algorithm, settings and seed")
         agent, record = checkpoint.load(args.load)
+        if "phase" in record and not runs.is_sea_file(args.map):
+            raise ValueError(f"{args.load}: the checkpoint was trained on a dynamic sea; "
+                             f"{args.map} is a static map")  # fmt: skip
     config, env_settings = settings(args, record)
     env = runs.load_env(args.map, **env_settings)
     if args.load:

@@ -40,10 +40,10 @@ def load_env(spec, **settings):
     with lane or current lines; settings: env.EnvConfig's (and on a sea, sea.SeaConfig's) as
     keywords. ValueError naming the problem."""
     sea_given = sorted(set(settings) & set(SEA_SETTINGS))
-    if sea_given and not _is_sea_file(spec):
+    if sea_given and not is_sea_file(spec):
         raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea (a map file with "
                          f"lane or current lines); {spec} is a static map")  # fmt: skip
-    if _is_sea_file(spec):
+    if is_sea_file(spec):
         return Sea.from_file(spec, **settings)
     if spec.strip().lstrip("-").isdigit():
         number = int(spec)
@@ -57,7 +57,8 @@ def load_env(spec, **settings):
     return GridWorld.from_file(spec, **settings)
 
 
-def _is_sea_file(spec):
+def is_sea_file(spec):
+    """Whether `spec` names a file with lane or current lines (a dynamic sea)."""
     try:
         with open(spec, encoding="utf-8") as f:
             return is_sea_text(f.read())

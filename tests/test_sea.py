@@ -284,3 +284,22 @@ def test_a_bad_sea_file_is_one_line_and_exit_2(tmp_path):
     assert proc.returncode == 2, proc.stderr
     assert f"{bad}, line 4: lane cell 1,1 is land" in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_a_sea_checkpoint_loads_on_its_sea_only(tmp_path):
+    """--save on a sea records phase and stay; --load goes on in them, refuses another input
+    (--phase none) and a static map, each in one line."""
+    sea_file, ckpt = tmp_path / "tiny.txt", tmp_path / "a.npz"
+    sea_file.write_text(LANE)
+    proc = train_py("--map", sea_file, "--steps", 300, "--learn-start", 100, "--quiet", "--out",
+                    tmp_path / "a", "--save", ckpt)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    proc = train_py("--map", sea_file, "--load", ckpt, "--steps", 100, "--quiet", "--out",
+                    tmp_path / "b")  # fmt: skip
+    assert proc.returncode == 0 and "phase radar, stay no" in proc.stdout, proc.stdout + proc.stderr
+    for args, message in (
+        (["--map", sea_file, "--phase", "none"], "trained with --phase radar, not none"),
+        (["--map", "2"], "the checkpoint was trained on a dynamic sea; 2 is a static map"),
+    ):
+        proc = train_py(*args, "--load", ckpt, "--out", tmp_path / "c")
+        assert proc.returncode == 2 and message in proc.stderr, proc.stderr

@@ -374,13 +374,14 @@ def test_edge_flag_reaches_the_env_and_the_summary(tmp_path):
 
 
 def test_flag_defaults_are_the_env_and_config_defaults():
-    """One set of defaults: with no flag given, train.py's settings are EnvConfig() and Config()."""
+    """One set of defaults: with no flag given, train.py's settings are EnvConfig()'s and Config()
+    (and no sea setting, which a static map would refuse)."""
     import train
     from agent import Config
     from env import EnvConfig
 
     args = train.build_parser().parse_args([])
-    assert train.settings(args) == (Config(), EnvConfig())
+    assert train.settings(args) == (Config(), EnvConfig().as_dict())
     changed, _ = train.settings(train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"]))
     assert (changed.n_step, changed.gamma) == (3, 0.5), "the flags reach the Config"
     flags = ["--loss", "huber", "--clip-grad", "10", "--init", "torch", "--rms-rho", "0.99"]
