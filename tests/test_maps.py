@@ -153,3 +153,16 @@ def test_q_star_of_a_corridor_in_closed_form(edge, edge_reward):
     if edge == "stay":
         gap = q[0, RIGHT] - q[0, UP]
         assert gap == pytest.approx((1 - gamma) * q[0, RIGHT]), "the free edge move's gap"
+
+
+def test_traffic_generator_crosses_the_static_route_and_is_seeded():
+    """--traffic K: K ferry lanes that sea.Sea accepts, the same sea for the same seed, and the
+    static shortest route meets a vessel in at least one start phase (the point of the sea)."""
+    from sea import Sea
+
+    text = generate.islands(12, 0.2, np.random.default_rng(7))
+    sea_text = generate.traffic(text, 2, np.random.default_rng(7))
+    assert sea_text == generate.traffic(text, 2, np.random.default_rng(7)), "same seed, same sea"
+    assert sea_text.count("\nlane ") == 2
+    sea = Sea(sea_text)
+    assert generate.static_plan_collides(sea, generate.route_of(sea.grid, sea.start, sea.goal))
