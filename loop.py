@@ -58,14 +58,16 @@ def is_optimal(route, reached, optimal_length):
     return reached and len(route) - 1 == optimal_length
 
 
-def evaluate(env, agent):
+def evaluate(env, agent, optimal_length=None):
     """(optimal, route, reached, metrics) of the greedy policy: on a static map the route from S
-    against the BFS optimum (metrics None); on a Sea plan.judge's verdict and metrics."""
+    against the BFS optimum (optimal_length, searched here if not given; metrics None); on a Sea
+    plan.judge's verdict and metrics."""
     if isinstance(env, Sea):
         metrics = plan.judge(env, agent)
         return metrics["solved"], metrics["route"], metrics["reached"], metrics
     route, reached = greedy_route(env, agent)
-    return is_optimal(route, reached, env.shortest_path_length()), route, reached, None
+    optimal_length = env.shortest_path_length() if optimal_length is None else optimal_length
+    return is_optimal(route, reached, optimal_length), route, reached, None
 
 
 # ------------------------------------------------------------------------- training loop
@@ -86,6 +88,7 @@ def train(
     on_eval, if given, is called as on_eval(env_step, route, reached) at every evaluation;
     progress (a Progress) gets a line now and then. Ctrl-C ends training with interrupted True.
     """
+    optimal_length = env.shortest_path_length()  # the BFS once, not at every evaluation
     episodes, evals, streak = Episodes(agent), [], 0
     obs, _ = env.reset(seed=agent.seed)
     try:
@@ -104,7 +107,7 @@ def train(
                 obs, _ = env.reset()
             # evaluate: the greedy route from S, against the BFS optimum
             if t % eval_every == 0:
-                optimal, route, reached, _ = evaluate(env, agent)
+                optimal, route, reached, _ = evaluate(env, agent, optimal_length)
                 evals.append((agent.env_steps, optimal))
                 if on_eval is not None:
                     on_eval(agent.env_steps, route, reached)

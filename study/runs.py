@@ -39,12 +39,12 @@ def load_env(spec, **settings):
     """A GridWorld from a map number ('1'-'4') or a map file path, or a Sea (sea.py) from a file
     with lane or current lines; settings: env.EnvConfig's (and on a sea, sea.SeaConfig's) as
     keywords. ValueError naming the problem."""
-    sea_given = sorted(set(settings) & set(SEA_SETTINGS))
-    if sea_given and not is_sea_file(spec):
-        raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea (a map file with "
-                         f"lane or current lines); {spec} is a static map")  # fmt: skip
     if is_sea_file(spec):
         return Sea.from_file(spec, **settings)
+    sea_given = sorted(set(settings) & set(SEA_SETTINGS))
+    if sea_given:
+        raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea (a map file with "
+                         f"lane or current lines); {spec} is a static map")  # fmt: skip
     if spec.strip().lstrip("-").isdigit():
         number = int(spec)
         if number not in MAPS:
@@ -148,15 +148,14 @@ def report(env, summary, route, written):
         converged = f"converged at env step {conv}"
     else:
         converged = f"not converged within {steps} env steps"
-    lines = [
-        env.render(route),
-        f"greedy route: {moves}; BFS optimum: {summary['optimal_path_length']} moves",
-    ]
     if "sea" in summary:
-        lines[1] = sea_report(summary["sea"], moves)
+        result = sea_report(summary["sea"], moves)
+    else:
+        result = f"greedy route: {moves}; BFS optimum: {summary['optimal_path_length']} moves"
     return "\n".join(
         [
-            *lines,
+            env.render(route),
+            result,
             converged,
             f"{steps} env steps, {summary['episodes']} episodes, {summary['wall_seconds']:.1f} s",
             "wrote " + ", ".join(str(p) for p in written),
