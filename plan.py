@@ -8,7 +8,7 @@ states are (cell, phase), P phases per cell, and from them:
   phase later;
 - value iteration (any sea): V*(s) = max_a Q*(s, a), Q*(s, a) = sum_o p_o (r_o + gamma (1 -
   done_o) V*(s'_o)), under the env's own rewards, actions and discount (Sutton & Barto 4.4).
-Both plan with Sea.outcomes, the very outcomes Sea.step draws from, so waiting is what the env's
+Both plan with Sea.outcomes, the outcomes Sea.step can have (tested), so waiting is what the env's
 rules allow: STAY (stay="yes"), a move there and back, or a move off the map with edge="stay"
 (no collision, reward 0); a bump that is a collision (-10) is no part of a route of T*, as a
 reward-maximizing USV would not take it either. The episode limit (max_steps) is left out: it

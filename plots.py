@@ -216,13 +216,8 @@ def animate_sea(sea, agent, path, title="", phase=None):
 
 def _telling_phase(sea):
     """The first start phase in which the static shortest route meets a vessel, else the first."""
-    route = sea.shortest_path()
-    for phase in sea.reference().s_phases:
-        for t, (a, b) in enumerate(zip(route, route[1:])):
-            u1, ph = b, (int(phase) + t) % sea.period
-            if sea.settle(a, u1, ph, 0.0)[3]:
-                return int(phase)
-    return int(sea.reference().s_phases[0])
+    phases, route = sea.reference().s_phases, sea.shortest_path()
+    return int(next((p for p in phases if sea.route_collides(route, int(p))), phases[0]))
 
 
 def run_figures(env, agent, history, route, reached, snapshots, out, title, values=False):

@@ -290,14 +290,27 @@ class Sea(GridWorld):
         # END EXERCISE
 
     def outcomes(self, cell, phase, action):
-        """Every outcome of one step: [(probability, next cell, reward, terminated, vessel hit)],
-        from which step() draws; plan.py plans with exactly these."""
+        """Every outcome of one step: [(probability, next cell, reward, terminated, vessel hit)].
+        step() applies the same helpers and can have no other outcome (tests/test_plan.py
+        checks it); plan.py plans with these."""
         moved, reward, terminated = self.own_move(cell, action)
         if terminated:  # reached G, or hit an obstacle under collision="end"
             return [(1.0, moved, reward, True, False)]
         drifted, p = self.currents.get(moved, (moved, 0.0))
         branches = [(1.0 - p, moved), (p, drifted)] if 0 < p < 1 else [(1.0, drifted)]
         return [(prob, *self.settle(cell, u1, phase, reward)) for prob, u1 in branches]
+
+    def route_collides(self, route, phase):
+        """Whether following the moves of `route` (cells from S, as a BFS route) from S in
+        `phase` meets a vessel; in a random current the likelier outcome is taken."""
+        cell = route[0]
+        for a, b in zip(route, route[1:]):
+            action = [tuple(m) for m in MOVES].index((b[0] - a[0], b[1] - a[1]))
+            _, cell, _, done, hit = max(self.outcomes(cell, phase, action), key=lambda o: o[0])
+            if hit or done:
+                return hit
+            phase = (phase + 1) % self.period
+        return False
 
     def reset(self, seed=None, options=None):
         """Start an episode: at S (start="fixed") or at a random open cell (start="random"), in a

@@ -149,24 +149,9 @@ def traffic(text, n_lanes, rng, tries=500):
             sea = Sea(sea_text)
         except ValueError:
             continue
-        if static_plan_collides(sea, route):
-            return sea_text
+        if any(sea.route_collides(route, int(p)) for p in sea.reference().s_phases):
+            return sea_text  # the static plan meets a vessel in some start phase
     raise ValueError(f"no sea with {n_lanes} lanes across the route in {tries} draws")
-
-
-def static_plan_collides(sea, route):
-    """Whether following the static route from S meets a vessel in some start phase."""
-    moves = [MOVES.index((b[0] - a[0], b[1] - a[1])) for a, b in zip(route, route[1:])]
-    for phase in sea.reference().s_phases:
-        sea.reset(seed=0)
-        sea.position, sea.phase = sea.start, int(phase)
-        for action in moves:
-            _, _, terminated, _, info = sea.step(action)
-            if info["vessel_collision"]:
-                return True
-            if terminated:
-                break
-    return False
 
 
 def main(argv=None):

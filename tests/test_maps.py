@@ -165,4 +165,5 @@ def test_traffic_generator_crosses_the_static_route_and_is_seeded():
     assert sea_text == generate.traffic(text, 2, np.random.default_rng(7)), "same seed, same sea"
     assert sea_text.count("\nlane ") == 2
     sea = Sea(sea_text)
-    assert generate.static_plan_collides(sea, generate.route_of(sea.grid, sea.start, sea.goal))
+    route = generate.route_of(sea.grid, sea.start, sea.goal)
+    assert any(sea.route_collides(route, int(p)) for p in sea.reference().s_phases)

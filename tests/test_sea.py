@@ -183,6 +183,14 @@ def test_radar_shows_the_vessels_around_the_usv_now_and_one_step_ahead():
     np.testing.assert_array_equal(ahead, expected_ahead)
 
 
+def test_route_collides_follows_the_routes_moves_through_the_phases():
+    """S (0,0) -> (1,0) -> (2,0) with a vessel cycling (1,0) (1,1) (1,2) (1,1): from phase 3 the
+    USV enters (1,0) as the vessel does (a collision); from phase 0 it enters just behind it."""
+    sea = Sea("S....\n.....\n....G\nlane 1,0 1,2 back\n")
+    route = [(0, 0), (1, 0), (2, 0)]
+    assert [sea.route_collides(route, phase) for phase in range(4)] == [False, False, False, True]
+
+
 def test_reset_never_starts_in_a_vessel_or_a_doomed_state():
     """Random starts: 500 resets never put the USV on a vessel's cell of its phase."""
     sea = Sea(LANE)
