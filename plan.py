@@ -123,9 +123,10 @@ def greedy_actions(sea, agent):
 def rollouts(ref, actions, starts, rng, max_steps):
     """Follow `actions` (S,) from each state of `starts` (n,) until done or max_steps.
 
-    Returns (arrived, vessel, steps, ret): (n,) each; ret is the discounted return with the
-    agent's gamma, filled in by judge. A deterministic rollout that returns to a state it has
-    visited loops for ever and is stopped there (a timeout).
+    Returns (arrived, vessel, steps, rewards): arrived, vessel, steps (n,) each; rewards
+    (T, n), the reward of every rollout at every step (0 once it has ended), which judge
+    discounts. A deterministic rollout that returns to a state it has visited loops for ever
+    and is stopped there (a timeout).
     """
     n = len(starts)
     s, alive = starts.copy(), np.ones(n, dtype=bool)
@@ -191,11 +192,11 @@ def judge(sea, agent, gamma=None):
             and metrics["time_spl"] >= SOLVED_SPL
             and metrics["optimal_share"] >= SOLVED_OPTIMAL_SHARE
         )
-    metrics["route"], metrics["reached"] = greedy_route(sea, actions, phases[0])
+    metrics["route"], metrics["reached"] = route_of_actions(sea, actions, phases[0])
     return metrics
 
 
-def greedy_route(sea, actions, phase):
+def route_of_actions(sea, actions, phase):
     """(cells from S, reached G) following `actions` from (S, phase) with no drift drawn."""
     ref, cell, route = sea.reference(), sea.start, [sea.start]
     s, seen = ref.index(*sea.start, phase), set()
