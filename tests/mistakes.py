@@ -5,11 +5,17 @@ mistake in words). The text is replaced inside that exercise's fenced body only 
 occurrence there); tests/test_mistakes.py applies each to a copy of the repository and checks
 that the exercise's own tests fail, with a message that says what was expected.
 
+The entries after "golden:" in each exercise are mistakes the hand-computed tests alone miss,
+each on a path of the solution that only the golden cases (tests/golden.py) take: several
+parameters, every edge of a non-square map, n_step > 1, capacities that are not powers of two,
+a scalar input, consecutive calls, mid-schedule epsilon, several vessels.
+
 Left out on purpose, since they cannot change any result: N = capacity instead of the number
 stored in Eq. (6), or P(j) = p_j without dividing by the total (the batch-max normalisation
-cancels every constant factor of N * P(j)), `x >= 0` instead of `x > 0` in the
-ReLU backward (a subgradient choice at exactly 0), and dropping the "last index wins" sort in
-the tree update (NumPy's fancy assignment keeps the last value of a repeated index anyway).
+cancels every constant factor of N * P(j)), and dropping the "last index wins" sort in the tree
+update (NumPy's fancy assignment keeps the last value of a repeated index anyway). The ReLU
+backward at exactly x = 0 is pinned to 0 (the docstring's `x > 0`, PyTorch's and cs231n's
+convention), so `x >= 0` is a mistake here: zero inputs do occur (a network whose weights are 0).
 """
 
 MISTAKES = [
@@ -49,6 +55,21 @@ MISTAKES = [
         "tree[node] += p\n",
         "a leaf gets the new priority added instead of set",
     ),
+    # golden:
+    (
+        1,
+        "sumtree.py",
+        "        if p.shape != idx.shape:\n            p = np.broadcast_to(p, idx.shape)  # one priority for many leaves\n",
+        "",
+        "one priority for many leaves is not spread over them: update(indices, 0.5) fails",
+    ),
+    (
+        1,
+        "sumtree.py",
+        "node = int(idx) + self.size",
+        "node = int(idx) + self.capacity",
+        "a scalar index's leaf at capacity + i: right only when the capacity is a power of two",
+    ),
     # ------------------------------------------------------------ 2: sum tree find
     (
         2,
@@ -85,6 +106,35 @@ MISTAKES = [
         "return np.asarray(node - self.size)",
         "return np.asarray(node - self.size + 1)",
         "leaf numbers off by one",
+    ),
+    (
+        2,
+        "sumtree.py",
+        "return np.asarray(node - self.size)",
+        "return node - self.size",
+        "a 0-d value walks to a NumPy integer, not a 0-d array: find cannot assign into it",
+    ),
+    # golden:
+    (
+        2,
+        "sumtree.py",
+        "if skip_empty:",
+        "if not skip_empty:",
+        "skip_empty turned round: the ordinary walk skips empty subtrees, the careful one does not",
+    ),
+    (
+        2,
+        "sumtree.py",
+        "go_right &= right[node] > 0",
+        "go_right = right[node] > 0",
+        "with skip_empty the walk goes right wherever the right sum is not 0, whatever v is",
+    ),
+    (
+        2,
+        "sumtree.py",
+        "v = v - left_sum * go_right",
+        "v -= left_sum * go_right",
+        "the walk subtracts in place, changing the caller's values (find walks them again)",
     ),
     # ------------------------------------------------------------ 3: priorities and IS weights
     (
@@ -123,6 +173,21 @@ MISTAKES = [
         "delta",
         "a priority from the signed TD error, not its absolute value",
     ),
+    # golden:
+    (
+        3,
+        "sumtree.py",
+        "priority = self.tree.nodes[self.tree.size + indices]",
+        "priority = self.tree.nodes[self.tree.capacity + indices]",
+        "leaf j read at capacity + j: right only when the capacity is a power of two",
+    ),
+    (
+        3,
+        "sumtree.py",
+        "p = (np.abs(delta) + self.priority_eps) ** self.alpha",
+        "p = np.array([(abs(d) + self.priority_eps) ** self.alpha for d in delta])",
+        "a loop over the TD errors: one TD error given as a number fails",
+    ),
     # ------------------------------------------------------------ 4: affine and ReLU backward
     (
         4,
@@ -152,6 +217,28 @@ MISTAKES = [
         "dx = dout @ W.T * (x > 0)",
         "affine backward applies a ReLU mask that belongs to the next layer",
     ),
+    # golden:
+    (
+        4,
+        "network.py",
+        "return dout * (x > 0)",
+        "return dout * (x >= 0)",
+        "the gradient passed at x = 0 (the code pins 0 there, as the docstring says)",
+    ),
+    (
+        4,
+        "network.py",
+        "return dout * (x > 0)",
+        "return dout * (x[0] > 0)",
+        "the mask of the batch's first input used for every row",
+    ),
+    (
+        4,
+        "network.py",
+        "return dout * (x > 0)",
+        "return np.maximum(dout, 0) * (x > 0)",
+        "the ReLU applied to the gradient too: negative gradients are dropped",
+    ),
     # ------------------------------------------------------------ 5: dueling head
     (
         5,
@@ -180,6 +267,21 @@ MISTAKES = [
         "dv = dq.sum(axis=1, keepdims=True)",
         "dv = dq.mean(axis=1, keepdims=True)",
         "dV as the mean of dQ over actions instead of the sum",
+    ),
+    # golden:
+    (
+        5,
+        "network.py",
+        "n = a.shape[1]",
+        "n = 4",
+        "four actions hard-coded in the backward's 1/n (the paper's four; STAY makes five)",
+    ),
+    (
+        5,
+        "network.py",
+        "a.mean(axis=1, keepdims=True)",
+        "a.sum(axis=1, keepdims=True) / 4",
+        "the mean advantage as the sum over four actions",
     ),
     # ------------------------------------------------------------ 6: RMSprop
     (
@@ -211,6 +313,21 @@ MISTAKES = [
         "v = v * self.rho\n",
         "the mean square rebound instead of updated in place: it is never remembered",
     ),
+    # golden:
+    (
+        6,
+        "network.py",
+        "            self.params[k] -= self.lr * g / (np.sqrt(v) + self.eps)\n",
+        "            self.params[k] -= self.lr * g / (np.sqrt(v) + self.eps)\n            return\n",
+        "a return inside the loop: only the first parameter is updated",
+    ),
+    (
+        6,
+        "network.py",
+        "            self.params[k] -= self.lr * g / (np.sqrt(v) + self.eps)\n",
+        "        self.params[k] -= self.lr * g / (np.sqrt(v) + self.eps)\n",
+        "the update outside the loop: only the last parameter moves",
+    ),
     # ------------------------------------------------------------ 7: epsilon-greedy
     (
         7,
@@ -241,6 +358,28 @@ MISTAKES = [
         "np.random.random() < self.epsilon",
         "the exploration coin drawn from NumPy's global generator, not the agent's seeded one",
     ),
+    # golden:
+    (
+        7,
+        "agent.py",
+        "self.rng.random() < self.epsilon",
+        "self.rng.random() < self.config.epsilon_start",
+        "epsilon never decays: the schedule's start is used throughout",
+    ),
+    (
+        7,
+        "agent.py",
+        "self.rng.random() < self.epsilon",
+        "self.rng.random() < self.config.epsilon_end",
+        "epsilon at the schedule's end from the first step",
+    ),
+    (
+        7,
+        "agent.py",
+        "return int(np.argmax(self.q_values(obs)[0]))",
+        "return np.argmax(self.q_values(obs)[0])",
+        "the greedy branch returns a NumPy integer, not a Python int",
+    ),
     # ------------------------------------------------------------ 8: TD target
     (
         8,
@@ -264,6 +403,28 @@ MISTAKES = [
         "the target evaluated with the online network",
     ),
     (8, "agent.py", "gamma_n * ", "", "no discount"),
+    # golden:
+    (
+        8,
+        "agent.py",
+        "gamma_n = self.config.gamma**self.config.n_step",
+        "gamma_n = self.config.gamma",
+        "n-step returns bootstrapped with gamma instead of gamma^n",
+    ),
+    (
+        8,
+        "agent.py",
+        "a_next = np.argmax(q_next, axis=1)",
+        "a_next = np.argmax(q_next)",
+        "argmax without axis=1: one flat index over the whole batch",
+    ),
+    (
+        8,
+        "agent.py",
+        "a_next = np.argmax(self.online.forward(next_obs), axis=1)",
+        "a_next = np.argmax(self.online.forward(next_obs))",
+        "double DQN's argmax without axis=1",
+    ),
     # ------------------------------------------------------------ 9: the environment's step
     (
         9,
@@ -293,7 +454,35 @@ MISTAKES = [
         "if False:",
         "edge='collide' lets the USV leave the map for free",
     ),
-    (9, "env.py", 'self.collision == "end"', "False", "collision='end' does not end the episode"),
+    (
+        9,
+        "env.py",
+        'self.collision == "end"',
+        "False",
+        "collision='end' does not end the episode",
+    ),
+    # golden:
+    (
+        9,
+        "env.py",
+        "0 <= c < self.width",
+        "0 <= c < self.height",
+        "the column checked against the height: right on square maps only",
+    ),
+    (
+        9,
+        "env.py",
+        "0 <= r < self.height",
+        "0 <= r <= self.height",
+        "off by one at the bottom edge",
+    ),
+    (
+        9,
+        "env.py",
+        '# the edge of the chart is a shore, like a black block\n                return position, REWARD_COLLISION, self.collision == "end"',
+        "# the edge of the chart is a shore, like a black block\n                return position, REWARD_COLLISION, False",
+        "collision='end' ends the episode at obstacles but not at the edge",
+    ),
     # ------------------------------------------------------------ 10: vessels in the step
     (
         10,
@@ -336,5 +525,20 @@ MISTAKES = [
         "(REWARD_GOAL if reward != REWARD_COLLISION else reward)",
         "REWARD_GOAL",
         "a bump earlier in the step is forgotten when the current then sets the USV onto G",
+    ),
+    # golden:
+    (
+        10,
+        "sea.py",
+        "swapped = self.came_from[nxt].get(u0) == u1",
+        "swapped = u0 in self.occupied[nxt] and u1 in self.occupied[phase]",
+        "a swap told from the sets of cells, not from one vessel's own move",
+    ),
+    (
+        10,
+        "sea.py",
+        "if u1 in self.occupied[nxt] or swapped:",
+        "if u1 == next(iter(self.occupied[nxt])) or swapped:",
+        "only one vessel's cell checked: the sea has one vessel",
     ),
 ]

@@ -6,8 +6,10 @@ fail, on an assertion whose message says in words what was expected. The mutatio
 (caught / catalogued) is printed at the end of the run (tests/conftest.py).
 """
 
+import re
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -20,29 +22,51 @@ pytestmark = pytest.mark.skipif(
 )
 
 
+EXERCISE_TESTS = (
+    "tests/test_exercises.py"  # every exercise test is there (checked below)
+)
+
+
 def apply_mistake(path, n, old, new):
     """Replace `old` by `new` inside exercise n's fenced body(ies) of the file at `path`."""
     text = path.read_text()
     lines = text.splitlines(keepends=True)
     changed = 0
-    for number, _, _, _, first, last in reversed(exercises.find_exercises(text, path.name)):
+    for number, _, _, _, first, last in reversed(
+        exercises.find_exercises(text, path.name)
+    ):
         if number != n:
             continue
         body = "".join(lines[first : last - 1])
         changed += body.count(old)
         lines[first : last - 1] = [body.replace(old, new)]
-    assert changed, f"{old!r} is not in exercise {n}'s fence of {path.name}: the catalogue is stale"
+    assert (
+        changed
+    ), f"{old!r} is not in exercise {n}'s fence of {path.name}: the catalogue is stale"
     path.write_text("".join(lines))
 
 
 @pytest.mark.parametrize(
-    "n, file, old, new, what", MISTAKES, ids=[f"ex{m[0]}-{i}" for i, m in enumerate(MISTAKES)]
+    "n, file, old, new, what",
+    MISTAKES,
+    ids=[f"ex{m[0]}-{i}" for i, m in enumerate(MISTAKES)],
 )
 def test_mistake_is_caught(tmp_path, n, file, old, new, what):
     copy = exercises.make(tmp_path / "lab", only=[])  # the full solution
     apply_mistake(copy / file, n, old, new)
     proc = subprocess.run(
-        [sys.executable, "-m", "pytest", "-m", f"ex{n}", "-q", "-x", "-p", "no:cacheprovider"],
+        [
+            sys.executable,
+            "-m",
+            "pytest",
+            EXERCISE_TESTS,
+            "-m",
+            f"ex{n}",
+            "-q",
+            "-x",
+            "-p",
+        ]
+        + ["no:cacheprovider"],
         cwd=copy,
         capture_output=True,
         text=True,
@@ -62,3 +86,32 @@ def test_mistake_is_caught(tmp_path, n, file, old, new, what):
 def test_catalogue_has_three_mistakes_per_exercise():
     counts = {n: sum(m[0] == n for m in MISTAKES) for n in exercises.all_exercises()}
     assert min(counts.values()) >= 3, counts
+
+
+def test_every_exercise_test_is_in_the_file_the_catalogue_runs():
+    """pytest -m exN in the copy is the mechanism; the catalogue runs only EXERCISE_TESTS's
+    marked tests, which is the same set as long as no other file marks a test exN."""
+    others = [
+        path.name
+        for path in sorted((exercises.ROOT / "tests").glob("test_*.py"))
+        if path.name != Path(EXERCISE_TESTS).name
+        and re.search(r"@pytest\.mark\.ex\d", path.read_text())
+    ]
+    assert (
+        not others
+    ), f"{others} mark exercise tests: run them in test_mistake_is_caught too"
+
+
+def test_the_docs_count_the_catalogue():
+    readme = (exercises.ROOT / "README.md").read_text()
+    lab = (exercises.ROOT / "EXERCISES.md").read_text()
+    assert (
+        f"the {len(MISTAKES)} classic mistakes" in readme
+    ), "README.md miscounts the catalogue"
+    named = re.search(r"catalogue of classic mistakes \(`tests/mistakes.py`: (.*?), and (\d+) more\)",
+                      " ".join(lab.split()))  # fmt: skip
+    assert named, "EXERCISES.md no longer says how many classic mistakes there are"
+    count = len(named[1].split(", ")) + int(named[2])
+    assert count == len(
+        MISTAKES
+    ), f"EXERCISES.md counts {count} mistakes, the catalogue has {len(MISTAKES)}"
