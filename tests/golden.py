@@ -799,7 +799,7 @@ def describe_ex10(case):
 # ------------------------------------------------------------------ storing and comparing
 def save(n, cases, outputs):
     """tests/golden/exN.npz: case i's inputs as 'i:in:name', its outputs as 'i:out:name'."""
-    arrays = {"n_cases": np.array(len(cases))}
+    arrays = {"n_cases": np.array(len(cases)), "numpy": np.array(np.__version__)}
     for i, (case, out) in enumerate(zip(cases, outputs)):
         arrays.update({f"{i}:in:{k}": np.asarray(v) for k, v in case.items()})
         arrays.update({f"{i}:out:{k}": np.asarray(v) for k, v in out.items()})
@@ -812,10 +812,16 @@ def load(n):
     with np.load(DATA / f"ex{n}.npz", allow_pickle=False) as data:
         cases = [({}, {}) for _ in range(int(data["n_cases"]))]
         for key in data.files:
-            if key != "n_cases":
+            if key not in ("n_cases", "numpy"):
                 i, part, name = key.split(":", 2)
                 cases[int(i)][part == "out"][name] = data[key]
     return cases
+
+
+def drawn_with(n):
+    """The NumPy version whose generators drew exercise n's stored inputs."""
+    with np.load(DATA / f"ex{n}.npz", allow_pickle=False) as data:
+        return str(data["numpy"])
 
 
 def difference(expected, got, row=None):

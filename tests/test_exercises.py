@@ -603,7 +603,10 @@ def test_golden_cases(n):
 
 
 def test_golden_data_holds_the_generators_inputs():
-    """tests/golden.py regenerates the files: their inputs are what its generators draw now."""
+    """tests/golden.py regenerates the files: their inputs are what its generators draw now.
+    (NumPy may change a generator's stream between versions: then the check is skipped.)"""
+    if any(golden.drawn_with(n) != np.__version__ for n in EXERCISES):
+        pytest.skip(f"the golden inputs were drawn with another NumPy than {np.__version__}")
     for n in EXERCISES:
         drawn = getattr(golden, f"make_ex{n}")(np.random.default_rng([golden.SEED, n]))
         stored = [inputs for inputs, _ in golden.load(n)]
