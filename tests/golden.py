@@ -72,30 +72,7 @@ def make_ex1(rng):
     """SumTree(capacity) and 2-4 calls of update (scalar index, batch, repeats, one priority for
     many leaves) or of _set as the memory calls it (one 0-d leaf; a batch without dedupe).
     """
-    capacities = [
-        1,
-        2,
-        3,
-        5,
-        6,
-        7,
-        9,
-        11,
-        12,
-        13,
-        17,
-        20,
-        25,
-        31,
-        33,
-        4,
-        8,
-        16,
-        3,
-        10,
-        6,
-        19,
-    ]
+    capacities = [1, 2, 3, 5, 6, 7, 9, 11, 12, 13, 17, 20, 25, 31, 33, 4, 8, 16, 3, 10, 6, 19]
     kinds = ["scalar", "batch", "repeats", "broadcast", "add", "no-dedupe"]
     cases = []
     for i, capacity in enumerate(capacities):
@@ -150,20 +127,15 @@ def run_ex1(case):
         nodes = tree.nodes.copy()
         nodes[0] = 0.0  # unused
         after.append(nodes)
-    return {
-        f"the nodes after call {j + 1} (node 0 unused)": a for j, a in enumerate(after)
-    }
+    return {f"the nodes after call {j + 1} (node 0 unused)": a for j, a in enumerate(after)}
 
 
 def describe_ex1(case):
     capacity = int(case["capacity"])
     size = 1 << math.ceil(math.log2(capacity)) if capacity > 1 else 1
-    calls = [
-        call_ex1(*c) for c in zip(case["kinds"], listed(case, "idx"), listed(case, "p"))
-    ]
-    return (
-        f"SumTree({capacity}) ({size} leaf slots, leaves at nodes[{size}:]), then "
-        + "; ".join(f"call {j + 1}: {c}" for j, c in enumerate(calls))
+    calls = [call_ex1(*c) for c in zip(case["kinds"], listed(case, "idx"), listed(case, "p"))]
+    return f"SumTree({capacity}) ({size} leaf slots, leaves at nodes[{size}:]), then " + "; ".join(
+        f"call {j + 1}: {c}" for j, c in enumerate(calls)
     )
 
 
@@ -186,11 +158,7 @@ def make_ex2(rng):
         bounds = np.concatenate([[0.0], np.cumsum(p)])
         values = np.concatenate([bounds, rng.random(12) * total, [total]])
         cases.append(
-            {
-                "p": p,
-                "values": rng.permutation(values),
-                "scalar": np.array(rng.choice(values)),
-            }
+            {"p": p, "values": rng.permutation(values), "scalar": np.array(rng.choice(values))}
         )
     return cases
 
@@ -200,12 +168,8 @@ def run_ex2(case):
     out = {}
     for skip in (False, True):
         v = case["values"].copy()
-        out[f"_descend(values, skip_empty={skip})"] = np.asarray(
-            tree._descend(v, skip_empty=skip)
-        )
-        out[f"values after _descend(skip_empty={skip})"] = (
-            v  # the walk must not change them
-        )
+        out[f"_descend(values, skip_empty={skip})"] = np.asarray(tree._descend(v, skip_empty=skip))
+        out[f"values after _descend(skip_empty={skip})"] = v  # the walk must not change them
     out["find(values)"] = np.asarray(tree.find(case["values"].copy()))
     scalar = tree.find(float(case["scalar"]))
     out["find(scalar): the leaf and its number of dimensions"] = np.array(
@@ -291,9 +255,7 @@ def run_ex3(case):
                 buffer.update_priorities(indices.tolist(), delta.tolist())
             else:
                 buffer.update_priorities(indices, delta)
-            out[f"op {j + 1} ({op}): the leaves"] = buffer.tree.get(
-                np.arange(capacity)
-            ).copy()
+            out[f"op {j + 1} ({op}): the leaves"] = buffer.tree.get(np.arange(capacity)).copy()
     return out
 
 
@@ -304,9 +266,7 @@ def describe_ex3(case):
             words.append(f"sample({int(arg[0, 0])})")
         else:
             kind = op.split(":")[1]
-            words.append(
-                f"update_priorities({fmt(arg[0].astype(int))}, {fmt(arg[1])} as {kind})"
-            )
+            words.append(f"update_priorities({fmt(arg[0].astype(int))}, {fmt(arg[1])} as {kind})")
     return (
         f"a PrioritizedReplayBuffer of capacity {int(case['capacity'])} holding "
         f"{int(case['n_stored'])} transitions (all at priority 1), alpha {float(case['alpha']):g}, "
@@ -321,11 +281,7 @@ def make_ex4(rng):
     """Affine layers of every shape (batch 1, D != M); ReLU inputs with exact zeros."""
     cases = []
     for i in range(22):
-        B, D, M = (
-            int(rng.integers(1, 7)),
-            int(rng.integers(1, 8)),
-            int(rng.integers(1, 8)),
-        )
+        B, D, M = (int(rng.integers(1, 7)), int(rng.integers(1, 8)), int(rng.integers(1, 8)))
         x = rng.normal(size=(B, D))
         x[rng.random((B, D)) < 0.25] = 0.0  # zeros occur: a network with weights 0
         cases.append(
@@ -342,11 +298,7 @@ def make_ex4(rng):
 def run_ex4(case):
     x, W, dout, relu_dout = (case[k].copy() for k in ("x", "W", "dout", "relu_dout"))
     dx, dW, db = affine_backward(dout, (x, W))
-    out = {
-        "affine dx": np.asarray(dx),
-        "affine dW": np.asarray(dW),
-        "affine db": np.asarray(db),
-    }
+    out = {"affine dx": np.asarray(dx), "affine dW": np.asarray(dW), "affine db": np.asarray(db)}
     out["affine: dout, x, W unchanged"] = np.array(
         [np.array_equal(a, case[k]) for a, k in ((dout, "dout"), (x, "x"), (W, "W"))]
     )
@@ -423,9 +375,7 @@ def run_ex6(case):
     names = [str(n) for n in case["names"]]
     params = {n: case[f"init {n}"].copy() for n in names}
     arrays = dict(params)
-    opt = RMSprop(
-        params, lr=float(case["lr"]), rho=float(case["rho"]), eps=float(case["eps"])
-    )
+    opt = RMSprop(params, lr=float(case["lr"]), rho=float(case["rho"]), eps=float(case["eps"]))
     out = {}
     for s in range(int(case["n_steps"])):
         opt.step({n: case[f"grad {n} {s}"].copy() for n in names})
@@ -488,16 +438,12 @@ def make_ex7(rng):
     past it); coins just below and just above epsilon, greedy calls too."""
     cases = []
     for i in range(22):
-        start, end = float(rng.choice([0.5, 0.9, 1.0])), float(
-            rng.choice([0.0, 0.05, 0.1])
-        )
+        start, end = float(rng.choice([0.5, 0.9, 1.0])), float(rng.choice([0.0, 0.05, 0.1]))
         decay = int(rng.integers(50, 500))
         env_steps = [0, decay // 3, decay // 2, decay, 2 * decay][i % 5]
         eps = start + min(1.0, env_steps / decay) * (end - start)
         n_calls = 6
-        coin = np.clip(
-            eps + rng.choice([-0.02, 0.02, -0.3, 0.3], size=n_calls), 0.0, 0.999
-        )
+        coin = np.clip(eps + rng.choice([-0.02, 0.02, -0.3, 0.3], size=n_calls), 0.0, 0.999)
         cases.append(
             {
                 "obs_dim": np.array(int(rng.integers(2, 5))),
@@ -516,19 +462,12 @@ def make_ex7(rng):
 def run_ex7(case):
     start, end, decay, env_steps = case["epsilon"]
     cfg = Config(
-        epsilon_start=start,
-        epsilon_end=end,
-        epsilon_decay_steps=int(decay),
-        hidden=(8, 8),
+        epsilon_start=start, epsilon_end=end, epsilon_decay_steps=int(decay), hidden=(8, 8)
     )
-    agent = DQNAgent(
-        int(case["obs_dim"]), int(case["n_actions"]), cfg, seed=int(case["seed"])
-    )
+    agent = DQNAgent(int(case["obs_dim"]), int(case["n_actions"]), cfg, seed=int(case["seed"]))
     agent.env_steps = int(env_steps)
     actions, kinds = [], []
-    for obs, greedy, coin, u in zip(
-        case["obs"], case["greedy"], case["coin"], case["u"]
-    ):
+    for obs, greedy, coin, u in zip(case["obs"], case["greedy"], case["coin"], case["u"]):
         agent.rng = ScriptedRng(coin, u)
         a = agent.act(obs[: int(case["obs_dim"])], greedy=bool(greedy))
         actions.append(int(a))
@@ -546,8 +485,7 @@ def describe_ex7(case):
     return (
         f"a plain DQNAgent (seed {int(case['seed'])}, {int(case['obs_dim'])} inputs, "
         f"{int(case['n_actions'])} actions) at env step {int(env_steps)} of an epsilon schedule "
-        f"{start:g} -> {end:g} over {int(decay)} steps (epsilon = {eps:.3f}); "
-        + "; ".join(calls)
+        f"{start:g} -> {end:g} over {int(decay)} steps (epsilon = {eps:.3f}); " + "; ".join(calls)
     )
 
 
@@ -557,11 +495,7 @@ def make_ex8(rng):
     terminal and non-terminal transitions, batches of 1 to 7."""
     cases = []
     for i in range(24):
-        B, obs_dim, n_actions = (
-            int(rng.integers(1, 8)),
-            int(rng.integers(2, 5)),
-            2 + i % 4,
-        )
+        B, obs_dim, n_actions = (int(rng.integers(1, 8)), int(rng.integers(2, 5)), 2 + i % 4)
         cases.append(
             {
                 "gamma": np.array(rng.choice([0.5, 0.9, 0.95, 0.99])),
@@ -579,23 +513,14 @@ def make_ex8(rng):
 
 def run_ex8(case):
     cfg = Config(
-        gamma=float(case["gamma"]),
-        n_step=int(case["n_step"]),
-        hidden=(8, 8),
-        dtype="float64",
+        gamma=float(case["gamma"]), n_step=int(case["n_step"]), hidden=(8, 8), dtype="float64"
     )  # float64: a right answer that multiplies in another order agrees to 1e-9
     obs_dim, seed = case["next_obs"].shape[1], int(case["seed"])
-    agent = DQNAgent(
-        obs_dim, int(case["n_actions"]), cfg, double=bool(case["double"]), seed=seed
-    )
+    agent = DQNAgent(obs_dim, int(case["n_actions"]), cfg, double=bool(case["double"]), seed=seed)
     noise = np.random.default_rng(seed + 1000)
-    for (
-        p
-    ) in agent.target.params.values():  # theta^- != theta, so the two networks disagree
+    for p in agent.target.params.values():  # theta^- != theta, so the two networks disagree
         p += noise.normal(scale=0.5, size=p.shape)
-    y = agent.td_target(
-        case["reward"].copy(), case["next_obs"].copy(), case["done"].copy()
-    )
+    y = agent.td_target(case["reward"].copy(), case["next_obs"].copy(), case["done"].copy())
     return {"y": np.asarray(y)}
 
 
@@ -628,19 +553,13 @@ def make_ex9(rng):
             continue
         collision, edge = settings[len(cases) % 4]
         cases.append(
-            {
-                "map": np.array(text),
-                "collision": np.array(collision),
-                "edge": np.array(edge),
-            }
+            {"map": np.array(text), "collision": np.array(collision), "edge": np.array(edge)}
         )
     return cases
 
 
 def run_ex9(case):
-    env = GridWorld(
-        str(case["map"]), collision=str(case["collision"]), edge=str(case["edge"])
-    )
+    env = GridWorld(str(case["map"]), collision=str(case["collision"]), edge=str(case["edge"]))
     rows = []
     for r in range(env.height):
         for c in range(env.width):
@@ -656,9 +575,7 @@ def row_ex9(expected, got):
     """One move of the table in words: the call, what was expected, what came."""
     r, c, action = (int(x) for x in expected[:3])
     name = ("up", "down", "left", "right")[action]
-    said = [
-        f"(({int(x[3])}, {int(x[4])}), {x[5]:g}, {bool(x[6])})" for x in (expected, got)
-    ]
+    said = [f"(({int(x[3])}, {int(x[4])}), {x[5]:g}, {bool(x[6])})" for x in (expected, got)]
     return f"move(({r}, {c}), {action}: {name}) should give {said[0]}, gave {said[1]}"
 
 
@@ -680,22 +597,14 @@ def make_ex10(rng):
         tracks = [lane(rng, h, w) for _ in range(int(rng.integers(1, 4)))]
         if not vessels_apart(tracks):
             continue
-        goal = (
-            rng.choice(tracks[0])
-            if len(cases) % 4 == 0
-            else (rng.integers(h), rng.integers(w))
-        )
+        goal = rng.choice(tracks[0]) if len(cases) % 4 == 0 else (rng.integers(h), rng.integers(w))
         sea = Traffic(tracks, goal, w)
         queries = []
         for _ in range(16):
-            phase = (
-                int(rng.integers(sea.period)) if rng.random() < 0.8 else sea.period - 1
-            )
+            phase = int(rng.integers(sea.period)) if rng.random() < 0.8 else sea.period - 1
             nxt = (phase + 1) % sea.period
             vessel = rng.integers(len(tracks))
-            now, then = (
-                tuple(tracks[vessel][k % len(tracks[vessel])]) for k in (phase, nxt)
-            )
+            now, then = (tuple(tracks[vessel][k % len(tracks[vessel])]) for k in (phase, nxt))
             kind = rng.integers(6)
             if kind == 0:  # into the vessel's next cell
                 u1 = then
@@ -713,11 +622,7 @@ def make_ex10(rng):
                 u1 = near(rng, near(rng, u0, h, w), h, w)
             reward = -10.0 if rng.random() < 0.2 else 0.0
             queries.append([*u0, *u1, phase, reward])
-        case = {
-            "goal": np.array(sea.goal),
-            "width": np.array(w),
-            "queries": np.array(queries),
-        }
+        case = {"goal": np.array(sea.goal), "width": np.array(w), "queries": np.array(queries)}
         put_list(case, "tracks", tracks)
         cases.append(case)
     return cases
@@ -767,9 +672,7 @@ def run_ex10(case):
     for r0, c0, r1, c1, phase, reward in case["queries"]:
         u0, u1 = (int(r0), int(c0)), (int(r1), int(c1))
         (r, c), got, terminated, hit = sea.settle(u0, u1, int(phase), float(reward))
-        rows.append(
-            [r0, c0, r1, c1, phase, reward, r, c, got, bool(terminated), bool(hit)]
-        )
+        rows.append([r0, c0, r1, c1, phase, reward, r, c, got, bool(terminated), bool(hit)])
     return {"settle": np.array(rows, dtype=float)}
 
 
@@ -860,16 +763,12 @@ def first_mismatch(n):
     row = globals().get(f"row_ex{n}")
     cases = load(n)
     for i, (case, expected) in enumerate(cases):
-        where = (
-            f"golden case {i + 1} of {len(cases)} for exercise {n}: {describe(case)}"
-        )
+        where = f"golden case {i + 1} of {len(cases)} for exercise {n}: {describe(case)}"
         try:
             got = run(case)
         except NotImplementedError:
             raise
-        except (
-            Exception
-        ) as e:  # the student's code failed on this input: say which input
+        except Exception as e:  # the student's code failed on this input: say which input
             return f"{where}. It raised {type(e).__name__}: {e}"
         for name, value in expected.items():
             if name not in got:
@@ -886,9 +785,7 @@ EXERCISES = tuple(range(1, 11))
 def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if (HERE.parent / ".student-copy").exists():
-        sys.exit(
-            "tests/golden.py: a student copy: golden cases come from the solution only"
-        )
+        sys.exit("tests/golden.py: a student copy: golden cases come from the solution only")
     todo = [int(a) for a in argv] or list(EXERCISES)
     for n in todo:
         cases = globals()[f"make_ex{n}"](np.random.default_rng([SEED, n]))

@@ -29,9 +29,7 @@ class StandInTree:
     def __init__(self, capacity):
         self.capacity = capacity
         self.size = 1 << math.ceil(math.log2(capacity)) if capacity > 1 else 1
-        self.nodes = np.zeros(
-            2 * self.size
-        )  # only the leaves are kept; inner nodes stay 0
+        self.nodes = np.zeros(2 * self.size)  # only the leaves are kept; inner nodes stay 0
 
     @property
     def total(self):
@@ -65,9 +63,7 @@ class Traffic:
         self.period = math.lcm(*(len(t) for t in tracks))
         self.width, self.goal = width, tuple(goal)
         cells = [[tuple(t[k % len(t)]) for k in range(self.period)] for t in tracks]
-        self.occupied = [
-            {c[k] for c in cells} for k in range(self.period)
-        ]  # phase -> cells
+        self.occupied = [{c[k] for c in cells} for k in range(self.period)]  # phase -> cells
         self.came_from = [{c[k]: c[k - 1] for c in cells} for k in range(self.period)]
 
     def settle(self, u0, u1, phase, reward=0.0):

@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import golden
-
 from agent import Config, DQNAgent
 from env import GridWorld
 from golden import EXERCISES
@@ -90,18 +89,14 @@ def test_ex1_deep_tree_stays_consistent_after_batch_updates():
         tree.update(rng.integers(0, 3000, 64), rng.random(64))
     inner = np.arange(1, tree.size)
     bad = np.flatnonzero(
-        ~np.isclose(
-            tree.nodes[inner], tree.nodes[2 * inner] + tree.nodes[2 * inner + 1]
-        )
+        ~np.isclose(tree.nodes[inner], tree.nodes[2 * inner] + tree.nodes[2 * inner + 1])
     )
     assert bad.size == 0, (
         f"after batch updates every inner node k must equal nodes[2k] + nodes[2k+1]; "
         f"{bad.size} do not, e.g. node {inner[bad[0]] if bad.size else ''}"
     )
     leaves = tree.nodes[tree.size : tree.size + 3000]
-    assert np.isclose(
-        tree.total, leaves.sum()
-    ), "the root must be the sum of the leaves"
+    assert np.isclose(tree.total, leaves.sum()), "the root must be the sum of the leaves"
 
 
 @pytest.mark.ex1
@@ -186,9 +181,7 @@ def test_ex2_find_matches_a_prefix_search_on_a_deep_tree():
 
 # ------------------------------------------------------------------ exercise 3: PER (Eqs. 5-6)
 def per_buffer(capacity, **kwargs):
-    buffer = PrioritizedReplayBuffer(
-        capacity, 2, rng=np.random.default_rng(0), **kwargs
-    )
+    buffer = PrioritizedReplayBuffer(capacity, 2, rng=np.random.default_rng(0), **kwargs)
     buffer.tree = StandInTree(capacity)
     for i in range(capacity):
         buffer.add(np.zeros(2), 0, 0.0, np.zeros(2), False)
@@ -211,29 +204,22 @@ def test_ex3_priorities_from_td_errors():
 def test_ex3_importance_weights_by_hand():
     buffer = per_buffer(2, beta=0.5, beta_increment=0.1)
     buffer.tree.update([0, 1], [1.0, 3.0])  # P = 1/4 and 3/4
-    indices, batch, w = buffer.sample(
-        4
-    )  # segments [0,1) [1,2) [2,3) [3,4): leaves 0, 1, 1, 1
+    indices, batch, w = buffer.sample(4)  # segments [0,1) [1,2) [2,3) [3,4): leaves 0, 1, 1, 1
     assert np.array_equal(indices, [0, 1, 1, 1]), f"stratified sampling gave {indices}"
     # w_j = (N * P(j))^-beta / max: (2 * 1/4)^-0.5 = 1.414 and (2 * 3/4)^-0.5 = 0.816
     expected = np.array([1.4142, 0.8165, 0.8165, 0.8165]) / 1.4142
-    assert w.shape == (
-        4,
-    ), f"one weight per sampled transition: shape (4,), got {np.shape(w)}"
+    assert w.shape == (4,), f"one weight per sampled transition: shape (4,), got {np.shape(w)}"
     assert np.allclose(w, expected, atol=1e-3), (
         "Eq. (6): w_j = (N * P(j))^-beta divided by the largest weight of the batch; with N = 2, "
         f"P = 1/4, 3/4, beta 0.5 expect {np.round(expected, 3).tolist()}, got {np.round(w, 3).tolist()}"
     )
-    assert np.isclose(
-        buffer.beta, 0.6
-    ), "beta grows by beta_increment after each sample"
+    assert np.isclose(buffer.beta, 0.6), "beta grows by beta_increment after each sample"
 
 
 @pytest.mark.ex3
 def test_ex3_weights_are_divided_by_the_largest_weight_of_the_batch():
     """Not of the whole memory: a batch without the memory's rarest transition still has max w = 1
-    (Schaul et al. 2016, Algorithm 1; the code commits to this form, see EXERCISES.md).
-    """
+    (Schaul et al. 2016, Algorithm 1; the code commits to this form, see EXERCISES.md)."""
     buffer = per_buffer(3, beta=0.5)
     buffer.tree.update([0, 1, 2], [0.001, 4.0, 4.0])  # leaf 0 is almost never drawn
     indices, _, w = buffer.sample(2)
@@ -269,9 +255,7 @@ def test_ex4_relu_backward_by_hand():
         "to 0, see the hint): for x = [-1, 0, 2] and dout = [5, 6, 7] expect [0, 0, 7], got "
         f"{np.asarray(dx).tolist()}"
     )
-    assert np.array_equal(
-        dout, [[5.0, 6.0, 7.0]]
-    ), "relu_backward must not change dout in place"
+    assert np.array_equal(dout, [[5.0, 6.0, 7.0]]), "relu_backward must not change dout in place"
 
 
 # ------------------------------------------------------------------ exercise 5: dueling
@@ -349,9 +333,7 @@ def plain_agent(epsilon, q_row):
 def test_ex7_greedy_picks_the_largest_q():
     agent = plain_agent(0.0, [0.0, 1.0, 5.0, 2.0])
     actions = {agent.act(np.zeros(2)) for _ in range(50)}
-    assert actions == {
-        2
-    }, f"with epsilon 0 the action is argmax Q = 2 every time; got {actions}"
+    assert actions == {2}, f"with epsilon 0 the action is argmax Q = 2 every time; got {actions}"
     agent = plain_agent(1.0, [0.0, 1.0, 5.0, 2.0])
     assert (
         agent.act(np.zeros(2), greedy=True) == 2
@@ -364,9 +346,7 @@ def test_ex7_random_actions_are_uniform_with_probability_epsilon():
     agent = plain_agent(0.5, [0.0, 0.0, 9.0, 0.0])
     counts = np.bincount([agent.act(np.zeros(2)) for _ in range(8000)], minlength=4)
     # each other action: 8000 * 0.5 / 4 = 1000 (sd 29); action 2: 4000 + 1000 = 5000 (sd 39)
-    assert abs(counts[2] - 5000) < 200 and all(
-        abs(c - 1000) < 150 for c in counts[[0, 1, 3]]
-    ), (
+    assert abs(counts[2] - 5000) < 200 and all(abs(c - 1000) < 150 for c in counts[[0, 1, 3]]), (
         "with epsilon 0.5 half of the actions are uniform over all 4, the rest argmax Q = 2: "
         f"expect about [1000, 1000, 5000, 1000] in 8000 calls, got {counts.tolist()}"
     )
@@ -398,9 +378,7 @@ def constant_target_agent(q_next, double=False, online=None):
 def test_ex8_td_target_with_terminal_masking():
     agent = constant_target_agent([1.0, 9.0, 2.0])
     y = agent.td_target(np.array([1.0, 1.0]), np.zeros((2, 2)), np.array([0.0, 1.0]))
-    assert np.shape(y) == (
-        2,
-    ), f"one target per transition: shape (2,), got {np.shape(y)}"
+    assert np.shape(y) == (2,), f"one target per transition: shape (2,), got {np.shape(y)}"
     assert np.allclose(y, [1.0 + 0.9 * 9.0, 1.0]), (
         "y = r + gamma * (1 - done) * max_a' Q(s', a'; theta^-): with r = 1, gamma 0.9 and "
         f"max Q' = 9, expect 9.1 for a non-terminal and 1 for a terminal transition; got {y}"
@@ -431,18 +409,8 @@ S.#
     [
         ((0, 0), 3, ((0, 1), 0, False), "an open cell: move there, reward 0"),
         ((0, 1), 3, ((0, 1), -10, False), "into an obstacle: stay, reward -10, go on"),
-        (
-            (0, 0),
-            0,
-            ((0, 0), -10, False),
-            "off the top edge (edge='collide'): stay, reward -10",
-        ),
-        (
-            (2, 1),
-            3,
-            ((2, 2), 10, True),
-            "onto the target point: reward +10, episode ends",
-        ),
+        ((0, 0), 0, ((0, 0), -10, False), "off the top edge (edge='collide'): stay, reward -10"),
+        ((2, 1), 3, ((2, 2), 10, True), "onto the target point: reward +10, episode ends"),
     ],
 )
 def test_ex9_moves_and_rewards(position, action, expected, why):
@@ -480,56 +448,14 @@ def test_ex9_collision_can_end_the_episode():
 @pytest.mark.parametrize(
     "u0, u1, phase, expected, why",
     [
-        (
-            (0, 2),
-            (1, 2),
-            0,
-            ((1, 2), -10, True, True),
-            "the vessel arrives in the USV's new cell",
-        ),
-        (
-            (1, 2),
-            (1, 1),
-            0,
-            ((1, 1), -10, True, True),
-            "USV and vessel swap cells (1,1) <-> (1,2)",
-        ),
-        (
-            (1, 3),
-            (1, 2),
-            1,
-            ((1, 2), -10, True, True),
-            "a swap the other way: (1,2) <-> (1,3)",
-        ),
-        (
-            (0, 2),
-            (1, 2),
-            1,
-            ((1, 2), 0, False, False),
-            "into the cell the vessel has just left",
-        ),
-        (
-            (1, 0),
-            (1, 1),
-            0,
-            ((1, 1), 0, False, False),
-            "following the vessel, one cell behind",
-        ),
+        ((0, 2), (1, 2), 0, ((1, 2), -10, True, True), "the vessel arrives in the USV's new cell"),
+        ((1, 2), (1, 1), 0, ((1, 1), -10, True, True), "USV and vessel swap cells (1,1) <-> (1,2)"),
+        ((1, 3), (1, 2), 1, ((1, 2), -10, True, True), "a swap the other way: (1,2) <-> (1,3)"),
+        ((0, 2), (1, 2), 1, ((1, 2), 0, False, False), "into the cell the vessel has just left"),
+        ((1, 0), (1, 1), 0, ((1, 1), 0, False, False), "following the vessel, one cell behind"),
         ((0, 1), (0, 1), 0, ((0, 1), 0, False, False), "waiting beside the lane"),
-        (
-            (0, 3),
-            (0, 3),
-            1,
-            ((0, 3), 0, False, False),
-            "waiting above the vessel's next cell",
-        ),
-        (
-            (1, 4),
-            (2, 4),
-            2,
-            ((2, 4), 10, True, False),
-            "onto G with no vessel near: +10, the end",
-        ),
+        ((0, 3), (0, 3), 1, ((0, 3), 0, False, False), "waiting above the vessel's next cell"),
+        ((1, 4), (2, 4), 2, ((2, 4), 10, True, False), "onto G with no vessel near: +10, the end"),
     ],
 )
 def test_ex10_vessel_collisions_in_the_step_order(u0, u1, phase, expected, why):
@@ -549,12 +475,7 @@ def test_ex10_the_phase_wraps_round_the_period():
         got = ferry().settle((0, 1), (1, 1), 3)
     except IndexError as e:  # phase 4 of a sea with 4 phases
         got = f"IndexError ({e})"
-    assert got == (
-        (1, 1),
-        -10,
-        True,
-        True,
-    ), f"phase 3 is followed by phase 0; got {got}"
+    assert got == ((1, 1), -10, True, True), f"phase 3 is followed by phase 0; got {got}"
 
 
 @pytest.mark.ex10
@@ -563,12 +484,7 @@ def test_ex10_the_collision_counts_before_the_goal():
     sea = ferry()
     sea.occupied[3].add((2, 4))
     got = sea.settle((1, 4), (2, 4), 2)
-    assert got == (
-        (2, 4),
-        -10,
-        True,
-        True,
-    ), f"collision before goal: expected -10, got {got}"
+    assert got == ((2, 4), -10, True, True), f"collision before goal: expected -10, got {got}"
 
 
 @pytest.mark.ex10
@@ -577,24 +493,14 @@ def test_ex10_an_earlier_collision_keeps_its_penalty():
     else happens, and the step goes on (the static rules decided it)."""
     got = ferry().settle((0, 0), (0, 0), 0, reward=-10.0)
     assert got == ((0, 0), -10, False, False), f"the reward passed in stays; got {got}"
-    got = ferry().settle(
-        (1, 4), (2, 4), 2, reward=-10.0
-    )  # a bump, then a current onto G
-    assert got == (
-        (2, 4),
-        -10,
-        True,
-        False,
-    ), f"a bump then G: -10 and the end; got {got}"
+    got = ferry().settle((1, 4), (2, 4), 2, reward=-10.0)  # a bump, then a current onto G
+    assert got == ((2, 4), -10, True, False), f"a bump then G: -10 and the end; got {got}"
 
 
 # ------------------------------------------------------------------ every exercise: golden cases
 @pytest.mark.parametrize(
     "n",
-    [
-        pytest.param(n, marks=getattr(pytest.mark, f"ex{n}"), id=f"ex{n}")
-        for n in EXERCISES
-    ],
+    [pytest.param(n, marks=getattr(pytest.mark, f"ex{n}"), id=f"ex{n}") for n in EXERCISES],
 )
 def test_golden_cases(n):
     """The stored inputs of tests/golden/exN.npz give the stored outputs (tests/golden.py)."""
@@ -610,15 +516,11 @@ def test_golden_data_holds_the_generators_inputs():
     for n in EXERCISES:
         drawn = getattr(golden, f"make_ex{n}")(np.random.default_rng([golden.SEED, n]))
         stored = [inputs for inputs, _ in golden.load(n)]
-        assert (
-            len(drawn) >= 20
-        ), f"exercise {n} has {len(drawn)} golden cases, fewer than 20"
+        assert len(drawn) >= 20, f"exercise {n} has {len(drawn)} golden cases, fewer than 20"
         assert len(drawn) == len(stored), (
             f"tests/golden/ex{n}.npz holds {len(stored)} cases, the generator draws {len(drawn)}: "
             "run python tests/golden.py"
         )
         for i, (a, b) in enumerate(zip(drawn, stored)):
             same = a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
-            assert (
-                same
-            ), f"golden case {i + 1} of exercise {n} is stale: run python tests/golden.py"
+            assert same, f"golden case {i + 1} of exercise {n} is stale: run python tests/golden.py"

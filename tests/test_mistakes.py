@@ -22,9 +22,7 @@ pytestmark = pytest.mark.skipif(
 )
 
 
-EXERCISE_TESTS = (
-    "tests/test_exercises.py"  # every exercise test is there (checked below)
-)
+EXERCISE_TESTS = "tests/test_exercises.py"  # every exercise test is there (checked below)
 
 
 def apply_mistake(path, n, old, new):
@@ -32,41 +30,25 @@ def apply_mistake(path, n, old, new):
     text = path.read_text()
     lines = text.splitlines(keepends=True)
     changed = 0
-    for number, _, _, _, first, last in reversed(
-        exercises.find_exercises(text, path.name)
-    ):
+    for number, _, _, _, first, last in reversed(exercises.find_exercises(text, path.name)):
         if number != n:
             continue
         body = "".join(lines[first : last - 1])
         changed += body.count(old)
         lines[first : last - 1] = [body.replace(old, new)]
-    assert (
-        changed
-    ), f"{old!r} is not in exercise {n}'s fence of {path.name}: the catalogue is stale"
+    assert changed, f"{old!r} is not in exercise {n}'s fence of {path.name}: the catalogue is stale"
     path.write_text("".join(lines))
 
 
 @pytest.mark.parametrize(
-    "n, file, old, new, what",
-    MISTAKES,
-    ids=[f"ex{m[0]}-{i}" for i, m in enumerate(MISTAKES)],
+    "n, file, old, new, what", MISTAKES, ids=[f"ex{m[0]}-{i}" for i, m in enumerate(MISTAKES)]
 )
 def test_mistake_is_caught(tmp_path, n, file, old, new, what):
     copy = exercises.make(tmp_path / "lab", only=[])  # the full solution
     apply_mistake(copy / file, n, old, new)
     proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "pytest",
-            EXERCISE_TESTS,
-            "-m",
-            f"ex{n}",
-            "-q",
-            "-x",
-            "-p",
-        ]
-        + ["no:cacheprovider"],
+        [sys.executable, "-m", "pytest", EXERCISE_TESTS, "-m", f"ex{n}", "-q", "-x"]
+        + ["-p", "no:cacheprovider"],
         cwd=copy,
         capture_output=True,
         text=True,
@@ -97,17 +79,13 @@ def test_every_exercise_test_is_in_the_file_the_catalogue_runs():
         if path.name != Path(EXERCISE_TESTS).name
         and re.search(r"@pytest\.mark\.ex\d", path.read_text())
     ]
-    assert (
-        not others
-    ), f"{others} mark exercise tests: run them in test_mistake_is_caught too"
+    assert not others, f"{others} mark exercise tests: run them in test_mistake_is_caught too"
 
 
 def test_the_docs_count_the_catalogue():
     readme = (exercises.ROOT / "README.md").read_text()
     lab = (exercises.ROOT / "EXERCISES.md").read_text()
-    assert (
-        f"the {len(MISTAKES)} classic mistakes" in readme
-    ), "README.md miscounts the catalogue"
+    assert f"the {len(MISTAKES)} classic mistakes" in readme, "README.md miscounts the catalogue"
     named = re.search(r"catalogue of classic mistakes \(`tests/mistakes.py`: (.*?), and (\d+) more\)",
                       " ".join(lab.split()))  # fmt: skip
     assert named, "EXERCISES.md no longer says how many classic mistakes there are"
