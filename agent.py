@@ -60,6 +60,8 @@ def clip_by_norm(g, max_norm):
 
 EPSILON_DECAY_STEPS = 20_000  # the epsilon decay on a map of up to 200 cells ...
 EPSILON_DECAY_PER_CELL = 100  # ... and env steps per cell on a larger map (Config.for_map)
+LR, HIDDEN = 3e-4, (128, 128)  # RMSprop's rate and the hidden units on a static map ...
+SEA_LR, SEA_HIDDEN = 1e-3, (256, 256)  # ... and on a dynamic sea (sea.py; deviations 40)
 
 # What a Config field accepts: (test, the words an error message uses).
 ABOVE_0 = (lambda v: v > 0, "above 0")
@@ -95,10 +97,16 @@ class Config:
     a flag of each (--memory-size for memory_size), and a checkpoint stores them all.
     """
 
-    lr: float = setting(3e-4, "RMSprop learning rate (deviations 5, 25)", ABOVE_0)
+    lr: float | None = setting(
+        None, "RMSprop learning rate; none: the map's, 3e-4 or on a sea 1e-3 (deviations 5, 40)",
+        ABOVE_0,
+    )  # fmt: skip
     gamma: float = setting(0.95, "discount factor (deviations 23)", IN_0_1)
     n_step: int = setting(1, "rewards summed before bootstrapping; 1: Eq. (1)", AT_LEAST_1)
-    hidden: tuple = setting((128, 128), "units of the two hidden layers (deviations 4)", TWO_SIZES)
+    hidden: tuple | None = setting(
+        None, "units of the two hidden layers; none: the map's, 128 128 or on a sea 256 256 "
+        "(deviations 4, 40)", TWO_SIZES,
+    )  # fmt: skip
     batch_size: int = setting(64, "transitions per learning step", AT_LEAST_1)
     memory_size: int = setting(20_000, "replay memory capacity (deviations 25)", AT_LEAST_1)
     epsilon_start: float = setting(0.5, "probability of a random action at the start", IN_0_1)
@@ -126,7 +134,7 @@ class Config:
     )
 
     def __post_init__(self):
-        self.hidden = tuple(int(h) for h in self.hidden)
+        self.hidden = None if self.hidden is None else tuple(int(h) for h in self.hidden)
         bad = []
         for f in fields(self):
             value, meta = getattr(self, f.name), f.metadata
@@ -150,12 +158,27 @@ class Config:
 
         epsilon_decay_steps: 20,000 env steps on maps of up to 200 cells (14 x 14), then 100 per
         cell (40,000 on 20 x 20): a larger sea needs longer to explore (deviations, 2 and 30).
+        lr and hidden: 3e-4 and 128 x 128, or on a dynamic sea (env.dynamic) 1e-3 and 256 x 256:
+        there the values of one cell differ from phase to phase by a few steps' wait (item 40).
         """
-        if self.epsilon_decay_steps is not None:
-            return self
+        sea = getattr(env, "dynamic", False)
         cells = env.height * env.width
-        decay = max(EPSILON_DECAY_STEPS, EPSILON_DECAY_PER_CELL * cells)
-        return dataclasses.replace(self, epsilon_decay_steps=decay)
+        filled = {
+            "epsilon_decay_steps": max(EPSILON_DECAY_STEPS, EPSILON_DECAY_PER_CELL * cells),
+            "lr": SEA_LR if sea else LR,
+            "hidden": SEA_HIDDEN if sea else HIDDEN,
+        }
+        return self._fill(filled)
+
+    def without_map(self):
+        """This Config with what follows the map filled in, where left at None, as on a small
+        static map (an agent built without Config.for_map)."""
+        return self._fill({"epsilon_decay_steps": EPSILON_DECAY_STEPS, "lr": LR, "hidden": HIDDEN})
+
+    def _fill(self, values):
+        """This Config with the fields of `values` that are None here set to their values."""
+        values = {k: v for k, v in values.items() if getattr(self, k) is None}
+        return dataclasses.replace(self, **values) if values else self
 
 
 class DQNAgent:
@@ -173,8 +196,7 @@ class DQNAgent:
         seed=0,
     ):
         cfg = config if config is not None else Config()
-        if cfg.epsilon_decay_steps is None:  # no map given (Config.for_map): a small map's decay
-            cfg = dataclasses.replace(cfg, epsilon_decay_steps=EPSILON_DECAY_STEPS)
+        cfg = cfg.without_map()  # no map given (Config.for_map): a small static map's settings
         self.config = cfg
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
         self.dueling, self.prioritized, self.double, self.seed = dueling, prioritized, double, seed

@@ -21,6 +21,20 @@ from sea import Sea
 DEFAULT_STEPS = 80_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
 STEPS_PER_CELL = 200  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
 SEA_STEPS_PER_CELL = 375  # ... on a dynamic sea over 14 x 14: 150,000 on 20 x 20 (item 37)
+MEASURED_ROUTE = 44  # the longest BFS route the defaults are measured to plan (README, Limits)
+
+
+def beyond_measured(env):
+    """A one-line warning if env's shortest route is longer than the defaults were shown to
+    plan, else None."""
+    length = env.shortest_path_length()
+    if length <= MEASURED_ROUTE:
+        return None
+    return (
+        f"warning: the shortest route here is {length} moves; the defaults are measured to plan "
+        f"routes of up to {MEASURED_ROUTE} moves (README, Limits): the greedy route may never "
+        "reach G"
+    )
 EVAL_EVERY = 250  # env steps between greedy evaluations of the route from S
 PATIENCE = 8  # optimal evaluations in a row that count as converged (docs/deviations.md, 13)
 

@@ -167,6 +167,8 @@ class Sea(GridWorld):
     position and phase together are the state; reset() draws the start phase.
     """
 
+    dynamic = True  # Config.for_map: a sea's learning rate and network width (deviations 40)
+
     def __init__(self, text, *, source=None, phase="radar", stay="no", **settings):
         self.source = source = source or "sea"
         map_text, lanes, currents = parse_sea(text, source)

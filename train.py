@@ -23,7 +23,9 @@ import numpy as np  # noqa: E402
 
 from agent import Config, DQNAgent  # noqa: E402
 from env import EnvConfig  # noqa: E402
-from loop import EVAL_EVERY, PATIENCE, Progress, default_steps, evaluate, train  # noqa: E402
+from loop import (  # noqa: E402
+    EVAL_EVERY, PATIENCE, Progress, beyond_measured, default_steps, evaluate, train,
+)  # fmt: skip
 from sea import SEA_SETTINGS, SeaConfig  # noqa: E402
 from study import checkpoint, runs  # noqa: E402
 from study.cli import Parser, add_setting_flags, count, given_dests, refuse, seed  # noqa: E402
@@ -131,6 +133,9 @@ def main(argv=None):
         return compare.main(args, *plan)
 
     # --------------------------------------------------------------------- training
+    warning = beyond_measured(env)
+    if warning:
+        print(warning, file=sys.stderr)
     steps = args.steps if args.steps is not None else (0 if args.load else default_steps(env))
     snapshots = []  # (env step, greedy route, reached) at every evaluation, for --animate
     on_eval = (lambda *snapshot: snapshots.append(snapshot)) if args.animate else None

@@ -216,6 +216,46 @@ def bench_sea_step(steps, repeats):
     return {k: t / steps for k, t in times.items()}
 
 
+def bench_large_map(path, number, repeats):
+    """Seconds per call of each part of a training step on a large map (the paper's method, its
+    defaults for that map, a filled memory): learn(), act(), env.step(), and one greedy
+    evaluation of the route from S (loop.evaluate; train() runs it every EVAL_EVERY steps).
+    """
+    from loop import EVAL_EVERY, evaluate
+
+    env = GridWorld.from_file(path)
+    agent = DQNAgent(env.obs_dim, 4, Config().for_map(env), dueling=True, prioritized=True, seed=0)
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=0)
+    for _ in range(agent.config.learn_start + agent.config.batch_size):
+        action = int(rng.integers(4))
+        next_obs, reward, term, trunc, _ = env.step(action)
+        agent.remember(obs, action, reward, next_obs, term, trunc)
+        obs = env.reset()[0] if term or trunc else next_obs
+    length = env.shortest_path_length()
+
+    def step():
+        nonlocal obs
+        obs, _, term, trunc, _ = env.step(int(rng.integers(4)))
+        if term or trunc:
+            obs, _ = env.reset()
+
+    times = interleaved(
+        {
+            "learn": agent.learn,
+            "act": lambda: agent.act(obs),
+            "env_step": step,
+            "evaluate": lambda: evaluate(env, agent, length),
+        },
+        number,
+        repeats,
+    )
+    times["evaluate_per_step"] = times["evaluate"] / EVAL_EVERY
+    times["map"] = f"{Path(path).name}: {env.height} x {env.width}, obs_dim {env.obs_dim}"
+    times["route"] = length
+    return times
+
+
 def bench_cli(out_dir):
     """Wall seconds of the README's quick-start command, to convergence, and its summary."""
     t0 = time.perf_counter()
@@ -359,6 +399,26 @@ def main():
             "(target <= 1.5x)",
         )
     )
+
+    large = bench_large_map(ROOT / "maps" / "long" / "basin_32.txt", number, repeats)
+    results["large_map_step"] = large
+    per_step = sum(large[k] for k in ("learn", "act", "env_step", "evaluate_per_step"))
+    for part, label in (
+        ("learn", "agent.learn()"),
+        ("act", "agent.act() (one forward pass)"),
+        ("env_step", "env.step() (the observation a table look-up)"),
+        (
+            "evaluate_per_step",
+            f"greedy evaluation of the {large['route']}-move route, per step",
+        ),
+    ):
+        rows.append(
+            (
+                f"{large['map'].split(':')[0]} training step: {label}",
+                f"{large[part] * 1e6:.0f} us",
+                f"{large[part] / per_step:.0%} of a step's {per_step * 1e6:.0f} us",
+            )
+        )
 
     if not q:
         import tempfile

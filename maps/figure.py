@@ -1,8 +1,10 @@
 """Draw the suite of cluttered maps (every maps/*.txt but the held-out ones) with their BFS routes,
-or (--seas) the dynamic suite, maps/seas/*.txt, with its lanes, vessels in phase 0 and currents.
+or (--seas) the dynamic suite, maps/seas/*.txt, with its lanes, vessels in phase 0 and currents,
+or (--long) the long-route suite, maps/long/*.txt.
 
 python maps/figure.py docs/figures/suite_maps.png
 python maps/figure.py docs/figures/suite_seas.png --seas
+python maps/figure.py docs/figures/suite_long.png --long
 """
 
 import sys
@@ -17,14 +19,18 @@ from study.figures import plot_maps  # noqa: E402
 
 SUITE = sorted(p for p in (ROOT / "maps").glob("*.txt") if not p.stem.startswith("heldout"))
 SEAS = sorted((ROOT / "maps" / "seas").glob("*.txt"))
+LONG = sorted((ROOT / "maps" / "long").glob("*.txt"))
 
 if __name__ == "__main__":
-    if len(sys.argv) not in (2, 3) or sys.argv[2:] not in ([], ["--seas"]):
-        sys.exit("usage: python maps/figure.py OUT.png [--seas]")
-    if sys.argv[2:]:
+    if len(sys.argv) not in (2, 3) or sys.argv[2:] not in ([], ["--seas"], ["--long"]):
+        sys.exit("usage: python maps/figure.py OUT.png [--seas | --long]")
+    if sys.argv[2:] == ["--seas"]:
         envs = {p.stem: Sea.from_file(p) for p in SEAS}
         title = ("The dynamic suite (purple: lanes and vessels in phase 0; blue arrows: currents; "
                  "green: the static BFS route)")  # fmt: skip
+    elif sys.argv[2:] == ["--long"]:
+        envs = {p.stem: GridWorld.from_file(p) for p in LONG}
+        title = "The long-route suite (black: obstacles; green: a BFS-optimal route)"
     else:
         envs = {p.stem: GridWorld.from_file(p) for p in SUITE}
         title = "The cluttered suite (black: obstacles; green: a BFS-optimal route)"

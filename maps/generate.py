@@ -3,12 +3,15 @@
     python maps/generate.py --size 16 --density 0.25 --seed 3 > m.txt     # islands and piers
     python maps/generate.py --size 15 --kind maze --loops 0.1 --seed 1     # channels, several routes
     python maps/generate.py --size 12 --traffic 2 --seed 5 > sea.txt         # + ferries (sea.py)
+    python maps/generate.py --size 24 --kind serpentine --route 100 --seed 2  # a long route
 
 islands: rectangles of obstacles (1-3 x 1-4 cells, like islands, piers and breakwaters) are
 dropped until `density` of the cells are obstacles; S and G are then two open cells at least
 `size` moves apart along the shortest route. maze: a random depth-first maze of corridors one cell
 wide, with a fraction `loops` of its inner walls knocked out so that there are several routes;
-S and G in opposite corners. --traffic K adds K ferry lanes (sea.py's format) that cross the
+S and G in opposite corners. serpentine: breakwaters across the map from alternating sides, 3-5
+rows apart, with a few islands (density 0.05) between them: one long lane back and forth. --route
+N then moves S and G to two open cells N moves apart (within 5%), on any kind. --traffic K adds K ferry lanes (sea.py's format) that cross the
 static shortest route, each at right angles to the route where it crosses, so that following the
 static plan collides in some start phases. A draw that does not fit (no route, too short, a
 sea that sea.Sea refuses, a static plan that never collides) is drawn again from the same
@@ -49,16 +52,22 @@ def render(grid, start, goal):
     return "\n".join("".join(row) for row in chars) + "\n"
 
 
+def drop_islands(grid, density, rng):
+    """Rectangles of obstacles (1-3 x 1-4 cells) dropped on `grid` until `density` is reached."""
+    size_r, size_c = grid.shape
+    while grid.mean() < density:
+        h, w = rng.integers(1, 4), rng.integers(1, 5)
+        if rng.random() < 0.5:
+            h, w = w, h
+        r, c = rng.integers(0, size_r - h + 1), rng.integers(0, size_c - w + 1)
+        grid[r : r + h, c : c + w] = True
+    return grid
+
+
 def islands(size, density, rng, tries=1000):
     """An islands-and-piers map as text (see the module docstring)."""
     for _ in range(tries):
-        grid = np.zeros((size, size), dtype=bool)
-        while grid.mean() < density:
-            h, w = rng.integers(1, 4), rng.integers(1, 5)
-            if rng.random() < 0.5:
-                h, w = w, h
-            r, c = rng.integers(0, size - h + 1), rng.integers(0, size - w + 1)
-            grid[r : r + h, c : c + w] = True
+        grid = drop_islands(np.zeros((size, size), dtype=bool), density, rng)
         open_cells = np.argwhere(~grid)
         start = tuple(open_cells[rng.integers(len(open_cells))])
         dist = distances(grid, start)
@@ -101,6 +110,46 @@ def maze(size, loops, rng):
         grid[walls[k]] = False
     goal = (2 * (n - 1), 2 * (n - 1))
     return render(grid, (0, 0), goal)
+
+
+def serpentine(size, density, rng, tries=1000):
+    """Breakwaters across the map from alternating sides, each leaving an opening of 1-3 cells
+    at the other end, 3-5 rows apart, with islands between them (as text, S in the first lane,
+    G at the far end of the last)."""
+    for _ in range(tries):
+        grid = drop_islands(np.zeros((size, size), dtype=bool), density, rng)
+        rows, r = [], int(rng.integers(3, 6))
+        while r < size - 2:
+            rows.append(r)
+            r += int(rng.integers(3, 6))
+        for k, r in enumerate(rows):
+            opening = int(rng.integers(1, 4))
+            grid[r] = True
+            if k % 2 == 0:
+                grid[r, size - opening :] = False  # the opening at the east end
+            else:
+                grid[r, :opening] = False  # ... at the west end
+        start, goal = (0, 0), (size - 1, size - 1 if len(rows) % 2 == 0 else 0)
+        grid[start] = grid[goal] = False
+        if distances(grid, start)[goal] >= 0:
+            return render(grid, start, goal)
+    raise ValueError(f"no solvable {size}x{size} serpentine in {tries} draws")
+
+
+def aim(text, route, rng, tries=200):
+    """`text` with S and G moved to two open cells whose shortest route is within 5% of `route`
+    moves (ValueError if the map has no such pair in `tries` draws of S)."""
+    rows = text.split()
+    grid = np.array([[ch == "#" for ch in row] for row in rows])
+    open_cells = np.argwhere(~grid)
+    tolerance = max(1, round(0.05 * route))
+    for _ in range(tries):
+        start = tuple(open_cells[rng.integers(len(open_cells))])
+        dist = distances(grid, start)
+        near = np.argwhere(abs(dist - route) <= tolerance)
+        if len(near):
+            return render(grid, start, tuple(near[rng.integers(len(near))]))
+    raise ValueError(f"no two cells {route} moves apart on this map in {tries} draws")
 
 
 LANE_CELLS = (3, 4, 5, 7)  # there-and-back periods 4, 6, 8, 12: any mix has a period <= 24
@@ -157,8 +206,11 @@ def traffic(text, n_lanes, rng, tries=500):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--size", type=int, default=16, help="cells per side (default 16)")
-    p.add_argument("--kind", choices=["islands", "maze"], default="islands")
-    p.add_argument("--density", type=float, default=0.25, help="islands: obstacle fraction")
+    p.add_argument("--kind", choices=["islands", "maze", "serpentine"], default="islands")
+    p.add_argument(
+        "--density", type=float, help="islands: obstacle fraction (default 0.25; serpentine 0.05)"
+    )
+    p.add_argument("--route", type=int, help="move S and G to cells this many moves apart (+-5%%)")
     p.add_argument("--loops", type=float, default=0.1, help="maze: fraction of walls removed")
     p.add_argument("--traffic", type=int, default=0, help="ferry lanes across the route (sea.py)")
     p.add_argument("--seed", type=int, default=0)
@@ -167,14 +219,27 @@ def main(argv=None):
         p.exit(2, f"{p.prog}: error: --size must be 4-100, got {args.size}\n")
     if not 0 <= args.traffic <= 6:
         p.exit(2, f"{p.prog}: error: --traffic must be 0-6 lanes, got {args.traffic}\n")
+    if args.density is None:
+        args.density = 0.05 if args.kind == "serpentine" else 0.25
     if not 0 <= args.density < 0.6 or not 0 <= args.loops <= 1:
         p.exit(2, f"{p.prog}: error: --density must be in [0, 0.6) and --loops in [0, 1]\n")
+    if args.route is not None and not 1 <= args.route <= args.size**2:
+        p.exit(2, f"{p.prog}: error: --route must be 1-{args.size**2} moves, got {args.route}\n")
     rng = np.random.default_rng(args.seed)
     try:
-        if args.kind == "islands":
-            text = islands(args.size, args.density, rng)
-        else:
-            text = maze(args.size, args.loops, rng)
+        for draw in range(50):  # a map without two cells --route apart is drawn again
+            if args.kind == "islands":
+                text = islands(args.size, args.density, rng)
+            elif args.kind == "maze":
+                text = maze(args.size, args.loops, rng)
+            else:
+                text = serpentine(args.size, args.density, rng)
+            try:
+                text = aim(text, args.route, rng) if args.route is not None else text
+                break
+            except ValueError:
+                if draw == 49:
+                    raise
         if args.traffic:
             text = traffic(text, args.traffic, rng)
     except ValueError as e:

@@ -108,8 +108,8 @@ def add_setting_flags(parser, settings_class, title, names=None):
         else:
             kwargs["type"] = field_type(f)
             kwargs["metavar"] = f.name.upper() + ("|none" if optional else "")
-        if f.type is tuple:
-            kwargs["nargs"] = len(default)
+        if _base_type(f)[0] is tuple:  # the hidden sizes: two whole numbers (none: the map's)
+            kwargs["nargs"] = 2 if default is None else len(default)
             kwargs["metavar"] = "H"
         group.add_argument(flag(f.name), dest=f.name, **kwargs)
 

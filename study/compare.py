@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from agent import Config, DQNAgent
-from loop import evaluate, train
+from loop import beyond_measured, evaluate, train
 from study.cli import flag
 from study.runs import (
     is_complete,
@@ -195,6 +195,10 @@ def check_args(args, given, config, env_settings):
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
     out = Path(args.out or "results/compare" + (f"-{args.preset}" if args.preset else ""))
     envs = {map_label(spec): load_env(str(spec), **env_settings) for spec in args.maps}
+    for label, env in envs.items():
+        warning = beyond_measured(env)
+        if warning:
+            print(f"map {label}: {warning}", file=sys.stderr)
     make_output_dir(out / "runs")
     setting = {
         "steps": args.steps if args.steps is not None else COMPARE_STEPS,

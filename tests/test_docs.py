@@ -94,7 +94,7 @@ def shown(value):
 
 def test_the_preset_table_is_the_preset_and_the_defaults():
     """docs/deviations.md's `--preset paper` table: one row per setting the preset sets, with the
-    preset's value and the default, both as the code has them."""
+    preset's value and the default (on a static map), both as the code has them."""
     import dataclasses
 
     import train
@@ -109,7 +109,9 @@ def test_the_preset_table_is_the_preset_and_the_defaults():
     table = {name.replace("-", "_"): (paper.strip(), default.strip()) for name, paper, default in rows}
     paper = train.PRESETS["paper"]
     assert set(table) == set(paper), f"rows {sorted(table)} vs the preset's {sorted(paper)}"
-    defaults = {f.name: f.default for f in dataclasses.fields(Config) + dataclasses.fields(EnvConfig)}
+    static = Config().without_map()  # a default that follows the map: its static-map value
+    defaults = {f.name: getattr(static, f.name) for f in dataclasses.fields(Config)}
+    defaults.update({f.name: f.default for f in dataclasses.fields(EnvConfig)})
     for name, (says_paper, says_default) in table.items():
         assert says_paper == shown(paper[name]), f"--{name}: table {says_paper}, preset {paper[name]}"
         assert says_default == shown(defaults[name]), f"--{name}: table {says_default}, default {defaults[name]}"

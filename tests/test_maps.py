@@ -80,6 +80,69 @@ def test_generator_command_line(tmp_path):
     assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
+# maps/long: the generated long-route maps and the command that draws each (seeds 100+ tune)
+LONG_GENERATED = {
+    "tuning/maze_24_seed101": "--size 24 --kind maze --route 80 --seed 101",
+    "tuning/serpentine_16_seed101": "--size 16 --kind serpentine --seed 101",
+    "tuning/serpentine_24_seed102": "--size 24 --kind serpentine --route 100 --seed 102",
+    "tuning/serpentine_24_seed103": "--size 24 --kind serpentine --route 125 --seed 103",
+    "tuning/serpentine_32_seed100": "--size 32 --kind serpentine --route 80 --seed 100",
+    "generated/serpentine_20_seed40": "--size 20 --kind serpentine --route 70 --seed 40",
+    "generated/maze_24_seed41": "--size 24 --kind maze --route 85 --seed 41",
+    "generated/serpentine_28_seed42": "--size 28 --kind serpentine --route 110 --seed 42",
+    "generated/serpentine_32_seed43": "--size 32 --kind serpentine --route 90 --seed 43",
+    "generated/maze_32_seed44": "--size 32 --kind maze --loops 0.05 --route 120 --seed 44",
+    "maze_28": "--size 28 --kind maze --loops 0.05 --route 100 --seed 6",
+}
+
+
+@pytest.mark.parametrize("name, args", LONG_GENERATED.items())
+def test_long_route_maps_are_what_their_command_draws(name, args):
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "maps" / "generate.py"), *args.split()],
+        capture_output=True,
+        text=True,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == (ROOT / "maps" / "long" / f"{name}.txt").read_text(), (
+        f"maps/long/{name}.txt is not what generate.py {args} draws"
+    )
+
+
+def test_the_long_route_suite_spans_16_to_32_cells_and_60_to_130_moves():
+    suite = sorted((ROOT / "maps" / "long").glob("*.txt"))
+    assert len(suite) >= 6, [p.name for p in suite]
+    for path in suite:
+        env = GridWorld.from_file(path)
+        assert 16 <= max(env.height, env.width) <= 32, f"{path.name}: {env.height} x {env.width}"
+        assert 60 <= env.shortest_path_length() <= 130, f"{path.name}: {env.shortest_path_length()}"
+
+
+def test_the_generator_aims_at_a_route_length():
+    """--route N puts S and G N moves apart (within 5%), on a serpentine and on a maze; a map
+    with no such pair is drawn again, and a length no map of that size has is refused."""
+    cmd = [sys.executable, str(ROOT / "maps" / "generate.py")]
+    for kind, size, route in (("serpentine", 20, 90), ("maze", 21, 60), ("islands", 14, 12)):
+        for seed in (0, 1):
+            args = ["--size", str(size), "--kind", kind, "--route", str(route), "--seed", str(seed)]
+            proc = subprocess.run(cmd + args, capture_output=True, text=True)
+            assert proc.returncode == 0, proc.stderr
+            length = GridWorld(proc.stdout).shortest_path_length()
+            assert abs(length - route) <= max(1, round(0.05 * route)), (kind, seed, length)
+    proc = subprocess.run(cmd + ["--size", "8", "--route", "60"], capture_output=True, text=True)
+    assert proc.returncode == 2 and "60 moves apart" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+def test_a_serpentine_is_one_long_lane():
+    """Breakwaters from alternating sides: the route from S to G is several times the side."""
+    for seed in range(3):
+        env = GridWorld(generate.serpentine(16, 0.05, np.random.default_rng(seed)))
+        assert env.shortest_path_length() >= 3 * 16, (seed, env.shortest_path_length())
+    text = generate.serpentine(16, 0.05, np.random.default_rng(0))
+    assert text == generate.serpentine(16, 0.05, np.random.default_rng(0)), "same seed, same map"
+
+
 def test_random_walk_hitting_time_of_a_two_cell_corridor_is_geometric():
     """experiments/reach.py on 'SG': only RIGHT of the four actions reaches G (the others stay),
     so the moves to G are geometric with p = 1/4: mean 4, standard deviation sqrt(12)."""

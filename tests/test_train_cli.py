@@ -415,6 +415,23 @@ def test_epsilon_decay_follows_the_map_unless_given():
     assert DQNAgent(2, 4, Config()).config.epsilon_decay_steps == 20_000  # no map: a small map's
 
 
+def test_a_sea_has_its_own_learning_rate_and_width_unless_given():
+    """Config.for_map: lr 3e-4 and 128 x 128 on a static map, 1e-3 and 256 x 256 on a dynamic
+    sea (deviations 40); a value given is kept; an agent built without a map gets the static."""
+    from agent import Config, DQNAgent
+    from sea import Sea, parse_sea
+
+    sea = Sea((ROOT / "maps" / "seas" / "harbour_12.txt").read_text())
+    static = GridWorld(parse_sea((ROOT / "maps" / "seas" / "harbour_12.txt").read_text())[0])
+    got = [(c.lr, c.hidden) for c in (Config().for_map(static), Config().for_map(sea))]
+    assert got == [(3e-4, (128, 128)), (1e-3, (256, 256))], got
+    given = Config(lr=5e-4, hidden=(64, 32)).for_map(sea)
+    assert (given.lr, given.hidden) == (5e-4, (64, 32)), "a given lr and width are kept"
+    agent = DQNAgent(2, 4, Config())
+    assert (agent.config.lr, agent.config.hidden) == (3e-4, (128, 128))
+    assert agent.online.params["W1"].shape == (2, 128), "the network is built with those units"
+
+
 @pytest.mark.parametrize("flags, decay", [([], 40_000), (["--epsilon-decay-steps", "900"], 900)])
 def test_train_gives_the_agent_the_maps_epsilon_decay(tmp_path, flags, decay):
     from study import checkpoint
@@ -426,3 +443,17 @@ def test_train_gives_the_agent_the_maps_epsilon_decay(tmp_path, flags, decay):
     assert proc.returncode == 0, proc.stderr
     agent, _ = checkpoint.load(tmp_path / "a.npz")
     assert agent.config.epsilon_decay_steps == decay
+
+
+def test_a_route_longer_than_measured_gets_a_one_line_warning(tmp_path):
+    """maps/long/serpentine_16.txt (69 moves) is beyond loop.MEASURED_ROUTE: one line says so
+    and the run goes on; map 2 (18 moves) gets none."""
+    from loop import MEASURED_ROUTE
+
+    proc = run("--map", ROOT / "maps" / "long" / "serpentine_16.txt", "--steps", 60, "--quiet",
+               "--out", tmp_path / "long")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "69 moves" in lines[0] and f"up to {MEASURED_ROUTE}" in lines[0], lines
+    proc = run("--map", 2, "--steps", 60, "--quiet", "--out", tmp_path / "short")
+    assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
