@@ -22,6 +22,15 @@ DEFAULT_STEPS = 80_000  # budget of env steps per run; the paper converges by 12
 STEPS_PER_CELL = 200  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
 SEA_STEPS_PER_CELL = 375  # ... on a dynamic sea over 14 x 14: 150,000 on 20 x 20 (item 37)
 MEASURED_ROUTE = 44  # the longest BFS route the defaults are measured to plan (README, Limits)
+EVAL_EVERY = 250  # env steps between greedy evaluations of the route from S
+PATIENCE = 8  # optimal evaluations in a row that count as converged (docs/deviations.md, 13)
+
+
+def default_steps(env):
+    """The step budget of a run on `env`: DEFAULT_STEPS, or STEPS_PER_CELL per cell if more
+    (SEA_STEPS_PER_CELL on a Sea, whose states are its cells times its phases)."""
+    per_cell = SEA_STEPS_PER_CELL if isinstance(env, Sea) else STEPS_PER_CELL
+    return max(DEFAULT_STEPS, per_cell * env.height * env.width)
 
 
 def beyond_measured(env):
@@ -35,15 +44,6 @@ def beyond_measured(env):
         f"routes of up to {MEASURED_ROUTE} moves (README, Limits): the greedy route may never "
         "reach G"
     )
-EVAL_EVERY = 250  # env steps between greedy evaluations of the route from S
-PATIENCE = 8  # optimal evaluations in a row that count as converged (docs/deviations.md, 13)
-
-
-def default_steps(env):
-    """The step budget of a run on `env`: DEFAULT_STEPS, or STEPS_PER_CELL per cell if more
-    (SEA_STEPS_PER_CELL on a Sea, whose states are its cells times its phases)."""
-    per_cell = SEA_STEPS_PER_CELL if isinstance(env, Sea) else STEPS_PER_CELL
-    return max(DEFAULT_STEPS, per_cell * env.height * env.width)
 
 
 # ------------------------------------------------------------------------- greedy route

@@ -136,11 +136,16 @@ def serpentine(size, density, rng, tries=1000):
     raise ValueError(f"no solvable {size}x{size} serpentine in {tries} draws")
 
 
+def grid_of(text):
+    """The obstacle grid of a map's text ((H, W) bool, True = obstacle) and its rows."""
+    rows = text.split()
+    return np.array([[ch == "#" for ch in row] for row in rows]), rows
+
+
 def aim(text, route, rng, tries=200):
     """`text` with S and G moved to two open cells whose shortest route is within 5% of `route`
     moves (ValueError if the map has no such pair in `tries` draws of S)."""
-    rows = text.split()
-    grid = np.array([[ch == "#" for ch in row] for row in rows])
+    grid, _ = grid_of(text)
     open_cells = np.argwhere(~grid)
     tolerance = max(1, round(0.05 * route))
     for _ in range(tries):
@@ -171,8 +176,7 @@ def traffic(text, n_lanes, rng, tries=500):
     """`text` (a map) with n_lanes ferry lanes across its static shortest route (see above)."""
     from sea import Sea
 
-    rows = text.split()
-    grid = np.array([[ch == "#" for ch in row] for row in rows])
+    grid, rows = grid_of(text)
     find = lambda ch: next(
         (r, row.index(ch)) for r, row in enumerate(rows) if ch in row
     )  # noqa: E731

@@ -645,9 +645,7 @@ def lane(rng, h, w):
 
 def vessels_apart(tracks):
     """No two vessels in one cell at one phase, and none swap (as Sea refuses)."""
-    sea = Traffic(tracks, (0, 0), 1)
-    period = sea.period
-    for k in range(period):
+    for k in range(math.lcm(*(len(t) for t in tracks))):  # the sea's period
         cells = [tuple(t[k % len(t)]) for t in tracks]
         before = [tuple(t[(k - 1) % len(t)]) for t in tracks]
         if len(set(cells)) < len(cells):
