@@ -62,6 +62,8 @@ EPSILON_DECAY_STEPS = 20_000  # the epsilon decay on a map of up to 200 cells ..
 EPSILON_DECAY_PER_CELL = 100  # ... and env steps per cell on a larger map (Config.for_map)
 LR, HIDDEN = 3e-4, (128, 128)  # RMSprop's rate and the hidden units on a static map ...
 SEA_LR, SEA_HIDDEN = 1e-3, (256, 256)  # ... and on a dynamic sea (sea.py; deviations 40)
+GAMMA = 0.95  # the discount (deviations 23), raised on a long route so that ...
+GOAL_SHARE = 0.1  # ... G's reward discounted over the shortest route keeps this share (item 41)
 
 # What a Config field accepts: (test, the words an error message uses).
 ABOVE_0 = (lambda v: v > 0, "above 0")
@@ -101,7 +103,10 @@ class Config:
         None, "RMSprop learning rate; none: the map's, 3e-4 or on a sea 1e-3 (deviations 5, 40)",
         ABOVE_0,
     )  # fmt: skip
-    gamma: float = setting(0.95, "discount factor (deviations 23)", IN_0_1)
+    gamma: float | None = setting(
+        None, "discount factor; none: the map's, 0.95 or on a route of L > 44 moves 0.1**(1/L) "
+        "(deviations 23, 41)", IN_0_1,
+    )  # fmt: skip
     n_step: int = setting(1, "rewards summed before bootstrapping; 1: Eq. (1)", AT_LEAST_1)
     hidden: tuple | None = setting(
         None, "units of the two hidden layers; none: the map's, 128 128 or on a sea 256 256 "
@@ -160,10 +165,15 @@ class Config:
         cell (40,000 on 20 x 20): a larger sea needs longer to explore (deviations, 2 and 30).
         lr and hidden: 3e-4 and 128 x 128, or on a dynamic sea (env.dynamic) 1e-3 and 256 x 256:
         there the values of one cell differ from phase to phase by a few steps' wait (item 40).
+        gamma: 0.95, or the larger discount with which G's reward of 10, discounted over the
+        L moves of the shortest route, is still 1 (GOAL_SHARE ** (1 / L)): at 0.95 the value of S
+        sinks below 1 beyond 44 moves, and a detour hardly changes it (deviations, item 41).
         """
         sea = getattr(env, "dynamic", False)
         cells = env.height * env.width
+        route = env.shortest_path_length()
         filled = {
+            "gamma": max(GAMMA, GOAL_SHARE ** (1 / route)),
             "epsilon_decay_steps": max(EPSILON_DECAY_STEPS, EPSILON_DECAY_PER_CELL * cells),
             "lr": SEA_LR if sea else LR,
             "hidden": SEA_HIDDEN if sea else HIDDEN,
@@ -173,7 +183,9 @@ class Config:
     def without_map(self):
         """This Config with what follows the map filled in, where left at None, as on a small
         static map (an agent built without Config.for_map)."""
-        return self._fill({"epsilon_decay_steps": EPSILON_DECAY_STEPS, "lr": LR, "hidden": HIDDEN})
+        return self._fill(
+            {"gamma": GAMMA, "epsilon_decay_steps": EPSILON_DECAY_STEPS, "lr": LR, "hidden": HIDDEN}
+        )
 
     def _fill(self, values):
         """This Config with the fields of `values` that are None here set to their values."""

@@ -38,6 +38,7 @@ MOVES = np.array([(-1, 0), (1, 0), (0, -1), (0, 1)])  # (4, 2) row/col offset of
 REWARD_GOAL = 10.0  # section III-B: "the reward value is 10"
 REWARD_COLLISION = -10.0  # section III-B: "the reward value is set to -10 as a penalty"
 REWARD_STEP = 0.0  # section III-B: no collision, no arrival
+LONG_ROUTE = 44  # beyond this many moves from S to G, an episode lasts 4 x the route (item 41)
 
 COLLISION_MODES = ("stay", "end")
 EDGE_MODES = ("stay", "collide")  # a move off the map: stay with reward 0, or a collision
@@ -190,7 +191,8 @@ class EnvConfig:
         "stay", "after a collision: bounce back and go on, or end the episode", COLLISION_MODES
     )
     max_steps: int | None = _setting(
-        None, "episode length; none: 4 * H * W moves", check=(lambda v: v >= 1, "1 or more")
+        None, "episode length; none: 4 * H * W moves, or 4 * L on a route of L > 44 moves",
+        check=(lambda v: v >= 1, "1 or more"),
     )
 
     def __post_init__(self):
@@ -232,7 +234,7 @@ class GridWorld:
         self.grid, self.start, self.goal = parse_layout(layout, source or "layout")
         self.height, self.width = self.grid.shape
         cfg = self.settings
-        self.max_steps = int(cfg.max_steps or 4 * self.height * self.width)
+        self.max_steps = int(cfg.max_steps or self._episode_length())
         self.collision, self.edge, self.obs = cfg.collision, cfg.edge, cfg.obs
         self.random_start = cfg.start == "random"
         self.rng = np.random.default_rng()
@@ -336,6 +338,13 @@ class GridWorld:
         self._done = terminated or truncated
         info = {"position": self.position, "collision": reward == REWARD_COLLISION}
         return self._cell_obs[self.position].copy(), reward, terminated, truncated, info
+
+    def _episode_length(self):
+        """4 * H * W moves, time for an epsilon-random walk to cross the map; on a route longer
+        than LONG_ROUTE, 4 * L, so that exploring starts restart often enough for G's reward
+        to spread back along the route (docs/deviations.md, items 7 and 41)."""
+        route = self.shortest_path_length()
+        return 4 * route if route > LONG_ROUTE else 4 * self.height * self.width
 
     def shortest_path(self):
         """The BFS-optimal route from S to G as a list of cells, S and G included."""

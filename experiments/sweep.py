@@ -78,6 +78,15 @@ def run_one(task):
     return setting, map_spec, optimal, converged_at(evals, patience), wall, seed, sea
 
 
+def write_csv(path, rows):
+    """The header and `rows`, one per run, to the file at `path`."""
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["setting", "map", "algo", "seed", "optimal", "converged_at", "wall_s",
+                         *SEA_COLUMNS])  # fmt: skip
+        writer.writerows(rows)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--algo", choices=["dueling", "dqn"], default="dueling")
@@ -125,12 +134,10 @@ def main():
             csv_rows.append(
                 [label(setting), map_spec, args.algo, seed, optimal, conv, f"{wall:.2f}", *sea]
             )
+            if args.csv:  # each run as it ends: an interrupted sweep keeps the runs it finished
+                write_csv(args.csv, csv_rows)
     if args.csv:
-        with open(args.csv, "w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(["setting", "map", "algo", "seed", "optimal", "converged_at", "wall_s",
-                             *SEA_COLUMNS])  # fmt: skip
-            writer.writerows(sorted(csv_rows, key=lambda r: (r[0], r[1], r[3])))
+        write_csv(args.csv, sorted(csv_rows, key=lambda r: (r[0], r[1], r[3])))
     budget = args.steps or "default"
     print(f"algo {args.algo}, maps {' '.join(args.maps)}, seeds {list(seeds)}, {budget} steps")
     print("setting | optimal at end | per map | median converged step | mean wall s")

@@ -42,6 +42,7 @@ def other_value(action, tmp_path):
         "load": [str(tmp_path / "missing.npz")],
         "maps": ["1", "2"],
         "hidden": ["50", "20"],
+        "gamma": ["0.9"],
     }
     if action.dest in special:
         return [name, *special[action.dest]]
