@@ -598,7 +598,7 @@ def make_ex10(rng):
         if not vessels_apart(tracks):
             continue
         goal = rng.choice(tracks[0]) if len(cases) % 4 == 0 else (rng.integers(h), rng.integers(w))
-        sea = Traffic(tracks, goal, w)
+        sea = Traffic(tracks, goal)
         queries = []
         for _ in range(16):
             phase = int(rng.integers(sea.period)) if rng.random() < 0.8 else sea.period - 1
@@ -665,7 +665,7 @@ def near(rng, cell, h, w):
 
 def run_ex10(case):
     tracks = [[tuple(c) for c in t] for t in listed(case, "tracks")]
-    sea = Traffic(tracks, tuple(case["goal"]), int(case["width"]))
+    sea = Traffic(tracks, tuple(case["goal"]))
     rows = []
     for r0, c0, r1, c1, phase, reward in case["queries"]:
         u0, u1 = (int(r0), int(c0)), (int(r1), int(c1))

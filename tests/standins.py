@@ -59,9 +59,9 @@ class Traffic:
     least common multiple of their lengths, and a vessel's cell at phase k is track[k % len].
     """
 
-    def __init__(self, tracks, goal, width):
+    def __init__(self, tracks, goal):
         self.period = math.lcm(*(len(t) for t in tracks))
-        self.width, self.goal = width, tuple(goal)
+        self.goal = tuple(goal)
         cells = [[tuple(t[k % len(t)]) for k in range(self.period)] for t in tracks]
         self.occupied = [{c[k] for c in cells} for k in range(self.period)]  # phase -> cells
         self.came_from = [{c[k]: c[k - 1] for c in cells} for k in range(self.period)]
@@ -75,4 +75,4 @@ class Traffic:
 def ferry():
     """One vessel on row 1 of a 3 x 5 sea going (1,1) -> (1,2) -> (1,3) -> (1,2) -> (1,1) ...
     (phases 0-3), and G at (2,4)."""
-    return Traffic([[(1, 1), (1, 2), (1, 3), (1, 2)]], goal=(2, 4), width=5)
+    return Traffic([[(1, 1), (1, 2), (1, 3), (1, 2)]], goal=(2, 4))
