@@ -30,6 +30,7 @@ if sys.version_info < (3, 10):  # Config's `int | None` would fail with a TypeEr
 
 import numpy as np
 
+from env import LONG_ROUTE
 from network import INITS, QNetwork, RMSprop, copy_params, soft_update
 from sumtree import PrioritizedReplayBuffer, ReplayBuffer
 
@@ -62,8 +63,7 @@ EPSILON_DECAY_STEPS = 20_000  # the epsilon decay on a map of up to 200 cells ..
 EPSILON_DECAY_PER_CELL = 100  # ... and env steps per cell on a larger map (Config.for_map)
 LR, HIDDEN = 3e-4, (128, 128)  # RMSprop's rate and the hidden units on a static map ...
 SEA_LR, SEA_HIDDEN = 1e-3, (256, 256)  # ... and on a dynamic sea (sea.py; deviations 40)
-GAMMA = 0.95  # the discount (deviations 23), raised on a long route so that ...
-GOAL_SHARE = 0.1  # ... G's reward discounted over the shortest route keeps this share (item 41)
+GAMMA, LONG_GAMMA = 0.95, 0.98  # the discount (deviations 23); on a long route (item 41)
 
 # What a Config field accepts: (test, the words an error message uses).
 ABOVE_0 = (lambda v: v > 0, "above 0")
@@ -104,9 +104,9 @@ class Config:
         ABOVE_0,
     )  # fmt: skip
     gamma: float | None = setting(
-        None, "discount factor; none: the map's, 0.95 or on a route of L > 44 moves 0.1**(1/L) "
-        "(deviations 23, 41)", IN_0_1,
-    )  # fmt: skip
+        None, "discount factor; none: 0.95, or 0.98 on a route of over 44 moves (deviations 23, 41)",
+        IN_0_1,
+    )
     n_step: int = setting(1, "rewards summed before bootstrapping; 1: Eq. (1)", AT_LEAST_1)
     hidden: tuple | None = setting(
         None, "units of the two hidden layers; none: the map's, 128 128 or on a sea 256 256 "
@@ -165,15 +165,14 @@ class Config:
         cell (40,000 on 20 x 20): a larger sea needs longer to explore (deviations, 2 and 30).
         lr and hidden: 3e-4 and 128 x 128, or on a dynamic sea (env.dynamic) 1e-3 and 256 x 256:
         there the values of one cell differ from phase to phase by a few steps' wait (item 40).
-        gamma: 0.95, or the larger discount with which G's reward of 10, discounted over the
-        L moves of the shortest route, is still 1 (GOAL_SHARE ** (1 / L)): at 0.95 the value of S
-        sinks below 1 beyond 44 moves, and a detour hardly changes it (deviations, item 41).
+        gamma: 0.95, or 0.98 on a shortest route of over env.LONG_ROUTE = 44 moves: at 0.95 the
+        value of S there is below 1 (10 * 0.95**45 = 0.99), and a detour hardly changes it (41).
         """
         sea = getattr(env, "dynamic", False)
         cells = env.height * env.width
-        route = env.shortest_path_length()
+        long_route = env.shortest_path_length() > LONG_ROUTE
         filled = {
-            "gamma": max(GAMMA, GOAL_SHARE ** (1 / route)),
+            "gamma": LONG_GAMMA if long_route else GAMMA,
             "epsilon_decay_steps": max(EPSILON_DECAY_STEPS, EPSILON_DECAY_PER_CELL * cells),
             "lr": SEA_LR if sea else LR,
             "hidden": SEA_HIDDEN if sea else HIDDEN,

@@ -417,16 +417,14 @@ def test_epsilon_decay_follows_the_map_unless_given():
 
 def test_the_horizon_follows_a_long_route_unless_given():
     """Config.for_map and GridWorld (deviations 41): up to 44 moves from S to G, gamma 0.95 and
-    episodes of 4 * H * W moves; beyond, the gamma with 10 * gamma**L = 1 and episodes of 4 * L.
+    episodes of 4 * H * W moves; beyond, gamma 0.98 and episodes of 4 * L.
     Open seas of 23 x 23 (44 moves) and 24 x 24 (46 moves) sit either side of the line."""
     from agent import Config, DQNAgent
 
     short, long = GridWorld(open_sea(23, 23)), GridWorld(open_sea(24, 24))
     assert (short.shortest_path_length(), long.shortest_path_length()) == (44, 46)
     assert Config().for_map(short).gamma == 0.95
-    gamma = Config().for_map(long).gamma
-    assert gamma == pytest.approx(0.1 ** (1 / 46)) and 10 * gamma**46 == pytest.approx(1.0)
-    assert 0.95 < gamma < 0.96
+    assert Config().for_map(long).gamma == 0.98
     assert (short.max_steps, long.max_steps) == (4 * 23 * 23, 4 * 46)
     assert Config(gamma=0.9).for_map(long).gamma == 0.9, "a given gamma is kept"
     assert GridWorld(open_sea(24, 24), max_steps=99).max_steps == 99, "a given length is kept"
