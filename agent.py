@@ -104,7 +104,7 @@ class Config:
         ABOVE_0,
     )  # fmt: skip
     gamma: float | None = setting(
-        None, "discount factor; none: 0.95, or 0.98 on a route of over 44 moves (deviations 23, 41)",
+        None, "discount factor; none: 0.95, or 0.98 on a route over 44 moves (deviations 23, 41)",
         IN_0_1,
     )
     n_step: int = setting(1, "rewards summed before bootstrapping; 1: Eq. (1)", AT_LEAST_1)
