@@ -8,6 +8,7 @@ temporary name and then renamed, so an interrupted run never leaves half a file 
 """
 
 import csv
+import dataclasses
 import json
 import math
 import os
@@ -93,7 +94,9 @@ def make_output_dir(out):
 
 def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_seconds, patience,
                   metrics=None):  # fmt: skip
-    """The summary.json of one run (the keys other tools read); every env setting is a key.
+    """The summary.json of one run (the keys other tools read); every env setting is a key,
+    episode_length the one in force (max_steps none: the map's) and config every hyperparameter
+    as the agent trained with it, those that follow the map filled in (Config.for_map).
 
     metrics: on a dynamic sea, plan.judge's numbers of the final greedy policy (key "sea")."""
     summary = {
@@ -101,6 +104,9 @@ def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_s
         "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
         "seed": seed,
         **env.settings.as_dict(),
+        "episode_length": env.max_steps,
+        "config": {k: list(v) if isinstance(v, tuple) else v
+                   for k, v in dataclasses.asdict(agent.config).items()},  # fmt: skip
         "env_steps": agent.env_steps,
         "episodes": len(history),
         "converged_at_step": converged_at(evals, patience),

@@ -21,6 +21,8 @@ SUMMARY_KEYS = {
     "edge",
     "collision",
     "max_steps",
+    "episode_length",
+    "config",
     "env_steps",
     "episodes",
     "converged_at_step",
@@ -471,5 +473,7 @@ def test_a_route_longer_than_measured_gets_a_one_line_warning(tmp_path):
     assert proc.returncode == 0, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "69 moves" in lines[0] and f"up to {MEASURED_ROUTE}" in lines[0], lines
+    summary = json.loads((tmp_path / "long" / "summary.json").read_text())
+    assert (summary["episode_length"], summary["config"]["gamma"]) == (4 * 69, 0.98), "item 41"
     proc = run("--map", 2, "--steps", 60, "--quiet", "--out", tmp_path / "short")
     assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
