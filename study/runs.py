@@ -105,8 +105,7 @@ def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_s
         "seed": seed,
         **env.settings.as_dict(),
         "episode_length": env.max_steps,
-        "config": {k: list(v) if isinstance(v, tuple) else v
-                   for k, v in dataclasses.asdict(agent.config).items()},  # fmt: skip
+        "config": dataclasses.asdict(agent.config),  # json writes its tuples as lists
         "env_steps": agent.env_steps,
         "episodes": len(history),
         "converged_at_step": converged_at(evals, patience),
