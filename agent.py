@@ -31,6 +31,7 @@ if sys.version_info < (3, 10):  # Config's `int | None` would fail with a TypeEr
 import numpy as np
 
 from env import LONG_ROUTE
+from loop import default_steps
 from network import INITS, QNetwork, RMSprop, copy_params, soft_update
 from sumtree import PrioritizedReplayBuffer, ReplayBuffer
 
@@ -64,6 +65,7 @@ EPSILON_DECAY_PER_CELL = 100  # ... and env steps per cell on a larger map (Conf
 LR, HIDDEN = 3e-4, (128, 128)  # RMSprop's rate and the hidden units on a static map ...
 SEA_LR, SEA_HIDDEN = 1e-3, (256, 256)  # ... and on a dynamic sea (sea.py; deviations 40)
 GAMMA, LONG_GAMMA = 0.95, 0.98  # the discount (deviations 23); on a long route (item 41)
+LONG_LR_END = 0.0  # on a long route the learning rate falls linearly to this over the run (42)
 
 # What a Config field accepts: (test, the words an error message uses).
 ABOVE_0 = (lambda v: v > 0, "above 0")
@@ -106,6 +108,13 @@ class Config:
     gamma: float | None = setting(
         None, "discount factor; none: 0.95, or 0.98 on a route over 44 moves (deviations 23, 41)",
         IN_0_1,
+    )
+    lr_end: float | None = setting(
+        None, "RMSprop rate at the end of a linear decay from lr; none: no decay, or 0 on a "
+        "route over 44 moves (deviations 42)", AT_LEAST_0,
+    )  # fmt: skip
+    lr_decay_steps: int | None = setting(
+        None, "env steps of that decay; none: the run's steps (Config.for_map)", AT_LEAST_1
     )
     n_step: int = setting(1, "rewards summed before bootstrapping; 1: Eq. (1)", AT_LEAST_1)
     hidden: tuple | None = setting(
@@ -152,14 +161,21 @@ class Config:
                 bad.append(f"{f.name}={value!r} (must be {check[1]})")
         if bad:
             raise ValueError(f"invalid config value(s): {'; '.join(bad)}")
+        if self.lr_decay_steps is not None and self.lr_end is None:
+            raise ValueError(
+                f"lr_decay_steps={self.lr_decay_steps} has no effect without lr_end: "
+                "give lr_end, the rate the decay ends at"
+            )
         if self.learn_start > self.memory_size:  # the memory would never hold enough to learn
             raise ValueError(
                 f"learn_start={self.learn_start} exceeds memory_size={self.memory_size}: "
                 "learning would never begin"
             )
 
-    def for_map(self, env):
+    def for_map(self, env, steps=None):
         """This Config with the settings that follow the map filled in, where left at None.
+
+        steps: the run's budget of env steps (None: loop.default_steps(env)).
 
         epsilon_decay_steps: 20,000 env steps on maps of up to 200 cells (14 x 14), then 100 per
         cell (40,000 on 20 x 20): a larger sea needs longer to explore (deviations, 2 and 30).
@@ -167,6 +183,9 @@ class Config:
         there the values of one cell differ from phase to phase by a few steps' wait (item 40).
         gamma: 0.95, or 0.98 on a shortest route of over env.LONG_ROUTE = 44 moves: at 0.95 the
         value of S there is below 1 (10 * 0.95**45 = 0.99), and a detour hardly changes it (41).
+        lr_end: on such a route the learning rate falls linearly from lr to 0 over the run: at a
+        constant rate the noise of the gradient steps is larger than the value a detour costs,
+        and the greedy route comes and goes (42). lr_decay_steps: the run's steps, if lr_end is set.
         """
         sea = getattr(env, "dynamic", False)
         cells = env.height * env.width
@@ -176,8 +195,12 @@ class Config:
             "epsilon_decay_steps": max(EPSILON_DECAY_STEPS, EPSILON_DECAY_PER_CELL * cells),
             "lr": SEA_LR if sea else LR,
             "hidden": SEA_HIDDEN if sea else HIDDEN,
+            "lr_end": LONG_LR_END if long_route else None,
         }
-        return self._fill(filled)
+        config = self._fill(filled)
+        if config.lr_end is None:
+            return config
+        return config._fill({"lr_decay_steps": default_steps(env) if steps is None else steps})
 
     def without_map(self):
         """This Config with what follows the map filled in, where left at None, as on a small
@@ -208,6 +231,8 @@ class DQNAgent:
     ):
         cfg = config if config is not None else Config()
         cfg = cfg.without_map()  # no map given (Config.for_map): a small static map's settings
+        if cfg.lr_end is not None and cfg.lr_decay_steps is None:
+            raise ValueError(f"lr_end={cfg.lr_end} needs lr_decay_steps, the steps of the decay")
         self.config = cfg
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
         self.dueling, self.prioritized, self.double, self.seed = dueling, prioritized, double, seed
@@ -243,6 +268,15 @@ class DQNAgent:
         cfg = self.config
         frac = min(1.0, self.env_steps / cfg.epsilon_decay_steps)
         return cfg.epsilon_start + frac * (cfg.epsilon_end - cfg.epsilon_start)
+
+    @property
+    def learning_rate(self):
+        """RMSprop's rate: lr, or linear from lr to lr_end over lr_decay_steps env steps."""
+        cfg = self.config
+        if cfg.lr_end is None:
+            return cfg.lr
+        frac = min(1.0, self.env_steps / cfg.lr_decay_steps)
+        return cfg.lr + frac * (cfg.lr_end - cfg.lr)
 
     def q_values(self, obs_batch):
         """Q(s, .; theta): (B, n_actions) for obs_batch: (B, obs_dim)."""
@@ -319,6 +353,7 @@ class DQNAgent:
         g = self.online.flatten(self.online.backward(dq))  # dL/dtheta, the order of online.flat
         if cfg.clip_grad is not None:
             g = clip_by_norm(g, cfg.clip_grad)
+        self.optimizer.lr = self.learning_rate
         self.optimizer.step({"theta": g})
         self.memory.update_priorities(indices, delta)  # p_j <- |delta_j|
         self.learn_steps += 1

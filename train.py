@@ -101,12 +101,17 @@ def build(args, given):
     env = runs.load_env(args.map, **env_settings)
     if args.load:
         checkpoint.check_fits(record, agent, env, args.load)
+        if args.steps and agent.learning_rate == 0:  # a long route's decay has ended (item 42)
+            raise ValueError(f"{args.load}: its learning rate has decayed to 0 "
+                             f"(lr_end 0 after {agent.config.lr_decay_steps} env steps): "
+                             "more steps would not change it")  # fmt: skip
         print(checkpoint.describe(args.load, agent, record, env))
     else:
         dueling = args.algo == "dueling"
         per = dueling if args.per is None else args.per  # the paper pairs the two
-        agent = DQNAgent(env.obs_dim, env.n_actions, config.for_map(env), dueling=dueling,
-                         prioritized=per, double=args.double, seed=args.seed)  # fmt: skip
+        config = config.for_map(env, args.steps)  # the map's settings, for a run of --steps
+        agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,
+                         double=args.double, seed=args.seed)  # fmt: skip
     name = runs.algo_name(agent.dueling, agent.prioritized, agent.double)
     name += f"-{args.preset}" if args.preset else ""  # a preset's run never overwrites another's
     out = Path(args.out or f"results/map{runs.map_label(args.map)}-{name}-seed{agent.seed}")

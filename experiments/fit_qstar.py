@@ -7,6 +7,7 @@ optimum, no RL setting can make it so: the network is too small for the map. Thi
 hidden sizes (docs/deviations.md).
 
     python experiments/fit_qstar.py --hidden 50 20 --maps 1 2 3 4 --seeds 3
+    python experiments/fit_qstar.py --hidden 128 128 --obs rowcol --gamma 0.98 --lr 3e-4 --steps 60000 --lr-end 0 --maps maps/long/tuning/maze_24_seed101.txt
 """
 
 import argparse
@@ -54,8 +55,9 @@ def route_is_optimal(env, cells, q):
     return position == env.goal and moves == env.shortest_path_length()
 
 
-def fit(env, hidden, lr, gamma, seed, steps, batch_size=64, check_every=5000):
-    """Regress Q* with the dueling network; returns the optimality of the route at each check."""
+def fit(env, hidden, lr, gamma, seed, steps, batch_size=64, check_every=5000, lr_end=None):
+    """Regress Q* with the dueling network; returns the optimality of the route at each check.
+    lr_end: the rate falls linearly from lr to lr_end over the steps (None: constant)."""
     cells, Q = q_star(env, gamma)
     X = env.encode(*np.array(cells).T)  # (n_cells, 2)
     not_goal = np.array([c != env.goal for c in cells])
@@ -64,6 +66,8 @@ def fit(env, hidden, lr, gamma, seed, steps, batch_size=64, check_every=5000):
     opt = RMSprop(net.params, lr)
     checks = []
     for step in range(1, steps + 1):
+        if lr_end is not None:
+            opt.lr = lr + (step / steps) * (lr_end - lr)
         b = rng.integers(0, len(cells), batch_size)
         err = (net.forward(X[b]) - Q[b]) * not_goal[b, None]  # the goal is terminal: no target
         opt.step(net.backward(2 * err / batch_size))
@@ -81,12 +85,15 @@ def main():
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--gamma", type=float, default=0.9)
     p.add_argument("--obs", default="xy", help="location encoding (default xy, the paper's)")
+    p.add_argument("--lr-end", type=float, help="a linear decay of the rate to this (default none)")
     args = p.parse_args()
     total = 0
     for spec in args.maps:
         env = load_env(spec, obs=args.obs)
         for seed in range(args.seeds):
-            checks = fit(env, tuple(args.hidden), args.lr, args.gamma, seed, args.steps)
+            checks = fit(
+                env, tuple(args.hidden), args.lr, args.gamma, seed, args.steps, lr_end=args.lr_end
+            )
             total += checks[-1]
             marks = "".join("+" if c else "." for c in checks)
             print(f"map {spec} seed {seed}: optimal route at each 5k-step check {marks}")

@@ -51,13 +51,14 @@ def label(setting):
     return " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"
 
 
-def build(setting, map_spec, algo, seed):
-    """The env and a new agent of one (setting, map, algo, seed); ValueError or TypeError if bad."""
+def build(setting, map_spec, algo, seed, steps=None):
+    """The env and a new agent of one (setting, map, algo, seed) for a run of `steps` env steps
+    (None: the map's budget); ValueError or TypeError if bad."""
     env_kw = {k: v for k, v in setting.items() if k in ENV_KEYS}
     agent_kw = {k: v for k, v in setting.items() if k in AGENT_KEYS}
     env = load_env(str(map_spec), **env_kw)
     cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS + AGENT_KEYS})
-    cfg = cfg.for_map(env)
+    cfg = cfg.for_map(env, steps)
     dueling = algo == "dueling"
     agent = DQNAgent(
         env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed, **agent_kw
@@ -68,7 +69,7 @@ def build(setting, map_spec, algo, seed):
 def run_one(task):
     """Train one (setting, map, algo, seed) and return its outcome."""
     setting, map_spec, algo, seed, steps, patience = task
-    env, agent = build(setting, map_spec, algo, seed)
+    env, agent = build(setting, map_spec, algo, seed, steps)
     t0 = time.perf_counter()
     steps = steps if steps is not None else default_steps(env)
     _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)

@@ -37,7 +37,7 @@ def main():
     setting = {"epsilon_decay_steps": args.epsilon_decay_steps, "edge": args.edge}
     setting = {k: v for k, v in setting.items() if v is not None}
     try:
-        env, agent = build(setting, args.map, args.algo, args.seed)
+        env, agent = build(setting, args.map, args.algo, args.seed, args.steps)
     except ValueError as e:
         p.exit(2, f"{p.prog}: error: {e}\n")
     optimal_length = env.shortest_path_length()

@@ -84,7 +84,7 @@ def run_one(task):
         agent = DQNAgent(
             env.obs_dim,
             env.n_actions,
-            Config(**setting["config"]).for_map(env),
+            Config(**setting["config"]).for_map(env, steps),
             dueling=dueling,
             prioritized=prioritized,
             double=double,

@@ -85,6 +85,39 @@ def test_epsilon_schedule_and_greedy_act():
     assert agent.act(obs, greedy=True) == int(np.argmax(agent.q_values(obs)))
 
 
+def test_learning_rate_schedule_by_hand_and_in_the_step():
+    """lr_end: linear from lr to lr_end over lr_decay_steps env steps, then lr_end (item 42);
+    RMSprop takes the step with the rate of the moment: at a rate of 0 nothing moves."""
+    agent = DQNAgent(2, 4, Config(lr=1e-3, lr_end=1e-4, lr_decay_steps=100), seed=0)
+    got = []
+    for steps in (0, 50, 100, 1000):
+        agent.env_steps = steps
+        got.append(agent.learning_rate)
+    assert got == pytest.approx([1e-3, 5.5e-4, 1e-4, 1e-4])
+    assert DQNAgent(2, 4, Config(lr=2e-3)).learning_rate == 2e-3, "no lr_end: a constant rate"
+
+    agent = DQNAgent(2, 4, Config(lr=1e-2, lr_end=0.0, lr_decay_steps=3, learn_start=1,
+                                  batch_size=2), seed=0)  # fmt: skip
+    s = np.array([0.3, -0.2])
+    for _ in range(2):  # env steps 1 and 2: the rate is 2/3 and 1/3 of lr
+        agent.remember(s, 1, 1.0, s, True)
+        before = agent.online.flat.copy()
+        agent.learn()
+        assert agent.optimizer.lr == pytest.approx(1e-2 * (1 - agent.env_steps / 3))
+        assert not np.array_equal(agent.online.flat, before), "a rate above 0 moves the weights"
+    agent.remember(s, 1, 1.0, s, True)  # env step 3: the decay has ended at 0
+    before = agent.online.flat.copy()
+    agent.learn()
+    assert np.array_equal(agent.online.flat, before), "at a rate of 0 the weights stay"
+
+
+def test_a_decay_needs_both_its_end_and_its_length():
+    with pytest.raises(ValueError, match="lr_decay_steps=500 has no effect without lr_end"):
+        Config(lr_decay_steps=500)
+    with pytest.raises(ValueError, match="lr_end=0.0 needs lr_decay_steps"):
+        DQNAgent(2, 4, Config(lr_end=0.0))
+
+
 def test_random_action_frequency_is_epsilon():
     agent = DQNAgent(2, 4, Config(epsilon_start=0.5, epsilon_end=0.5), seed=0)
     obs = np.zeros(2)

@@ -43,6 +43,7 @@ def other_value(action, tmp_path):
         "maps": ["1", "2"],
         "hidden": ["50", "20"],
         "gamma": ["0.9"],
+        "lr_decay_steps": ["1000", "--lr-end", "1e-4"],  # a decay's length needs its end
     }
     if action.dest in special:
         return [name, *special[action.dest]]

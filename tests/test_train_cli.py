@@ -433,6 +433,37 @@ def test_the_horizon_follows_a_long_route_unless_given():
     assert DQNAgent(2, 4, Config()).config.gamma == 0.95, "no map: a short route's"
 
 
+def test_the_learning_rate_decays_over_the_run_on_a_long_route_only():
+    """Config.for_map (deviations 42): beyond 44 moves the rate falls to 0 over the run's steps
+    (loop.default_steps unless given); up to 44 it stays constant; a given end or length stays."""
+    from agent import Config
+    from loop import default_steps
+
+    short, long = GridWorld(open_sea(23, 23)), GridWorld(open_sea(24, 24))
+    assert (Config().for_map(short).lr_end, Config().for_map(short).lr_decay_steps) == (None, None)
+    filled = Config().for_map(long)
+    assert (filled.lr_end, filled.lr_decay_steps) == (0.0, default_steps(long)) == (0.0, 115_200)
+    assert Config().for_map(long, 5_000).lr_decay_steps == 5_000, "the run's own --steps"
+    assert Config(lr_end=1e-5).for_map(long).lr_end == 1e-5, "a given end is kept"
+    assert Config(lr_end=1e-5).for_map(short, 700).lr_decay_steps == 700, "given: on any map"
+    kept = Config(lr_end=0.0, lr_decay_steps=300).for_map(long, 5_000)
+    assert kept.lr_decay_steps == 300, "a given length is kept"
+
+
+def test_load_refuses_to_train_on_when_the_rate_has_decayed_to_0(tmp_path):
+    """A checkpoint whose learning rate has reached 0 would not learn: --load with --steps is
+    refused in one line (exit 2); evaluating it (no --steps) still works."""
+    ckpt = tmp_path / "a.npz"
+    proc = run("--map", 2, "--steps", 400, "--lr-end", 0, "--lr-decay-steps", 300,
+               "--learn-start", 50, "--quiet", "--out", tmp_path / "r", "--save", ckpt)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    proc = run("--map", 2, "--load", ckpt, "--steps", 100, "--quiet", "--out", tmp_path / "r2")
+    assert proc.returncode == 2 and "learning rate has decayed to 0" in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1 + proc.stderr.count("usage:"), proc.stderr
+    proc = run("--map", 2, "--load", ckpt, "--quiet", "--out", tmp_path / "r3")
+    assert proc.returncode == 0, proc.stderr
+
+
 def test_a_sea_has_its_own_learning_rate_and_width_unless_given():
     """Config.for_map: lr 3e-4 and 128 x 128 on a static map, 1e-3 and 256 x 256 on a dynamic
     sea (deviations 40); a value given is kept; an agent built without a map gets the static."""
