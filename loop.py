@@ -21,7 +21,8 @@ from sea import Sea
 DEFAULT_STEPS = 80_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
 STEPS_PER_CELL = 200  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
 SEA_STEPS_PER_CELL = 375  # ... on a dynamic sea over 14 x 14: 150,000 on 20 x 20 (item 37)
-MEASURED_ROUTE = 44  # the longest BFS route the defaults are measured to plan (README, Limits)
+MEASURED_ROUTE = 88  # the longest BFS route the defaults are measured to plan (README, Limits)
+MEASURED_SIDE = 32  # ... and the longest side of a map they were measured on
 EVAL_EVERY = 250  # env steps between greedy evaluations of the route from S
 PATIENCE = 8  # optimal evaluations in a row that count as converged (docs/deviations.md, 13)
 
@@ -34,15 +35,16 @@ def default_steps(env):
 
 
 def beyond_measured(env):
-    """A one-line warning if env's shortest route is longer than the defaults were shown to
-    plan, else None."""
-    length = env.shortest_path_length()
-    if length <= MEASURED_ROUTE:
+    """A one-line warning if env's shortest route is longer, or its map larger, than the
+    defaults were shown to plan, else None."""
+    length, side = env.shortest_path_length(), max(env.height, env.width)
+    if length <= MEASURED_ROUTE and side <= MEASURED_SIDE:
         return None
     return (
-        f"warning: the shortest route here is {length} moves; the defaults are measured to plan "
-        f"routes of up to {MEASURED_ROUTE} moves (README, Limits): the greedy route may never "
-        "reach G"
+        f"warning: the shortest route here is {length} moves on a {env.height} x {env.width} "
+        f"map; the defaults are measured to plan routes of up to {MEASURED_ROUTE} moves on maps "
+        f"of up to {MEASURED_SIDE} x {MEASURED_SIDE} (README, Limits): the greedy route may "
+        "never reach G"
     )
 
 

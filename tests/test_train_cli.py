@@ -494,17 +494,27 @@ def test_train_gives_the_agent_the_maps_epsilon_decay(tmp_path, flags, decay):
     assert agent.config.epsilon_decay_steps == decay
 
 
-def test_a_route_longer_than_measured_gets_a_one_line_warning(tmp_path):
-    """maps/long/serpentine_16.txt (69 moves) is beyond loop.MEASURED_ROUTE: one line says so
-    and the run goes on; map 2 (18 moves) gets none."""
-    from loop import MEASURED_ROUTE
+def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tmp_path):
+    """A route beyond loop.MEASURED_ROUTE (the 130-move tuning serpentine), or a map beyond
+    MEASURED_SIDE (an open 33 x 33 sea, 64 moves): one line says so and the run goes on; map 2
+    (18 moves) gets none. The long route's run records item 41's and item 42's settings."""
+    from loop import MEASURED_ROUTE, MEASURED_SIDE
 
-    proc = run("--map", ROOT / "maps" / "long" / "serpentine_16.txt", "--steps", 60, "--quiet",
-               "--out", tmp_path / "long")  # fmt: skip
-    assert proc.returncode == 0, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "69 moves" in lines[0] and f"up to {MEASURED_ROUTE}" in lines[0], lines
-    summary = json.loads((tmp_path / "long" / "summary.json").read_text())
-    assert (summary["episode_length"], summary["config"]["gamma"]) == (4 * 69, 0.98), "item 41"
+    serpentine = ROOT / "maps" / "long" / "tuning" / "serpentine_24_seed103.txt"
+    wide = tmp_path / "wide.txt"
+    wide.write_text(open_sea(MEASURED_SIDE + 1, MEASURED_SIDE + 1) + "\n")
+    assert GridWorld.from_file(serpentine).shortest_path_length() == 130 > MEASURED_ROUTE
+    assert GridWorld.from_file(wide).shortest_path_length() <= MEASURED_ROUTE
+    for path, route in ((serpentine, "130 moves"), (wide, "64 moves on a 33 x 33 map")):
+        out = tmp_path / path.stem
+        proc = run("--map", path, "--steps", 60, "--quiet", "--out", out)
+        assert proc.returncode == 0, proc.stderr
+        lines = proc.stderr.strip().splitlines()
+        assert len(lines) == 1 and route in lines[0], lines
+        assert f"up to {MEASURED_ROUTE} moves on maps of up to {MEASURED_SIDE}" in lines[0], lines
+    summary = json.loads((tmp_path / serpentine.stem / "summary.json").read_text())
+    config = summary["config"]
+    assert (summary["episode_length"], config["gamma"]) == (4 * 130, 0.98), "item 41"
+    assert (config["lr_end"], config["lr_decay_steps"]) == (0.0, 60), "item 42: over --steps"
     proc = run("--map", 2, "--steps", 60, "--quiet", "--out", tmp_path / "short")
     assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
