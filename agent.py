@@ -31,7 +31,6 @@ if sys.version_info < (3, 10):  # Config's `int | None` would fail with a TypeEr
 import numpy as np
 
 from env import LONG_ROUTE
-from loop import default_steps
 from network import INITS, QNetwork, RMSprop, copy_params, soft_update
 from sumtree import PrioritizedReplayBuffer, ReplayBuffer
 
@@ -114,7 +113,7 @@ class Config:
         "route over 44 moves (deviations 42)", AT_LEAST_0,
     )  # fmt: skip
     lr_decay_steps: int | None = setting(
-        None, "env steps of that decay; none: the run's steps (Config.for_map)", AT_LEAST_1
+        None, "env steps of that decay; none: the run's --steps or budget", AT_LEAST_1
     )
     n_step: int = setting(1, "rewards summed before bootstrapping; 1: Eq. (1)", AT_LEAST_1)
     hidden: tuple | None = setting(
@@ -175,7 +174,8 @@ class Config:
     def for_map(self, env, steps=None):
         """This Config with the settings that follow the map filled in, where left at None.
 
-        steps: the run's budget of env steps (None: loop.default_steps(env)).
+        steps: the run's budget of env steps (train.py's --steps or loop.default_steps): a
+        long route's learning rate decays over it, so without it the agent refuses to be built.
 
         epsilon_decay_steps: 20,000 env steps on maps of up to 200 cells (14 x 14), then 100 per
         cell (40,000 on 20 x 20): a larger sea needs longer to explore (deviations, 2 and 30).
@@ -200,7 +200,7 @@ class Config:
         config = self._fill(filled)
         if config.lr_end is None:
             return config
-        return config._fill({"lr_decay_steps": default_steps(env) if steps is None else steps})
+        return config._fill({"lr_decay_steps": steps})
 
     def without_map(self):
         """This Config with what follows the map filled in, where left at None, as on a small
@@ -232,7 +232,8 @@ class DQNAgent:
         cfg = config if config is not None else Config()
         cfg = cfg.without_map()  # no map given (Config.for_map): a small static map's settings
         if cfg.lr_end is not None and cfg.lr_decay_steps is None:
-            raise ValueError(f"lr_end={cfg.lr_end} needs lr_decay_steps, the steps of the decay")
+            raise ValueError(f"lr_end={cfg.lr_end} needs lr_decay_steps, the steps of the decay "
+                             "(Config.for_map(env, steps) fills in the run's steps)")
         self.config = cfg
         self.obs_dim, self.n_actions = int(obs_dim), int(n_actions)
         self.dueling, self.prioritized, self.double, self.seed = dueling, prioritized, double, seed

@@ -109,7 +109,8 @@ def build(args, given):
     else:
         dueling = args.algo == "dueling"
         per = dueling if args.per is None else args.per  # the paper pairs the two
-        config = config.for_map(env, args.steps)  # the map's settings, for a run of --steps
+        steps = args.steps if args.steps is not None else default_steps(env)
+        config = config.for_map(env, steps)  # the map's settings, for a run of `steps`
         agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,
                          double=args.double, seed=args.seed)  # fmt: skip
     name = runs.algo_name(agent.dueling, agent.prioritized, agent.double)

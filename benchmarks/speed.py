@@ -37,7 +37,7 @@ sys.path.insert(0, str(ROOT))
 from agent import Config, DQNAgent  # noqa: E402
 from env import GridWorld  # noqa: E402
 from sea import Sea, parse_sea  # noqa: E402
-from loop import train  # noqa: E402
+from loop import default_steps, train  # noqa: E402
 from reference import ReferencePrioritizedBuffer, ReferenceSumTree  # noqa: E402
 from sumtree import PrioritizedReplayBuffer, SumTree  # noqa: E402
 
@@ -224,7 +224,8 @@ def bench_large_map(path, number, repeats):
     from loop import EVAL_EVERY, evaluate
 
     env = GridWorld.from_file(path)
-    agent = DQNAgent(env.obs_dim, 4, Config().for_map(env), dueling=True, prioritized=True, seed=0)
+    config = Config().for_map(env, default_steps(env))  # a run of the map's budget
+    agent = DQNAgent(env.obs_dim, 4, config, dueling=True, prioritized=True, seed=0)
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
     for _ in range(agent.config.learn_start + agent.config.batch_size):

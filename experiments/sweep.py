@@ -58,7 +58,7 @@ def build(setting, map_spec, algo, seed, steps=None):
     agent_kw = {k: v for k, v in setting.items() if k in AGENT_KEYS}
     env = load_env(str(map_spec), **env_kw)
     cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS + AGENT_KEYS})
-    cfg = cfg.for_map(env, steps)
+    cfg = cfg.for_map(env, default_steps(env) if steps is None else steps)
     dueling = algo == "dueling"
     agent = DQNAgent(
         env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed, **agent_kw

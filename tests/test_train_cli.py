@@ -434,16 +434,19 @@ def test_the_horizon_follows_a_long_route_unless_given():
 
 
 def test_the_learning_rate_decays_over_the_run_on_a_long_route_only():
-    """Config.for_map (deviations 42): beyond 44 moves the rate falls to 0 over the run's steps
-    (loop.default_steps unless given); up to 44 it stays constant; a given end or length stays."""
-    from agent import Config
+    """Config.for_map (deviations 42): beyond 44 moves the rate falls to 0 over the run's steps;
+    up to 44 it stays constant; a given end or length stays. Without the run's steps a long
+    route's agent is refused by name rather than built with a constant rate."""
+    from agent import Config, DQNAgent
     from loop import default_steps
 
     short, long = GridWorld(open_sea(23, 23)), GridWorld(open_sea(24, 24))
     assert (Config().for_map(short).lr_end, Config().for_map(short).lr_decay_steps) == (None, None)
-    filled = Config().for_map(long)
-    assert (filled.lr_end, filled.lr_decay_steps) == (0.0, default_steps(long)) == (0.0, 115_200)
+    filled = Config().for_map(long, default_steps(long))
+    assert (filled.lr_end, filled.lr_decay_steps) == (0.0, 115_200)
     assert Config().for_map(long, 5_000).lr_decay_steps == 5_000, "the run's own --steps"
+    with pytest.raises(ValueError, match="needs lr_decay_steps.*for_map.env, steps"):
+        DQNAgent(long.obs_dim, 4, Config().for_map(long))
     assert Config(lr_end=1e-5).for_map(long).lr_end == 1e-5, "a given end is kept"
     assert Config(lr_end=1e-5).for_map(short, 700).lr_decay_steps == 700, "given: on any map"
     kept = Config(lr_end=0.0, lr_decay_steps=300).for_map(long, 5_000)
