@@ -9,7 +9,8 @@ One learning step, as the paper's algorithm lists it:
   3. TD error delta_j = y_j - Q(s_j, a_j; theta); loss = mean_j w_j * delta_j^2, where w_j are
      the importance-sampling weights (Eq. 6; all 1 for uniform replay); loss="huber" replaces
      delta^2 by the Huber loss, and clip_grad, if set, rescales a long gradient;
-  4. backprop by hand (Eq. 2), one RMSprop step, new priorities |delta_j|, target update
+  4. backprop by hand (Eq. 2), one RMSprop step (its rate falling to lr_end if set: item 42),
+     new priorities |delta_j|, target update
      (soft, theta^- <- tau theta + (1 - tau) theta^-, or a hard copy every `target_update` steps).
 
     agent = DQNAgent(obs_dim=2, n_actions=4, dueling=True, prioritized=True, seed=0)
