@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 
 from env import EDGE_MODES  # noqa: E402
 from fit_qstar import q_star  # noqa: E402  (experiments/ is on the path: this script's folder)
-from loop import default_steps, greedy_route, is_optimal, train  # noqa: E402
+from loop import greedy_route, is_optimal, train  # noqa: E402
 from sweep import build  # noqa: E402
 
 
@@ -60,11 +60,10 @@ def main():
     args = p.parse_args()
     setting = {} if args.edge is None else {"edge": args.edge}
     try:
-        env, agent = build(setting, args.map, "dueling", args.seed)
+        env, agent, steps = build(setting, args.map, "dueling", args.seed, args.steps)
     except ValueError as e:
         p.exit(2, f"{p.prog}: error: {e}\n")
     cells, qs = q_star(env, agent.config.gamma)
-    steps = args.steps if args.steps is not None else default_steps(env)
 
     def on_eval(step, route, reached):
         if step % args.every == 0 and step < steps:

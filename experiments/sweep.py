@@ -52,26 +52,26 @@ def label(setting):
 
 
 def build(setting, map_spec, algo, seed, steps=None):
-    """The env and a new agent of one (setting, map, algo, seed) for a run of `steps` env steps
-    (None: the map's budget); ValueError or TypeError if bad."""
+    """(env, agent, steps) of one (setting, map, algo, seed): a new agent for a run of `steps`
+    env steps (None: the map's budget, loop.default_steps); ValueError or TypeError if bad."""
     env_kw = {k: v for k, v in setting.items() if k in ENV_KEYS}
     agent_kw = {k: v for k, v in setting.items() if k in AGENT_KEYS}
     env = load_env(str(map_spec), **env_kw)
     cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS + AGENT_KEYS})
-    cfg = cfg.for_map(env, default_steps(env) if steps is None else steps)
+    steps = default_steps(env) if steps is None else steps
+    cfg = cfg.for_map(env, steps)
     dueling = algo == "dueling"
     agent = DQNAgent(
         env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed, **agent_kw
     )
-    return env, agent
+    return env, agent, steps
 
 
 def run_one(task):
     """Train one (setting, map, algo, seed) and return its outcome."""
     setting, map_spec, algo, seed, steps, patience = task
-    env, agent = build(setting, map_spec, algo, seed, steps)
+    env, agent, steps = build(setting, map_spec, algo, seed, steps)
     t0 = time.perf_counter()
-    steps = steps if steps is not None else default_steps(env)
     _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)
     optimal, _, _, metrics = evaluate(env, agent)
     wall = time.perf_counter() - t0
@@ -119,7 +119,7 @@ def main():
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     for setting, map_spec in itertools.product(settings, args.maps):  # bad input before any run
         try:
-            build(setting, map_spec, args.algo, args.first_seed)
+            build(setting, map_spec, args.algo, args.first_seed, args.steps)
         except (ValueError, TypeError) as e:
             p.exit(2, f"{p.prog}: error: {label(setting)} on map {map_spec}: {e}\n")
     tasks = [

@@ -21,7 +21,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as in sweep.py: the same n
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from env import EDGE_MODES  # noqa: E402
-from loop import EVAL_EVERY, default_steps, greedy_route, is_optimal, train  # noqa: E402
+from loop import EVAL_EVERY, greedy_route, is_optimal, train  # noqa: E402
 from sweep import build  # noqa: E402  (experiments/ is on the path: this script's folder)
 
 
@@ -37,7 +37,7 @@ def main():
     setting = {"epsilon_decay_steps": args.epsilon_decay_steps, "edge": args.edge}
     setting = {k: v for k, v in setting.items() if v is not None}
     try:
-        env, agent = build(setting, args.map, args.algo, args.seed, args.steps)
+        env, agent, steps = build(setting, args.map, args.algo, args.seed, args.steps)
     except ValueError as e:
         p.exit(2, f"{p.prog}: error: {e}\n")
     optimal_length = env.shortest_path_length()
@@ -49,7 +49,6 @@ def main():
         if reached:
             lengths[len(route) - 1] += 1
 
-    steps = args.steps if args.steps is not None else default_steps(env)
     train(env, agent, steps, EVAL_EVERY, early_stop=False, on_eval=on_eval)
     print(f"{args.map}, {args.algo}, seed {args.seed}: BFS optimum {optimal_length} moves")
     for i in range(0, len(letters), 80):
