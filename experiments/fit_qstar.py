@@ -4,10 +4,12 @@ Value iteration gives the exact Q*(s, a) of a map (the paper's rewards, gamma). 
 then trained by plain regression on it (random batches of (cell, action) pairs, RMSprop), with no
 reinforcement learning in the way. If the greedy route of the fitted network is not the BFS
 optimum, no RL setting can make it so: the network is too small for the map. This decided the
-hidden sizes (docs/deviations.md).
+hidden sizes (docs/deviations.md). On a dynamic sea (sea.py) the targets are plan.Reference's
+exact Q* over every viable (cell, phase) state, and the check is plan.judge's verdict.
 
     python experiments/fit_qstar.py --hidden 50 20 --maps 1 2 3 4 --seeds 3
     python experiments/fit_qstar.py --hidden 128 128 --obs rowcol --gamma 0.98 --lr 3e-4 --steps 60000 --lr-end 0 --maps maps/long/tuning/maze_24_seed101.txt
+    python experiments/fit_qstar.py --hidden 128 128 --obs rowcol --gamma 0.95 --lr 1e-3 --steps 60000 --maps maps/seas/tuning/maze_15_traffic_seed100.txt
 """
 
 import argparse
@@ -21,7 +23,9 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
+import plan  # noqa: E402
 from network import QNetwork, RMSprop  # noqa: E402
+from sea import Sea  # noqa: E402
 from study.runs import load_env  # noqa: E402
 
 
@@ -55,24 +59,58 @@ def route_is_optimal(env, cells, q):
     return position == env.goal and moves == env.shortest_path_length()
 
 
+class _Fitted:
+    """What plan.judge asks of an agent: Q values for a batch of observations."""
+
+    def __init__(self, net):
+        self.net = net
+
+    def q_values(self, obs):
+        return self.net.forward(obs)
+
+
+def sea_targets(sea, gamma):
+    """(X, Q, not_goal, solved) of a Sea: the observation and exact Q* (plan.Reference) of every
+    viable (cell, phase) state, and a check: whether plan.judge calls a network solved."""
+    ref = sea.reference()
+    _, Q = ref.value_iteration(gamma)
+    states = np.flatnonzero(ref.viable)
+    X = sea._state_obs.reshape(-1, sea.obs_dim)[states]
+    not_goal = np.ones(len(states), dtype=bool)  # G is not a state of the reference
+
+    def solved(net):
+        return plan.judge(sea, _Fitted(net), gamma)["solved"]
+
+    return X, Q[states], not_goal, solved
+
+
 def fit(env, hidden, lr, gamma, seed, steps, batch_size=64, check_every=5000, lr_end=None):
-    """Regress Q* with the dueling network; returns the optimality of the route at each check.
+    """Regress Q* with the dueling network; returns the optimality of the route at each check
+    (on a Sea: whether plan.judge calls it solved from every start phase).
     lr_end: the rate falls linearly from lr to lr_end over the steps (None: constant)."""
-    cells, Q = q_star(env, gamma)
-    X = env.encode(*np.array(cells).T)  # (n_cells, 2)
-    not_goal = np.array([c != env.goal for c in cells])
+    if isinstance(env, Sea):
+        X, Q, not_goal, solved = sea_targets(env, gamma)
+    else:
+        cells, Q = q_star(env, gamma)
+        X = env.encode(*np.array(cells).T)  # (n_cells, 2)
+        not_goal = np.array([c != env.goal for c in cells])
+
+        def solved(net):
+            return route_is_optimal(env, cells, net.forward(X))
+
     rng = np.random.default_rng(seed)
     net = QNetwork(env.obs_dim, env.n_actions, hidden, dueling=True, rng=rng)
+    n = len(X)
     opt = RMSprop(net.params, lr)
     checks = []
     for step in range(1, steps + 1):
         if lr_end is not None:
             opt.lr = lr + (step / steps) * (lr_end - lr)
-        b = rng.integers(0, len(cells), batch_size)
+        b = rng.integers(0, n, batch_size)
         err = (net.forward(X[b]) - Q[b]) * not_goal[b, None]  # the goal is terminal: no target
         opt.step(net.backward(2 * err / batch_size))
         if step % check_every == 0:
-            checks.append(route_is_optimal(env, cells, net.forward(X)))
+            checks.append(solved(net))
     return checks
 
 

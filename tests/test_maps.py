@@ -218,6 +218,34 @@ def test_q_star_of_a_corridor_in_closed_form(edge, edge_reward):
         assert gap == pytest.approx((1 - gamma) * q[0, RIGHT]), "the free edge move's gap"
 
 
+def test_q_star_check_of_a_sea_calls_the_exact_q_solved_and_its_negative_not():
+    """experiments/fit_qstar.sea_targets: one target per viable (cell, phase) state, equal to
+    plan's Q*; its check calls a network that outputs Q* solved, and one that outputs -Q* not
+    (it runs into the ferry or away from G)."""
+    sys.path.insert(0, str(ROOT / "experiments"))
+    from fit_qstar import sea_targets
+
+    from sea import Sea
+
+    sea = Sea("S....\n.....\n....G\nlane 1,1 1,3 back\n")
+    ref = sea.reference()
+    _, q_exact = ref.value_iteration(0.95)
+    X, Q, not_goal, solved = sea_targets(sea, 0.95)
+    assert len(X) == len(Q) == int(ref.viable.sum()) and not_goal.all()
+    assert np.array_equal(Q, q_exact[ref.viable])
+
+    class Net:  # answers for every state of the sea in plan's order, as judge asks
+        def __init__(self, q):
+            self.q = q
+
+        def forward(self, obs):
+            assert len(obs) == ref.n_states
+            return self.q
+
+    assert solved(Net(q_exact))
+    assert not solved(Net(-q_exact))
+
+
 def test_traffic_generator_crosses_the_static_route_and_is_seeded():
     """--traffic K: K ferry lanes that sea.Sea accepts, the same sea for the same seed, and the
     static shortest route meets a vessel in at least one start phase (the point of the sea)."""
