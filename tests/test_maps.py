@@ -246,6 +246,40 @@ def test_q_star_check_of_a_sea_calls_the_exact_q_solved_and_its_negative_not():
     assert not solved(Net(-q_exact))
 
 
+def test_sea_trace_measures_no_error_for_q_star_and_finds_a_wrong_action():
+    """experiments/sea_trace.q_error: a network that outputs Q* has |V - V*| = 0 and the optimal
+    action everywhere; swapping the first state's best and worst action values loses exactly
+    that state (one of n), while |V - V*| stays 0: the maximum is unchanged, only the action is
+    wrong."""
+    sys.path.insert(0, str(ROOT / "experiments"))
+    from sea_trace import q_error
+
+    from sea import Sea
+
+    sea = Sea("S....\n.....\n....G\nlane 1,1 1,3 back\n")
+    ref = sea.reference()
+    _, q_exact = ref.value_iteration(0.95)
+    states = np.flatnonzero(ref.viable)
+
+    class Agent:
+        config = type("Config", (), {"gamma": 0.95})
+
+        def __init__(self, q):
+            self.q = q
+
+        def q_values(self, obs):
+            assert len(obs) == len(states)
+            return self.q
+
+    assert q_error(sea, Agent(q_exact[states])) == (0.0, 1.0)
+    q = q_exact[states].copy()
+    best, worst = q[0].argmax(), q[0].argmin()
+    q[0, best], q[0, worst] = q[0, worst], q[0, best]
+    v_error, share = q_error(sea, Agent(q))
+    assert share == pytest.approx(1 - 1 / len(states))
+    assert v_error == pytest.approx(0.0)
+
+
 def test_traffic_generator_crosses_the_static_route_and_is_seeded():
     """--traffic K: K ferry lanes that sea.Sea accepts, the same sea for the same seed, and the
     static shortest route meets a vessel in at least one start phase (the point of the sea)."""
