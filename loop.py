@@ -36,15 +36,17 @@ def default_steps(env):
 
 def beyond_measured(env):
     """A one-line warning if env's shortest route is longer, or its map larger, than the
-    defaults were shown to plan, else None."""
+    defaults were shown to plan, else None. Beyond MEASURED_ROUTE it names twice the budget,
+    which planned more often on the long tuning maps (docs/deviations.md, end of item 42)."""
     length, side = env.shortest_path_length(), max(env.height, env.width)
     if length <= MEASURED_ROUTE and side <= MEASURED_SIDE:
         return None
+    hint = f"; twice the budget may help: --steps {2 * default_steps(env)}"
     return (
         f"warning: the shortest route here is {length} moves on a {env.height} x {env.width} "
         f"map; the defaults are measured to plan routes of up to {MEASURED_ROUTE} moves on maps "
         f"of up to {MEASURED_SIDE} x {MEASURED_SIDE} (README, Limits): the greedy route may "
-        "never reach G"
+        "never reach G" + (hint if length > MEASURED_ROUTE else "")
     )
 
 

@@ -500,8 +500,9 @@ def test_train_gives_the_agent_the_maps_epsilon_decay(tmp_path, flags, decay):
 def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tmp_path):
     """A route beyond loop.MEASURED_ROUTE (the 130-move tuning serpentine), or a map beyond
     MEASURED_SIDE (an open 33 x 33 sea, 64 moves): one line says so and the run goes on; map 2
-    (18 moves) gets none. The long route's run records item 41's and item 42's settings."""
-    from loop import MEASURED_ROUTE, MEASURED_SIDE
+    (18 moves) gets none. The long route's line names twice its budget (the sea's does not: its
+    route is not long). The long route's run records item 41's and item 42's settings."""
+    from loop import MEASURED_ROUTE, MEASURED_SIDE, default_steps
 
     serpentine = ROOT / "maps" / "long" / "tuning" / "serpentine_24_seed103.txt"
     wide = tmp_path / "wide.txt"
@@ -515,6 +516,8 @@ def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tm
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and route in lines[0], lines
         assert f"up to {MEASURED_ROUTE} moves on maps of up to {MEASURED_SIDE}" in lines[0], lines
+        twice = f"--steps {2 * default_steps(GridWorld.from_file(path))}"
+        assert (twice in lines[0]) == (path == serpentine), lines
     summary = json.loads((tmp_path / serpentine.stem / "summary.json").read_text())
     config = summary["config"]
     assert (summary["episode_length"], config["gamma"]) == (4 * 130, 0.98), "item 41"
