@@ -257,6 +257,27 @@ def bench_large_map(path, number, repeats):
     return times
 
 
+def bench_sea_learn(path, number, repeats):
+    """Seconds per agent.learn() of the paper's method on a sea, its defaults (256 x 256 since
+    deviations item 40) against the same agent at 128 x 128, each with a filled memory."""
+    env = Sea.from_file(path)
+    agents = {}
+    for name, hidden in (("default_256x256", None), ("hidden_128x128", (128, 128))):
+        config = Config(hidden=hidden).for_map(env, default_steps(env))
+        agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=True, prioritized=True, seed=0)
+        rng = np.random.default_rng(0)
+        obs, _ = env.reset(seed=0)
+        for _ in range(agent.config.learn_start + agent.config.batch_size):
+            action = int(rng.integers(env.n_actions))
+            next_obs, reward, term, trunc, _ = env.step(action)
+            agent.remember(obs, action, reward, next_obs, term, trunc)
+            obs = env.reset()[0] if term or trunc else next_obs
+        agents[name] = agent.learn
+    times = interleaved(agents, number, repeats)
+    times["sea"] = f"{Path(path).name}: {env.height} x {env.width}, obs_dim {env.obs_dim}"
+    return times
+
+
 def bench_cli(out_dir):
     """Wall seconds of the README's quick-start command, to convergence, and its summary."""
     t0 = time.perf_counter()
@@ -398,6 +419,17 @@ def main():
             f"{sea['sea'] * 1e6:.2f} us",
             f"static step on the same map {sea['static'] * 1e6:.2f} us: {sea['ratio']:.2f}x "
             "(target <= 1.5x)",
+        )
+    )
+
+    sea_learn = bench_sea_learn(ROOT / "maps" / "seas" / "ferries_20.txt", number, repeats)
+    results["sea_learn"] = sea_learn
+    rows.append(
+        (
+            f"agent.learn() on a sea ({sea_learn['sea'].split(':')[0]}), 256 x 256, the default",
+            f"{sea_learn['default_256x256'] * 1e6:.0f} us",
+            f"128 x 128: {sea_learn['hidden_128x128'] * 1e6:.0f} us "
+            f"({sea_learn['default_256x256'] / sea_learn['hidden_128x128']:.1f}x)",
         )
     )
 
