@@ -216,6 +216,18 @@ def bench_sea_step(steps, repeats):
     return {k: t / steps for k, t in times.items()}
 
 
+def fill_for_learning(env, agent, rng):
+    """Store random-action transitions (from env.reset(seed=0)) until agent.learn() takes a step:
+    learn_start plus one batch. Returns the last observation."""
+    obs, _ = env.reset(seed=0)
+    for _ in range(agent.config.learn_start + agent.config.batch_size):
+        action = int(rng.integers(env.n_actions))
+        next_obs, reward, term, trunc, _ = env.step(action)
+        agent.remember(obs, action, reward, next_obs, term, trunc)
+        obs = env.reset()[0] if term or trunc else next_obs
+    return obs
+
+
 def bench_large_map(path, number, repeats):
     """Seconds per call of each part of a training step on a large map (the paper's method, its
     defaults for that map, a filled memory): learn(), act(), env.step(), and one greedy
@@ -227,12 +239,7 @@ def bench_large_map(path, number, repeats):
     config = Config().for_map(env, default_steps(env))  # a run of the map's budget
     agent = DQNAgent(env.obs_dim, 4, config, dueling=True, prioritized=True, seed=0)
     rng = np.random.default_rng(0)
-    obs, _ = env.reset(seed=0)
-    for _ in range(agent.config.learn_start + agent.config.batch_size):
-        action = int(rng.integers(4))
-        next_obs, reward, term, trunc, _ = env.step(action)
-        agent.remember(obs, action, reward, next_obs, term, trunc)
-        obs = env.reset()[0] if term or trunc else next_obs
+    obs = fill_for_learning(env, agent, rng)
     length = env.shortest_path_length()
 
     def step():
@@ -265,13 +272,7 @@ def bench_sea_learn(path, number, repeats):
     for name, hidden in (("default_256x256", None), ("hidden_128x128", (128, 128))):
         config = Config(hidden=hidden).for_map(env, default_steps(env))
         agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=True, prioritized=True, seed=0)
-        rng = np.random.default_rng(0)
-        obs, _ = env.reset(seed=0)
-        for _ in range(agent.config.learn_start + agent.config.batch_size):
-            action = int(rng.integers(env.n_actions))
-            next_obs, reward, term, trunc, _ = env.step(action)
-            agent.remember(obs, action, reward, next_obs, term, trunc)
-            obs = env.reset()[0] if term or trunc else next_obs
+        fill_for_learning(env, agent, np.random.default_rng(0))
         agents[name] = agent.learn
     times = interleaved(agents, number, repeats)
     times["sea"] = f"{Path(path).name}: {env.height} x {env.width}, obs_dim {env.obs_dim}"

@@ -34,9 +34,10 @@ def q_error(sea, agent):
     states = np.flatnonzero(ref.viable)
     q_star = Q[states]  # (n, A)
     q = agent.q_values(sea._state_obs.reshape(-1, sea.obs_dim)[states])  # (n, A)
+    v_star = q_star.max(axis=1)
     greedy = q_star[np.arange(len(states)), q.argmax(axis=1)]
-    v_error = float(np.abs(q.max(axis=1) - q_star.max(axis=1)).mean())
-    return v_error, float((greedy >= q_star.max(axis=1) - 1e-9).mean())
+    v_error = float(np.abs(q.max(axis=1) - v_star).mean())
+    return v_error, float((greedy >= v_star - 1e-9).mean())
 
 
 def main():

@@ -220,6 +220,9 @@ def test_q_star_of_a_corridor_in_closed_form(edge, edge_reward):
         assert gap == pytest.approx((1 - gamma) * q[0, RIGHT]), "the free edge move's gap"
 
 
+FERRY_SEA = "S....\n.....\n....G\nlane 1,1 1,3 back\n"  # a ferry across a 3 x 5 sea
+
+
 def test_q_star_check_of_a_sea_calls_the_exact_q_solved_and_its_negative_not():
     """experiments/fit_qstar.sea_targets: one target per viable (cell, phase) state, equal to
     plan's Q*; its check calls a network that outputs Q* solved, and one that outputs -Q* not
@@ -229,7 +232,7 @@ def test_q_star_check_of_a_sea_calls_the_exact_q_solved_and_its_negative_not():
 
     from sea import Sea
 
-    sea = Sea("S....\n.....\n....G\nlane 1,1 1,3 back\n")
+    sea = Sea(FERRY_SEA)
     ref = sea.reference()
     _, q_exact = ref.value_iteration(0.95)
     X, Q, not_goal, solved = sea_targets(sea, 0.95)
@@ -258,7 +261,7 @@ def test_sea_trace_measures_no_error_for_q_star_and_finds_a_wrong_action():
 
     from sea import Sea
 
-    sea = Sea("S....\n.....\n....G\nlane 1,1 1,3 back\n")
+    sea = Sea(FERRY_SEA)
     ref = sea.reference()
     _, q_exact = ref.value_iteration(0.95)
     states = np.flatnonzero(ref.viable)
