@@ -21,6 +21,7 @@ from sea import Sea
 DEFAULT_STEPS = 80_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
 STEPS_PER_CELL = 200  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
 SEA_STEPS_PER_CELL = 375  # ... on a dynamic sea over 14 x 14: 150,000 on 20 x 20 (item 37)
+BUDGET_ROUTE = 88  # ... and beyond a shortest route of this many moves, twice the budget (item 43)
 MEASURED_ROUTE = 88  # the longest BFS route the defaults are measured to plan (README, Limits)
 MEASURED_SIDE = 32  # ... and the longest side of a map they were measured on
 EVAL_EVERY = 250  # env steps between greedy evaluations of the route from S
@@ -29,24 +30,24 @@ PATIENCE = 8  # optimal evaluations in a row that count as converged (docs/devia
 
 def default_steps(env):
     """The step budget of a run on `env`: DEFAULT_STEPS, or STEPS_PER_CELL per cell if more
-    (SEA_STEPS_PER_CELL on a Sea, whose states are its cells times its phases)."""
+    (SEA_STEPS_PER_CELL on a Sea, whose states are its cells times its phases); twice that on a
+    shortest route of over BUDGET_ROUTE moves, whose runs converge late (docs/deviations.md, 43)."""
     per_cell = SEA_STEPS_PER_CELL if isinstance(env, Sea) else STEPS_PER_CELL
-    return max(DEFAULT_STEPS, per_cell * env.height * env.width)
+    steps = max(DEFAULT_STEPS, per_cell * env.height * env.width)
+    return 2 * steps if env.shortest_path_length() > BUDGET_ROUTE else steps
 
 
 def beyond_measured(env):
     """A one-line warning if env's shortest route is longer, or its map larger, than the
-    defaults were shown to plan, else None. Beyond MEASURED_ROUTE it names twice the budget,
-    which planned more often on the long tuning maps (docs/deviations.md, end of item 42)."""
+    defaults were shown to plan, else None."""
     length, side = env.shortest_path_length(), max(env.height, env.width)
     if length <= MEASURED_ROUTE and side <= MEASURED_SIDE:
         return None
-    hint = f"; twice the budget may help: --steps {2 * default_steps(env)}"
     return (
         f"warning: the shortest route here is {length} moves on a {env.height} x {env.width} "
         f"map; the defaults are measured to plan routes of up to {MEASURED_ROUTE} moves on maps "
         f"of up to {MEASURED_SIDE} x {MEASURED_SIDE} (README, Limits): the greedy route may "
-        "never reach G" + (hint if length > MEASURED_ROUTE else "")
+        "never reach G"
     )
 
 

@@ -396,12 +396,20 @@ def test_flag_defaults_are_the_env_and_config_defaults():
     ), "the flags of the standard-strength setting reach the Config"
 
 
-def test_step_budget_grows_with_the_map_beyond_20_by_20():
+def test_step_budget_grows_with_the_map_beyond_20_by_20_and_doubles_beyond_88_moves():
+    """loop.default_steps (deviations 43): 80,000 steps, or 200 per cell beyond 20 x 20; twice
+    that on a shortest route of over 88 moves. Open seas of 45 x 45 (88 moves) and 46 x 46 (90
+    moves) sit either side of the line."""
     from loop import default_steps
 
     assert default_steps(GridWorld(2)) == 80_000  # 10 x 10
     assert default_steps(GridWorld("S" + "." * 19 + "\n" + "." * 19 + "G")) == 80_000  # 2 x 20
-    assert default_steps(GridWorld(open_sea(40, 40))) == 200 * 40 * 40
+    assert default_steps(GridWorld(open_sea(40, 40))) == 200 * 40 * 40  # 78 moves
+    short, long = GridWorld(open_sea(45, 45)), GridWorld(open_sea(46, 46))
+    assert (short.shortest_path_length(), long.shortest_path_length()) == (88, 90)
+    assert (default_steps(short), default_steps(long)) == (200 * 45 * 45, 2 * 200 * 46 * 46)
+    serpentine = GridWorld.from_file(ROOT / "maps" / "long" / "tuning" / "serpentine_24_seed103.txt")
+    assert default_steps(serpentine) == 2 * 200 * 24 * 24, "130 moves on 24 x 24"
 
 
 def test_epsilon_decay_follows_the_map_unless_given():
@@ -500,9 +508,8 @@ def test_train_gives_the_agent_the_maps_epsilon_decay(tmp_path, flags, decay):
 def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tmp_path):
     """A route beyond loop.MEASURED_ROUTE (the 130-move tuning serpentine), or a map beyond
     MEASURED_SIDE (an open 33 x 33 sea, 64 moves): one line says so and the run goes on; map 2
-    (18 moves) gets none. The long route's line names twice its budget (the sea's does not: its
-    route is not long). The long route's run records item 41's and item 42's settings."""
-    from loop import MEASURED_ROUTE, MEASURED_SIDE, default_steps
+    (18 moves) gets none. The long route's run records item 41's and item 42's settings."""
+    from loop import MEASURED_ROUTE, MEASURED_SIDE
 
     serpentine = ROOT / "maps" / "long" / "tuning" / "serpentine_24_seed103.txt"
     wide = tmp_path / "wide.txt"
@@ -516,8 +523,6 @@ def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tm
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and route in lines[0], lines
         assert f"up to {MEASURED_ROUTE} moves on maps of up to {MEASURED_SIDE}" in lines[0], lines
-        twice = f"--steps {2 * default_steps(GridWorld.from_file(path))}"
-        assert (twice in lines[0]) == (path == serpentine), lines
     summary = json.loads((tmp_path / serpentine.stem / "summary.json").read_text())
     config = summary["config"]
     assert (summary["episode_length"], config["gamma"]) == (4 * 130, 0.98), "item 41"
