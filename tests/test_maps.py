@@ -89,6 +89,8 @@ LONG_GENERATED = {
     "tuning/serpentine_32_seed100": "--size 32 --kind serpentine --route 80 --seed 100",
     "tuning/hard/maze_28_seed104": "--size 28 --kind maze --loops 0.05 --route 110 --seed 104",
     "tuning/hard/serpentine_28_seed105": "--size 28 --kind serpentine --route 115 --seed 105",
+    "tuning/hard/maze_30_seed106": "--size 30 --kind maze --route 118 --seed 106",
+    "tuning/hard/serpentine_32_seed107": "--size 32 --kind serpentine --route 125 --seed 107",
     "generated/serpentine_20_seed40": "--size 20 --kind serpentine --route 70 --seed 40",
     "generated/maze_24_seed41": "--size 24 --kind maze --route 85 --seed 41",
     "generated/serpentine_28_seed42": "--size 28 --kind serpentine --route 110 --seed 42",
