@@ -88,7 +88,8 @@ def settings(args, base=None):
 
 # ------------------------------------------------------------------------- env and agent
 def build(args, given):
-    """The env, the agent (new, or from --load) and the output directory; ValueError if bad."""
+    """The env, the agent (new, or from --load), the output directory and the run's env steps
+    (--steps, or the map's budget; with --load, none unless given); ValueError if bad."""
     refuse(given & COMPARE_ONLY, "applies only with --compare")
     record = None
     if args.load:
@@ -106,6 +107,7 @@ def build(args, given):
                              f"(lr_end 0 after {agent.config.lr_decay_steps} env steps): "
                              "more steps would not change it")  # fmt: skip
         print(checkpoint.describe(args.load, agent, record, env))
+        steps = args.steps or 0
     else:
         dueling = args.algo == "dueling"
         per = dueling if args.per is None else args.per  # the paper pairs the two
@@ -119,7 +121,7 @@ def build(args, given):
     runs.make_output_dir(out)
     if args.save:
         checkpoint.check_writable(args.save)
-    return env, agent, out
+    return env, agent, out, steps
 
 
 def main(argv=None):
@@ -132,7 +134,7 @@ def main(argv=None):
 
             plan = compare.check_args(args, given, *settings(args))
         else:
-            env, agent, out = build(args, given)
+            env, agent, out, steps = build(args, given)
     except (ValueError, OSError) as e:
         parser.exit(2, f"{parser.prog}: error: {e}\n")
     if args.compare:
@@ -142,7 +144,6 @@ def main(argv=None):
     warning = beyond_measured(env)
     if warning:
         print(warning, file=sys.stderr)
-    steps = args.steps if args.steps is not None else (0 if args.load else default_steps(env))
     snapshots = []  # (env step, greedy route, reached) at every evaluation, for --animate
     on_eval = (lambda *snapshot: snapshots.append(snapshot)) if args.animate else None
     progress = Progress(args.quiet, every_steps=max(1000, steps // 20))

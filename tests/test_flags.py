@@ -157,10 +157,10 @@ def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
         with pytest.raises(ValueError, match=f"{action.option_strings[0]}: applies only to a dyn"):
             train.build(args, given)
         argv += ["--map", SEA]
-        env, _, _ = train.build(PARSER.parse_args(argv), given_dests(PARSER, argv))
+        env, _, _, _ = train.build(PARSER.parse_args(argv), given_dests(PARSER, argv))
         assert getattr(env.settings, action.dest) != getattr(SeaConfig(), action.dest)
         return
-    env, agent, out = train.build(args, given)
+    env, agent, out, _ = train.build(args, given)
     config_names = {f.name for f in dataclasses.fields(Config)}
     env_names = {f.name for f in dataclasses.fields(EnvConfig)}
     if action.dest in config_names:
@@ -227,7 +227,7 @@ def test_a_preset_writes_to_its_own_directory(tmp_path, monkeypatch):
     overwrites the defaults' run of the same map and seed (nor --compare's folder)."""
     monkeypatch.chdir(tmp_path)  # the default directories are relative: make them here
     args = PARSER.parse_args(["--preset", "paper", "--map", "3"])
-    _, _, out = train.build(args, {"preset", "map"})
+    _, _, out, _ = train.build(args, {"preset", "map"})
     assert out.name == "map3-dueling-paper-seed0"
     argv = ["--compare", "--preset", "paper"]
     plan = compare.check_args(PARSER.parse_args(argv), given_dests(PARSER, argv),
