@@ -196,6 +196,34 @@ def test_sweep_names_bad_input_in_one_line_before_any_run(args, named):
     assert proc.stdout == ""  # no run started, no table printed
 
 
+class _FixedAgent:
+    """An agent whose greedy action is `action` in every cell (the q_values of a checkpoint)."""
+
+    def __init__(self, action, n_actions=4):
+        self.action, self.n_actions = action, n_actions
+
+    def q_values(self, obs):
+        return np.eye(self.n_actions)[np.full(len(obs), self.action)]
+
+
+def test_horizon_counts_greedy_moves_that_step_closer_to_g():
+    """experiments/horizon.py on a bent corridor, S at the top left, G at the bottom right:
+    the BFS distances by hand, and a fixed greedy action counted optimal exactly on the cells
+    where that move lowers the distance by one (a bump into land or the edge does not)."""
+    sys.path.insert(0, str(ROOT / "experiments"))
+    import horizon
+
+    env = GridWorld("S..\n##.\n##G")  # S (0,0) -> (0,2) -> (2,2): 4 moves
+    dist = horizon.distances_to_goal(env)
+    assert dist[0].tolist() == [4, 3, 2] and dist[1, 2] == 1 and dist[2, 2] == 0
+    assert dist[1, 0] == -1  # land: never reached
+    # RIGHT is the optimal move at (0,0) and (0,1) (distances 4, 3), not at (0,2) or (1,2)
+    bands = horizon.optimal_share_by_distance(env, _FixedAgent(RIGHT), band=2)
+    assert bands == [(1, 2, 2, 0.0), (3, 4, 2, 1.0)]
+    bands = horizon.optimal_share_by_distance(env, _FixedAgent(DOWN), band=4)
+    assert bands == [(1, 4, 4, 0.5)]  # DOWN at (0,2) and (1,2) only
+
+
 @pytest.mark.parametrize("edge, edge_reward", [("stay", 0.0), ("collide", -10.0)])
 def test_q_star_of_a_corridor_in_closed_form(edge, edge_reward):
     """experiments/fit_qstar.q_star on 'S...G' (one row): d moves from G the best move is worth
