@@ -10,35 +10,22 @@ distance, so that a long route's failure shows where the learned values stop car
 
 import argparse
 import sys
-from collections import deque
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))  # the teaching modules
+sys.path.insert(0, str(ROOT / "maps"))  # generate.distances, the BFS distance map
 
+from generate import distances  # noqa: E402
 from study import checkpoint  # noqa: E402
 from study.runs import load_env  # noqa: E402
 
 
-def distances_to_goal(env):
-    """(H, W) BFS distance of every cell to G by the env's own moves; -1 where G is unreachable."""
-    dist = np.full((env.height, env.width), -1)
-    dist[env.goal] = 0
-    queue = deque([env.goal])
-    while queue:  # the four moves are reversible on a static grid: search outward from G
-        cell = queue.popleft()
-        for action in range(env.n_actions):
-            nxt, _, _ = env.move(cell, action)
-            if dist[nxt] < 0 and not env.grid[nxt]:
-                dist[nxt] = dist[cell] + 1
-                queue.append(nxt)
-    return dist
-
-
 def optimal_share_by_distance(env, agent, band):
     """[(first distance, last distance, cells, share whose greedy move is optimal)] per band."""
-    dist = distances_to_goal(env)
+    dist = distances(env.grid, env.goal)  # (H, W) moves to G, -1 where unreachable
     rows, cols = env.free_cells()
     greedy = np.argmax(agent.q_values(env.encode(rows, cols)), axis=1)  # (n_cells,)
     d = dist[rows, cols]

@@ -214,7 +214,7 @@ def test_horizon_counts_greedy_moves_that_step_closer_to_g():
     import horizon
 
     env = GridWorld("S..\n##.\n##G")  # S (0,0) -> (0,2) -> (2,2): 4 moves
-    dist = horizon.distances_to_goal(env)
+    dist = generate.distances(env.grid, env.goal)  # the distances horizon.py counts by
     assert dist[0].tolist() == [4, 3, 2] and dist[1, 2] == 1 and dist[2, 2] == 0
     assert dist[1, 0] == -1  # land: never reached
     # RIGHT is the optimal move at (0,0) and (0,1) (distances 4, 3), not at (0,2) or (1,2)
