@@ -24,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 import plan  # noqa: E402
 from loop import train  # noqa: E402
 from sea import Sea  # noqa: E402
-from sweep import build, parse_value  # noqa: E402  (experiments/ is on the path)
+from sweep import build, parse_setting  # noqa: E402  (experiments/ is on the path)
 
 
 def q_error(sea, agent):
@@ -51,13 +51,7 @@ def main():
                    help="a setting, as in sweep.py (repeatable)")  # fmt: skip
     args = p.parse_args()
     try:
-        setting = {}
-        for item in args.set:
-            key, sep, value = item.partition("=")
-            if not sep:
-                raise ValueError(f"--set {item}: expected KEY=VALUE")
-            setting[key] = parse_value(value)
-        env, agent, steps = build(setting, args.map, args.algo, args.seed, args.steps)
+        env, agent, steps = build(parse_setting(args.set), args.map, args.algo, args.seed, args.steps)
         if not isinstance(env, Sea):
             raise ValueError(f"{args.map} is a static map (no lane or current lines): "
                              "use experiments/trace.py")  # fmt: skip

@@ -46,6 +46,18 @@ def parse_value(text):
     return {"None": None, "True": True, "False": False}.get(text, text)
 
 
+def parse_setting(items):
+    """["lr=1e-3", "double=True"] -> {"lr": 0.001, "double": True}: one value per key (the
+    --set of trace scripts); ValueError naming an item without "=". """
+    setting = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise ValueError(f"--set {item}: expected KEY=VALUE")
+        setting[key] = parse_value(value)
+    return setting
+
+
 def label(setting):
     """'lr=0.001 gamma=0.9', or 'defaults' for an empty setting."""
     return " ".join(f"{k}={v}" for k, v in setting.items()) or "defaults"

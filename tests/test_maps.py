@@ -209,7 +209,8 @@ class _FixedAgent:
 def test_horizon_counts_greedy_moves_that_step_closer_to_g():
     """experiments/horizon.py on a bent corridor, S at the top left, G at the bottom right:
     the BFS distances by hand, and a fixed greedy action counted optimal exactly on the cells
-    where that move lowers the distance by one (a bump into land or the edge does not)."""
+    where that move lowers the distance by one (a bump into land or the edge does not); its
+    value, max_a Q = 1, against V* = 10 gamma^(d - 1) by hand."""
     sys.path.insert(0, str(ROOT / "experiments"))
     import horizon
 
@@ -217,11 +218,29 @@ def test_horizon_counts_greedy_moves_that_step_closer_to_g():
     dist = generate.distances(env.grid, env.goal)  # the distances horizon.py counts by
     assert dist[0].tolist() == [4, 3, 2] and dist[1, 2] == 1 and dist[2, 2] == 0
     assert dist[1, 0] == -1  # land: never reached
-    # RIGHT is the optimal move at (0,0) and (0,1) (distances 4, 3), not at (0,2) or (1,2)
-    bands = horizon.optimal_share_by_distance(env, _FixedAgent(RIGHT), band=2)
-    assert bands == [(1, 2, 2, 0.0), (3, 4, 2, 1.0)]
-    bands = horizon.optimal_share_by_distance(env, _FixedAgent(DOWN), band=4)
-    assert bands == [(1, 4, 4, 0.5)]  # DOWN at (0,2) and (1,2) only
+    # RIGHT is the optimal move at (0,0) and (0,1) (distances 4, 3), not at (0,2) or (1,2).
+    # At gamma 0.5, V* = 10, 5, 2.5, 1.25 at distances 1-4, so V - V* = -9, -4, -1.5, -0.25.
+    bands = horizon.by_distance(env, _FixedAgent(RIGHT), band=2, gamma=0.5)
+    assert bands == [(1, 2, 2, 0.0, -6.5), (3, 4, 2, 1.0, -0.875)]
+    bands = horizon.by_distance(env, _FixedAgent(DOWN), band=4, gamma=0.5)
+    assert bands == [(1, 4, 4, 0.5, -3.6875)]  # DOWN is optimal at (0,2) and (1,2) only
+
+
+def test_horizon_cli_traces_a_run_and_refuses_bad_input():
+    """horizon.py --train prints one line per --every env steps with a band per distance; a
+    missing checkpoint, or both a checkpoint and --train, is one line and exit 2."""
+    script = str(ROOT / "experiments" / "horizon.py")
+    run = subprocess.run([sys.executable, script, "2", "--train", "--steps", "1000",
+                          "--every", "500", "--band", "5"],
+                         capture_output=True, text=True, cwd=ROOT)  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    lines = [line for line in run.stdout.splitlines() if line.split()[:1] in (["500"], ["1,000"])]
+    assert len(lines) == 2  # map 2's route is 18 moves: bands from 1, 6, 11, 16 at least
+    assert all(line.count("%") >= 4 for line in lines)
+    for argv in (["2"], ["2", "run.npz", "--train"], ["2", "--train", "--set", "lr"]):
+        bad = subprocess.run([sys.executable, script, *argv], capture_output=True, text=True,
+                             cwd=ROOT)  # fmt: skip
+        assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
 
 
 @pytest.mark.parametrize("edge, edge_reward", [("stay", 0.0), ("collide", -10.0)])
