@@ -5,7 +5,9 @@ action moves one cell closer (a BFS-optimal move), and the error of its value ma
 optimal V* = 10 gamma^(d - 1) (the reward at G, discounted over the d - 1 moves before it; every
 other reward on a shortest route is 0). Printed in bands of distance, so that a long route's
 failure shows where the learned values stop carrying the way, and whether they are too high
-(overestimation, van Hasselt et al. 2016) or too low.
+(overestimation, van Hasselt et al. 2016) or too low; and the mean |Bellman residual| of the
+greedy move, |r + gamma V(s') - V(s)| by the network itself: where V is too high by b over a whole
+region, that residual is only about (1 - gamma) b, so the TD errors that would correct it are small.
 
 Of a saved agent, or along a run (--train: the defaults, or --set as in sweep.py, a line every
 --every env steps):
@@ -37,14 +39,20 @@ from sweep import build, parse_setting  # noqa: E402  (experiments/ is on the pa
 
 def by_distance(env, agent, band, gamma):
     """[(first distance, last distance, cells, share whose greedy move is optimal, mean of
-    max_a Q - V*)] per band of `band` distances, over the cells from which G is reachable."""
+    V - V*, mean |Bellman residual|)] per band of `band` distances, over the cells from which G
+    is reachable; V = max_a Q, and the residual of the greedy move is r + gamma V(s') - V(s)."""
     dist = distances(env.grid, env.goal)  # (H, W) moves to G, -1 where unreachable
     rows, cols = env.free_cells()
     q = agent.q_values(env.encode(rows, cols))  # (n_cells, n_actions)
     greedy, value = np.argmax(q, axis=1), q.max(axis=1)
+    v_of = np.zeros(env.grid.shape)  # (H, W) V of every open cell, 0 at G (nothing follows)
+    v_of[rows, cols] = value
+    v_of[env.goal] = 0.0
     d = dist[rows, cols]
-    after = [env.move((r, c), a)[0] for r, c, a in zip(rows, cols, greedy)]  # a bump stays put
-    ok = np.array([dist[cell] for cell in after]) == d - 1
+    moves = [env.move((r, c), a) for r, c, a in zip(rows, cols, greedy)]  # a bump stays put
+    ok = np.array([dist[cell] for cell, _, _ in moves]) == d - 1
+    target = np.array([r + (0.0 if done else gamma * v_of[cell]) for cell, r, done in moves])
+    residual = np.abs(target - value)
     bias = value - 10.0 * gamma ** (d - 1.0)  # V - V*
     away = d > 0  # every reachable cell but G
     out = []
@@ -53,23 +61,24 @@ def by_distance(env, agent, band, gamma):
         if in_band.any():
             cells = int(in_band.sum())
             out.append((first, first + band - 1, cells, float(ok[in_band].mean()),
-                        float(bias[in_band].mean())))  # fmt: skip
+                        float(bias[in_band].mean()), float(residual[in_band].mean())))  # fmt: skip
     return out
 
 
 def trace(env, agent, steps, band, every):
     """Train `agent` for `steps` env steps, printing by_distance's bands every `every` steps:
-    the share of optimal greedy moves and the mean V - V* of each band."""
+    the share of optimal greedy moves, the mean V - V* and the mean |residual| of each band."""
     optimal_length = env.shortest_path_length()
     print(f"env step | route from S (O optimal, r longer, . G not reached) | per band of {band}: "
-          "first distance: greedy optimal, mean V - V*")  # fmt: skip
+          "first distance: greedy optimal, mean V - V*, mean |residual|")  # fmt: skip
 
     def on_eval(step, route, reached):
         if step % every:
             return
         letter = "O" if is_optimal(route, reached, optimal_length) else "r" if reached else "."
         bands = by_distance(env, agent, band, agent.config.gamma)
-        cells = "  ".join(f"{first}: {share:.0%} {bias:+.2f}" for first, _, _, share, bias in bands)
+        cells = "  ".join(f"{first}: {share:.0%} {bias:+.2f} {res:.3f}"
+                          for first, _, _, share, bias, res in bands)  # fmt: skip
         print(f"{step:>8,} {letter} | {cells}", flush=True)
 
     train(env, agent, steps, EVAL_EVERY, early_stop=False, on_eval=on_eval)
@@ -111,9 +120,9 @@ def main(argv=None):
     if args.train:
         trace(env, agent, steps, args.band, args.every)
         return
-    print("distance to G | cells | greedy move optimal | mean V - V*")
-    for first, last, cells, share, bias in by_distance(env, agent, args.band, gamma):
-        print(f"{first:3d}-{last:<3d} | {cells:5d} | {share:.0%} | {bias:+.3f}")
+    print("distance to G | cells | greedy move optimal | mean V - V* | mean |residual|")
+    for first, last, cells, share, bias, res in by_distance(env, agent, args.band, gamma):
+        print(f"{first:3d}-{last:<3d} | {cells:5d} | {share:.0%} | {bias:+.3f} | {res:.3f}")
 
 
 if __name__ == "__main__":

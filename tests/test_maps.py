@@ -220,10 +220,13 @@ def test_horizon_counts_greedy_moves_that_step_closer_to_g():
     assert dist[1, 0] == -1  # land: never reached
     # RIGHT is the optimal move at (0,0) and (0,1) (distances 4, 3), not at (0,2) or (1,2).
     # At gamma 0.5, V* = 10, 5, 2.5, 1.25 at distances 1-4, so V - V* = -9, -4, -1.5, -0.25.
+    # The residual |r + gamma V(s') - V(s)| with V = 1: a free move 0.5, a bump off the edge
+    # |-10 + 0.5 - 1| = 10.5 (it stays), the move into G |10 - 1| = 9 (nothing follows).
     bands = horizon.by_distance(env, _FixedAgent(RIGHT), band=2, gamma=0.5)
-    assert bands == [(1, 2, 2, 0.0, -6.5), (3, 4, 2, 1.0, -0.875)]
+    assert bands == [(1, 2, 2, 0.0, -6.5, 10.5), (3, 4, 2, 1.0, -0.875, 0.5)]
     bands = horizon.by_distance(env, _FixedAgent(DOWN), band=4, gamma=0.5)
-    assert bands == [(1, 4, 4, 0.5, -3.6875)]  # DOWN is optimal at (0,2) and (1,2) only
+    assert bands == [(1, 4, 4, 0.5, -3.6875, 7.625)]  # DOWN is optimal at (0,2), (1,2) only:
+    # a bump into land at (0,0) and (0,1), 10.5 each; 0.5 at (0,2); 9 into G from (1,2)
 
 
 def test_horizon_cli_traces_a_run_and_refuses_bad_input():
