@@ -31,7 +31,7 @@ if sys.version_info < (3, 10):  # Config's `int | None` would fail with a TypeEr
 
 import numpy as np
 
-from env import LONG_ROUTE
+from env import LONG_ROUTE, VERY_LONG_ROUTE
 from network import INITS, QNetwork, RMSprop, copy_params, soft_update
 from sumtree import PrioritizedReplayBuffer, ReplayBuffer
 
@@ -214,6 +214,14 @@ class Config:
         """This Config with the fields of `values` that are None here set to their values."""
         values = {k: v for k, v in values.items() if getattr(self, k) is None}
         return dataclasses.replace(self, **values) if values else self
+
+
+def double_for_map(env):
+    """Whether a run on `env` takes the double-DQN target by default (train.py's --double or
+    --no-double decides if given): on a shortest route of over env.VERY_LONG_ROUTE = 88 moves.
+    There the max in Eq. (1) overestimates the values far from G by more than a detour costs
+    (van Hasselt et al. 2016; measured by experiments/horizon.py, docs/deviations.md, item 44)."""
+    return env.shortest_path_length() > VERY_LONG_ROUTE
 
 
 class DQNAgent:

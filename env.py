@@ -39,6 +39,7 @@ REWARD_GOAL = 10.0  # section III-B: "the reward value is 10"
 REWARD_COLLISION = -10.0  # section III-B: "the reward value is set to -10 as a penalty"
 REWARD_STEP = 0.0  # section III-B: no collision, no arrival
 LONG_ROUTE = 44  # beyond this many moves from S to G, an episode lasts 4 x the route (item 41)
+VERY_LONG_ROUTE = 88  # ... beyond this many, twice the step budget and a double target (43, 44)
 
 COLLISION_MODES = ("stay", "end")
 EDGE_MODES = ("stay", "collide")  # a move off the map: stay with reward 0, or a collision

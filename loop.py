@@ -16,12 +16,13 @@ import time
 import numpy as np
 
 import plan
+from env import VERY_LONG_ROUTE
 from sea import Sea
 
 DEFAULT_STEPS = 80_000  # budget of env steps per run; the paper converges by 12k-27k (section IV)
 STEPS_PER_CELL = 200  # ... and on maps over 20 x 20, this many per cell (docs/deviations.md)
 SEA_STEPS_PER_CELL = 375  # ... on a dynamic sea over 14 x 14: 150,000 on 20 x 20 (item 37)
-BUDGET_ROUTE = 88  # ... and beyond a shortest route of this many moves, twice the budget (item 43)
+BUDGET_ROUTE = VERY_LONG_ROUTE  # ... and beyond a route of 88 moves, twice the budget (item 43)
 MEASURED_ROUTE = 100  # every measured map of up to this many moves is planned (README, Limits)
 MEASURED_SIDE = 32  # ... and the longest side of a map they were measured on
 EVAL_EVERY = 250  # env steps between greedy evaluations of the route from S

@@ -9,6 +9,7 @@ Reads top to bottom: the flags (one per field of agent.Config and env.EnvConfig)
 the agent, training (loop.train), the outputs (study/runs.py, plots.py).
 """
 
+import argparse
 import os
 import sys
 import time
@@ -21,7 +22,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from agent import Config, DQNAgent  # noqa: E402
+from agent import Config, DQNAgent, double_for_map  # noqa: E402
 from env import EnvConfig  # noqa: E402
 from loop import (  # noqa: E402
     EVAL_EVERY, PATIENCE, Progress, beyond_measured, default_steps, evaluate, train,
@@ -52,7 +53,7 @@ def build_parser():
     add("--algo", choices=["dueling", "dqn"], default="dueling", help="dueling + PER or plain DQN")
     add("--per", action="store_true", default=None, help="prioritized replay (default: dueling)")
     add("--no-per", dest="per", action="store_false", help="uniform replay (default: dqn)")
-    add("--double", action="store_true", help="double-DQN target (van Hasselt et al. 2016)")
+    add("--double", action=argparse.BooleanOptionalAction, help="double-DQN target (van Hasselt et al. 2016); default: on a route of over 88 moves (deviations 44)")
     add("--preset", choices=sorted(PRESETS), help="named settings; flags beside it override them")
     add("--steps", type=count, help="env steps (default: the map's; --load: this many more)")
     add("--seed", type=seed, default=0, help="random seed (default 0)")
@@ -113,8 +114,9 @@ def build(args, given):
         per = dueling if args.per is None else args.per  # the paper pairs the two
         steps = args.steps if args.steps is not None else default_steps(env)
         config = config.for_map(env, steps)  # the map's settings, for a run of `steps`
+        double = double_for_map(env) if args.double is None else args.double
         agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,
-                         double=args.double, seed=args.seed)  # fmt: skip
+                         double=double, seed=args.seed)  # fmt: skip
     name = runs.algo_name(agent.dueling, agent.prioritized, agent.double)
     name += f"-{args.preset}" if args.preset else ""  # a preset's run never overwrites another's
     out = Path(args.out or f"results/map{runs.map_label(args.map)}-{name}-seed{agent.seed}")

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from agent import Config, DQNAgent  # noqa: E402
+from agent import Config, DQNAgent, double_for_map  # noqa: E402
 from env import EnvConfig  # noqa: E402
 from loop import converged_at, default_steps, evaluate, train  # noqa: E402
 from sea import SEA_SETTINGS  # noqa: E402
@@ -72,6 +72,7 @@ def build(setting, map_spec, algo, seed, steps=None):
     cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS + AGENT_KEYS})
     steps = default_steps(env) if steps is None else steps
     cfg = cfg.for_map(env, steps)
+    agent_kw.setdefault("double", double_for_map(env))  # the map's, unless --set double=...
     dueling = algo == "dueling"
     agent = DQNAgent(
         env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed, **agent_kw

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agent import Config, DQNAgent
+from agent import Config, DQNAgent, double_for_map
 from loop import beyond_measured, evaluate, train
 from study.cli import flag
 from study.runs import (
@@ -43,12 +43,13 @@ from study.runs import (
 )
 from study.tables import build_tables, markdown, write_table
 
-# name -> (dueling, prioritized, double). The names are runs.algo_name's.
+# name -> (dueling, prioritized, double); double None: the map's (agent.double_for_map, off on
+# a route of up to 88 moves). The names are runs.algo_name's.
 VARIANTS = {
-    "dqn": (False, False, False),  # the paper's baseline (Table II)
-    "dueling": (True, True, False),  # the paper's method (Table I)
-    "dqn+per": (False, True, False),  # ablation: prioritized replay alone
-    "dueling+uniform": (True, False, False),  # ablation: dueling head alone
+    "dqn": (False, False, None),  # the paper's baseline (Table II)
+    "dueling": (True, True, None),  # the paper's method (Table I)
+    "dqn+per": (False, True, None),  # ablation: prioritized replay alone
+    "dueling+uniform": (True, False, None),  # ablation: dueling head alone
     "dueling+double": (True, True, True),  # ablation: the paper's method with a double target
 }
 PAPER_VARIANTS = ["dqn", "dueling"]
@@ -87,7 +88,7 @@ def run_one(task):
             Config(**setting["config"]).for_map(env, steps),
             dueling=dueling,
             prioritized=prioritized,
-            double=double,
+            double=double_for_map(env) if double is None else double,
             seed=seed,
         )
         t0 = time.perf_counter()

@@ -412,6 +412,33 @@ def test_step_budget_grows_with_the_map_beyond_20_by_20_and_doubles_beyond_88_mo
     assert default_steps(serpentine) == 2 * 200 * 24 * 24, "130 moves on 24 x 24"
 
 
+def test_double_target_beyond_88_moves_unless_given(tmp_path):
+    """agent.double_for_map (deviations 44): the double-DQN target on a shortest route of over
+    88 moves, the open seas of 45 x 45 (88) and 46 x 46 (90) either side of the line; train.py
+    takes it unless --double or --no-double is given, and summary.json names what ran."""
+    from agent import double_for_map
+
+    assert not double_for_map(GridWorld(2))
+    assert (double_for_map(GridWorld(open_sea(45, 45))), double_for_map(GridWorld(open_sea(46, 46))))\
+        == (False, True)  # fmt: skip
+    long_map = tmp_path / "sea46.txt"
+    long_map.write_text(open_sea(46, 46) + "\n")
+    expected = {(): "dueling+double", ("--no-double",): "dueling", ("--double",): "dueling+double"}
+    for flags, algo in expected.items():
+        out = tmp_path / f"run{len(flags)}{algo}"
+        proc = run("--map", long_map, "--steps", 300, "--quiet", "--out", out, *flags)
+        assert proc.returncode == 0, proc.stderr
+        assert json.loads((out / "summary.json").read_text())["algo"] == algo, flags
+    sys.path.insert(0, str(ROOT / "experiments"))
+    from sweep import build  # a sweep's runs take the same rule, and --set double=False
+
+    assert build({}, long_map, "dueling", 0, 300)[1].double
+    assert not build({"double": False}, long_map, "dueling", 0, 300)[1].double
+    out = tmp_path / "short"
+    assert run("--map", 2, "--steps", 300, "--quiet", "--out", out).returncode == 0
+    assert json.loads((out / "summary.json").read_text())["algo"] == "dueling", "18 moves: off"
+
+
 def test_epsilon_decay_follows_the_map_unless_given():
     """Config.for_map: 20,000 env steps up to 200 cells, then 100 per cell; a given value stays."""
     from agent import Config, DQNAgent
