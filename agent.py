@@ -66,6 +66,7 @@ LR, HIDDEN = 3e-4, (128, 128)  # RMSprop's rate and the hidden units on a static
 SEA_LR, SEA_HIDDEN = 1e-3, (256, 256)  # ... and on a dynamic sea (sea.py; deviations 40)
 GAMMA, LONG_GAMMA = 0.95, 0.98  # the discount (deviations 23); on a long route (item 41)
 LONG_LR_END = 0.0  # on a long route the learning rate falls linearly to this over the run (42)
+VERY_LONG_LR = 1e-3  # ... from this rate on a route of over 88 moves, with a double target (44)
 
 # What a Config field accepts: (test, the words an error message uses).
 ABOVE_0 = (lambda v: v > 0, "above 0")
@@ -102,7 +103,8 @@ class Config:
     """
 
     lr: float | None = setting(
-        None, "RMSprop learning rate; none: the map's, 3e-4 or on a sea 1e-3 (deviations 5, 40)",
+        None, "RMSprop learning rate; none: the map's, 3e-4, or 1e-3 on a sea or a route over 88 "
+        "moves (deviations 5, 40, 44)",
         ABOVE_0,
     )  # fmt: skip
     gamma: float | None = setting(
@@ -187,14 +189,18 @@ class Config:
         lr_end: on such a route the learning rate falls linearly from lr to 0 over the run: at a
         constant rate the noise of the gradient steps is larger than the value a detour costs,
         and the greedy route comes and goes (42). lr_decay_steps: the run's steps, if lr_end is set.
+        On a route of over env.VERY_LONG_ROUTE = 88 moves lr starts at 1e-3, and the run takes
+        the double-DQN target (double_for_map): far from G the values start too high, and the
+        TD errors that bring them down are small, so both the error and the step are changed (44).
         """
         sea = getattr(env, "dynamic", False)
         cells = env.height * env.width
-        long_route = env.shortest_path_length() > LONG_ROUTE
+        route = env.shortest_path_length()
+        long_route, very_long_route = route > LONG_ROUTE, route > VERY_LONG_ROUTE
         filled = {
             "gamma": LONG_GAMMA if long_route else GAMMA,
             "epsilon_decay_steps": max(EPSILON_DECAY_STEPS, EPSILON_DECAY_PER_CELL * cells),
-            "lr": SEA_LR if sea else LR,
+            "lr": SEA_LR if sea else VERY_LONG_LR if very_long_route else LR,
             "hidden": SEA_HIDDEN if sea else HIDDEN,
             "lr_end": LONG_LR_END if long_route else None,
         }

@@ -279,6 +279,23 @@ def bench_sea_learn(path, number, repeats):
     return times
 
 
+def bench_double_target(path, number, repeats):
+    """Seconds per agent.learn() of the paper's method on a map of over 88 moves, its defaults
+    there (the double-DQN target, deviations item 44) against the same agent with the plain
+    target: one more forward pass of the online network a step."""
+    env = GridWorld.from_file(path)
+    config = Config().for_map(env, default_steps(env))
+    learns = {}
+    for name, double in (("double", True), ("plain", False)):
+        agent = DQNAgent(env.obs_dim, 4, config, dueling=True, prioritized=True, double=double,
+                         seed=0)  # fmt: skip
+        fill_for_learning(env, agent, np.random.default_rng(0))
+        learns[name] = agent.learn
+    times = interleaved(learns, number, repeats)
+    times["map"] = f"{Path(path).name}: {env.height} x {env.width}, {env.shortest_path_length()} moves"
+    return times
+
+
 def bench_cli(out_dir):
     """Wall seconds of the README's quick-start command, to convergence, and its summary."""
     t0 = time.perf_counter()
@@ -431,6 +448,18 @@ def main():
             f"{sea_learn['default_256x256'] * 1e6:.0f} us",
             f"128 x 128: {sea_learn['hidden_128x128'] * 1e6:.0f} us "
             f"({sea_learn['default_256x256'] / sea_learn['hidden_128x128']:.1f}x)",
+        )
+    )
+
+    double = bench_double_target(ROOT / "maps" / "long" / "generated" / "maze_32_seed44.txt",
+                                 number, repeats)  # fmt: skip
+    results["double_target_learn"] = double
+    rows.append(
+        (
+            f"agent.learn(), double target ({double['map'].split(':')[0]}, its default)",
+            f"{double['double'] * 1e6:.0f} us",
+            f"plain target: {double['plain'] * 1e6:.0f} us "
+            f"({double['double'] / double['plain']:.2f}x)",
         )
     )
 

@@ -32,6 +32,7 @@ def test_benchmark_quick_run_writes_its_results(tmp_path):
     assert results["env_steps_per_s"]["alone"] > 0
     assert results["sea_step"]["sea"] > 0 and results["sea_step"]["static"] > 0
     assert results["sea_learn"]["default_256x256"] > 0 and results["sea_learn"]["hidden_128x128"] > 0
+    assert results["double_target_learn"]["double"] > 0 and results["double_target_learn"]["plain"] > 0
     assert set(results["memory"]) == {"3000", "30000"}
     assert "PER sample(64) + update_priorities" in proc.stdout
 

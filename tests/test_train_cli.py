@@ -412,15 +412,18 @@ def test_step_budget_grows_with_the_map_beyond_20_by_20_and_doubles_beyond_88_mo
     assert default_steps(serpentine) == 2 * 200 * 24 * 24, "130 moves on 24 x 24"
 
 
-def test_double_target_beyond_88_moves_unless_given(tmp_path):
-    """agent.double_for_map (deviations 44): the double-DQN target on a shortest route of over
-    88 moves, the open seas of 45 x 45 (88) and 46 x 46 (90) either side of the line; train.py
-    takes it unless --double or --no-double is given, and summary.json names what ran."""
-    from agent import double_for_map
+def test_double_target_and_a_faster_rate_beyond_88_moves_unless_given(tmp_path):
+    """Deviations 44: on a shortest route of over 88 moves the double-DQN target
+    (agent.double_for_map) and a rate that starts at 1e-3 (Config.for_map), the open seas of
+    45 x 45 (88) and 46 x 46 (90) either side of the line; train.py takes the target unless
+    --double or --no-double is given, and summary.json names what ran; a given lr is kept."""
+    from agent import Config, double_for_map
 
+    short, long = GridWorld(open_sea(45, 45)), GridWorld(open_sea(46, 46))
     assert not double_for_map(GridWorld(2))
-    assert (double_for_map(GridWorld(open_sea(45, 45))), double_for_map(GridWorld(open_sea(46, 46))))\
-        == (False, True)  # fmt: skip
+    assert (double_for_map(short), double_for_map(long)) == (False, True)
+    assert (Config().for_map(short).lr, Config().for_map(long).lr) == (3e-4, 1e-3)
+    assert Config(lr=2e-4).for_map(long).lr == 2e-4, "a given rate is kept"
     long_map = tmp_path / "sea46.txt"
     long_map.write_text(open_sea(46, 46) + "\n")
     expected = {(): "dueling+double", ("--no-double",): "dueling", ("--double",): "dueling+double"}
