@@ -225,8 +225,8 @@ class Config:
 def double_for_map(env):
     """Whether a run on `env` takes the double-DQN target by default (train.py's --double or
     --no-double decides if given): on a shortest route of over env.VERY_LONG_ROUTE = 88 moves.
-    There the max in Eq. (1) overestimates the values far from G by more than a detour costs
-    (van Hasselt et al. 2016; measured by experiments/horizon.py, docs/deviations.md, item 44)."""
+    There the max in Eq. (1) leaves the values far from G too high for most of a run, by more
+    than a detour costs (van Hasselt et al. 2016; experiments/horizon.py; deviations, item 44)."""
     return env.shortest_path_length() > VERY_LONG_ROUTE
 
 
