@@ -97,8 +97,8 @@ def main(argv=None):
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="a setting of the run, as in sweep.py (repeatable)")  # fmt: skip
     args = p.parse_args(argv)
-    if args.band < 1 or args.every < 1:
-        p.exit(2, f"{p.prog}: error: --band and --every must be 1 or more\n")
+    if args.band < 1 or args.every < 1 or (args.steps is not None and args.steps < 1):
+        p.exit(2, f"{p.prog}: error: --band, --every and --steps must be 1 or more\n")
     if args.train == (args.checkpoint is not None):
         p.exit(2, f"{p.prog}: error: give a checkpoint or --train, not both or neither\n")
     try:

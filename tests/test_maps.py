@@ -240,7 +240,8 @@ def test_horizon_cli_traces_a_run_and_refuses_bad_input():
     lines = [line for line in run.stdout.splitlines() if line.split()[:1] in (["500"], ["1,000"])]
     assert len(lines) == 2  # map 2's route is 18 moves: bands from 1, 6, 11, 16 at least
     assert all(line.count("%") >= 4 for line in lines)
-    for argv in (["2"], ["2", "run.npz", "--train"], ["2", "--train", "--set", "lr"]):
+    for argv in (["2"], ["2", "run.npz", "--train"], ["2", "--train", "--set", "lr"],
+                 ["2", "--train", "--steps", "0"]):
         bad = subprocess.run([sys.executable, script, *argv], capture_output=True, text=True,
                              cwd=ROOT)  # fmt: skip
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
