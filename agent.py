@@ -222,11 +222,13 @@ class Config:
         return dataclasses.replace(self, **values) if values else self
 
 
-def double_for_map(env):
-    """Whether a run on `env` takes the double-DQN target by default (train.py's --double or
-    --no-double decides if given): on a shortest route of over env.VERY_LONG_ROUTE = 88 moves.
+def double_for_map(env, given=None):
+    """Whether a run on `env` takes the double-DQN target: `given` if not None (train.py's
+    --double or --no-double), else on a shortest route of over env.VERY_LONG_ROUTE = 88 moves.
     There the max in Eq. (1) leaves the values far from G too high for most of a run, by more
     than a detour costs (van Hasselt et al. 2016; experiments/horizon.py; deviations, item 44)."""
+    if given is not None:
+        return bool(given)
     return env.shortest_path_length() > VERY_LONG_ROUTE
 
 

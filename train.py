@@ -114,7 +114,7 @@ def build(args, given):
         per = dueling if args.per is None else args.per  # the paper pairs the two
         steps = args.steps if args.steps is not None else default_steps(env)
         config = config.for_map(env, steps)  # the map's settings, for a run of `steps`
-        double = double_for_map(env) if args.double is None else args.double
+        double = double_for_map(env, args.double)  # the map's, unless --double/--no-double
         agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,
                          double=double, seed=args.seed)  # fmt: skip
     name = runs.algo_name(agent.dueling, agent.prioritized, agent.double)

@@ -72,7 +72,7 @@ def build(setting, map_spec, algo, seed, steps=None):
     cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS + AGENT_KEYS})
     steps = default_steps(env) if steps is None else steps
     cfg = cfg.for_map(env, steps)
-    agent_kw.setdefault("double", double_for_map(env))  # the map's, unless --set double=...
+    agent_kw["double"] = double_for_map(env, agent_kw.get("double"))  # unless --set double=...
     dueling = algo == "dueling"
     agent = DQNAgent(
         env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed, **agent_kw

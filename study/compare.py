@@ -88,7 +88,7 @@ def run_one(task):
             Config(**setting["config"]).for_map(env, steps),
             dueling=dueling,
             prioritized=prioritized,
-            double=double_for_map(env) if double is None else double,
+            double=double_for_map(env, double),
             seed=seed,
         )
         t0 = time.perf_counter()

@@ -422,6 +422,7 @@ def test_double_target_and_a_faster_rate_beyond_88_moves_unless_given(tmp_path):
     short, long = GridWorld(open_sea(45, 45)), GridWorld(open_sea(46, 46))
     assert not double_for_map(GridWorld(2))
     assert (double_for_map(short), double_for_map(long)) == (False, True)
+    assert (double_for_map(short, True), double_for_map(long, False)) == (True, False), "given"
     assert (Config().for_map(short).lr, Config().for_map(long).lr) == (3e-4, 1e-3)
     assert Config(lr=2e-4).for_map(long).lr == 2e-4, "a given rate is kept"
     long_map = tmp_path / "sea46.txt"
