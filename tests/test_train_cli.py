@@ -560,3 +560,9 @@ def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tm
     assert (config["lr_end"], config["lr_decay_steps"]) == (0.0, 60), "item 42: over --steps"
     proc = run("--map", 2, "--steps", 60, "--quiet", "--out", tmp_path / "short")
     assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
+    from loop import beyond_measured
+
+    suite = sorted((ROOT / "maps" / "long").glob("*.txt"))
+    suite += sorted((ROOT / "maps" / "long" / "generated").glob("*.txt"))
+    warned = [p.name for p in suite if beyond_measured(GridWorld.from_file(p)) is not None]
+    assert len(suite) == 11 and warned == [], "the measured suite (docs/results.md) is within"
