@@ -96,6 +96,7 @@ LONG_GENERATED = {
     "generated/serpentine_28_seed42": "--size 28 --kind serpentine --route 110 --seed 42",
     "generated/serpentine_32_seed43": "--size 32 --kind serpentine --route 90 --seed 43",
     "generated/maze_32_seed44": "--size 32 --kind maze --loops 0.05 --route 120 --seed 44",
+    "generated/maze_32_seed45": "--size 32 --kind maze --loops 0.05 --route 128 --seed 45",
     "maze_28": "--size 28 --kind maze --loops 0.05 --route 100 --seed 6",
 }
 

@@ -565,4 +565,4 @@ def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tm
     suite = sorted((ROOT / "maps" / "long").glob("*.txt"))
     suite += sorted((ROOT / "maps" / "long" / "generated").glob("*.txt"))
     warned = [p.name for p in suite if beyond_measured(GridWorld.from_file(p)) is not None]
-    assert len(suite) == 11 and warned == [], "the measured suite (docs/results.md) is within"
+    assert len(suite) == 12 and warned == [], "the measured suite (docs/results.md) is within"
