@@ -264,6 +264,14 @@ def bench_large_map(path, number, repeats):
     return times
 
 
+def filled_learns(env, agents, number, repeats):
+    """Seconds per agent.learn() of each agent (name -> DQNAgent), each memory filled on env
+    first, timed interleaved."""
+    for agent in agents.values():
+        fill_for_learning(env, agent, np.random.default_rng(0))
+    return interleaved({name: agent.learn for name, agent in agents.items()}, number, repeats)
+
+
 def bench_sea_learn(path, number, repeats):
     """Seconds per agent.learn() of the paper's method on a sea, its defaults (256 x 256 since
     deviations item 40) against the same agent at 128 x 128, each with a filled memory."""
@@ -271,10 +279,9 @@ def bench_sea_learn(path, number, repeats):
     agents = {}
     for name, hidden in (("default_256x256", None), ("hidden_128x128", (128, 128))):
         config = Config(hidden=hidden).for_map(env, default_steps(env))
-        agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=True, prioritized=True, seed=0)
-        fill_for_learning(env, agent, np.random.default_rng(0))
-        agents[name] = agent.learn
-    times = interleaved(agents, number, repeats)
+        agents[name] = DQNAgent(env.obs_dim, env.n_actions, config, dueling=True, prioritized=True,
+                                seed=0)  # fmt: skip
+    times = filled_learns(env, agents, number, repeats)
     times["sea"] = f"{Path(path).name}: {env.height} x {env.width}, obs_dim {env.obs_dim}"
     return times
 
@@ -285,14 +292,14 @@ def bench_double_target(path, number, repeats):
     target: one more forward pass of the online network a step."""
     env = GridWorld.from_file(path)
     config = Config().for_map(env, default_steps(env))
-    learns = {}
-    for name, double in (("double", True), ("plain", False)):
-        agent = DQNAgent(env.obs_dim, 4, config, dueling=True, prioritized=True, double=double,
-                         seed=0)  # fmt: skip
-        fill_for_learning(env, agent, np.random.default_rng(0))
-        learns[name] = agent.learn
-    times = interleaved(learns, number, repeats)
-    times["map"] = f"{Path(path).name}: {env.height} x {env.width}, {env.shortest_path_length()} moves"
+    agents = {
+        name: DQNAgent(env.obs_dim, env.n_actions, config, dueling=True, prioritized=True,
+                       double=double, seed=0)
+        for name, double in (("double", True), ("plain", False))
+    }  # fmt: skip
+    times = filled_learns(env, agents, number, repeats)
+    moves = env.shortest_path_length()
+    times["map"] = f"{Path(path).name}: {env.height} x {env.width}, {moves} moves"
     return times
 
 
