@@ -53,7 +53,9 @@ def build_parser():
     add("--algo", choices=["dueling", "dqn"], default="dueling", help="dueling + PER or plain DQN")
     add("--per", action="store_true", default=None, help="prioritized replay (default: dueling)")
     add("--no-per", dest="per", action="store_false", help="uniform replay (default: dqn)")
-    add("--double", action=argparse.BooleanOptionalAction, help="double-DQN target (van Hasselt et al. 2016); default: on a route of over 88 moves (deviations 44)")
+    add("--double", action=argparse.BooleanOptionalAction,
+        help="double-DQN target (van Hasselt et al. 2016); default: on a route over 88 moves "
+        "(deviations 44)")  # fmt: skip
     add("--preset", choices=sorted(PRESETS), help="named settings; flags beside it override them")
     add("--steps", type=count, help="env steps (default: the map's; --load: this many more)")
     add("--seed", type=seed, default=0, help="random seed (default 0)")
