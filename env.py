@@ -7,19 +7,20 @@ Rewards are the paper's (section III-B): +10 on reaching the target point (the e
 in the paper ("the current USV location information as input"), in one of three encodings (`obs`):
 its (row, column) scaled to [-1, 1] ("xy", the paper's literal reading), a one-hot vector of the
 cell ("onehot"), or a one-hot row beside a one-hot column ("rowcol", the default: with two
-coordinates the network cannot draw the walls of cluttered maps; docs/deviations.md, item 21).
-Training episodes start at a random open cell (start="random", exploring starts, item 22); the
-route that is evaluated always starts at S.
+coordinates the network cannot draw the walls of cluttered maps; docs/deviations.md).
+Training episodes start at a random open cell (start="random", exploring starts); the route
+that is evaluated always starts at S.
 
-Two choices the paper leaves open (docs/deviations.md, items 6 and 31):
+Two choices the paper leaves open (docs/deviations.md):
 - collision="stay": the USV bounces back to the cell it came from and the episode goes
   on; collision="end" terminates the episode, as in the classic maze.
 - edge="collide": the edge of the map is a shore, a move off it is a collision like
   an obstacle (-10, then the collision rule); edge="stay" keeps the USV in place with reward 0.
 
 These settings besides the map are the fields of EnvConfig, each with its default (the first
-reading above), its help and its check; train.py's flags, a checkpoint and summary.json are
-made from them.
+reading above), its help and its check (settings.py); train.py's flags, a checkpoint and
+summary.json are made from them. `judge` follows the greedy policy of an agent from S and
+compares it with the BFS optimum: the loop asks every env this, whatever kind it is.
 
 The API follows the Gymnasium conventions without depending on it:
 
@@ -28,9 +29,11 @@ The API follows the Gymnasium conventions without depending on it:
 """
 
 from collections import deque
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
+
+from settings import AT_LEAST_1, check_fields, setting
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3
 MOVES = np.array([(-1, 0), (1, 0), (0, -1), (0, 1)])  # (4, 2) row/col offset of each action
@@ -38,8 +41,6 @@ MOVES = np.array([(-1, 0), (1, 0), (0, -1), (0, 1)])  # (4, 2) row/col offset of
 REWARD_GOAL = 10.0  # section III-B: "the reward value is 10"
 REWARD_COLLISION = -10.0  # section III-B: "the reward value is set to -10 as a penalty"
 REWARD_STEP = 0.0  # section III-B: no collision, no arrival
-LONG_ROUTE = 44  # beyond this many moves from S to G, an episode lasts 4 x the route (item 41)
-VERY_LONG_ROUTE = 88  # ... beyond this many, twice the step budget and a double target (43, 44)
 
 COLLISION_MODES = ("stay", "end")
 EDGE_MODES = ("stay", "collide")  # a move off the map: stay with reward 0, or a collision
@@ -174,37 +175,28 @@ def _bfs(grid, start, goal):
     return None
 
 
-def _setting(default, help, choices=None, check=None):
-    """An EnvConfig field: its default, a one-line help (train.py's --help), what it accepts."""
-    return field(default=default, metadata={"help": help, "choices": choices, "check": check})
-
-
 @dataclass(frozen=True)
 class EnvConfig:
     """The settings of a GridWorld besides its map (docs/deviations.md gives each one's reason)."""
 
-    obs: str = _setting("rowcol", "location encoding (see GridWorld.encode)", OBS_ENCODINGS)
-    start: str = _setting(
-        "random", "training episodes start at S, or at a random open cell", START_MODES
+    obs: str = setting("rowcol", "location encoding (see GridWorld.encode)", choices=OBS_ENCODINGS)
+    start: str = setting(
+        "random", "training episodes start at S, or at a random open cell", choices=START_MODES
     )
-    edge: str = _setting("collide", "a move off the map: collide (-10) or stay (0)", EDGE_MODES)
-    collision: str = _setting(
-        "stay", "after a collision: bounce back and go on, or end the episode", COLLISION_MODES
+    edge: str = setting(
+        "collide", "a move off the map: collide (-10) or stay (0)", choices=EDGE_MODES
     )
-    max_steps: int | None = _setting(
-        None, "episode length; none: 4 * H * W moves, or 4 * L on a route of L > 44 moves",
-        check=(lambda v: v >= 1, "1 or more"),
-    )
+    collision: str = setting(
+        "stay", "after a collision: bounce back and go on, or end the episode",
+        choices=COLLISION_MODES,
+    )  # fmt: skip
+    max_steps: int | None = setting(
+        None, "episode length in moves; none: 4 * H * W, time for a random walk to cross the map",
+        AT_LEAST_1,
+    )  # fmt: skip
 
     def __post_init__(self):
-        for f in fields(self):
-            value, meta = getattr(self, f.name), f.metadata
-            choices, check = meta["choices"], meta["check"]
-            if choices is not None and value not in choices:
-                raise ValueError(f"{f.name} must be one of {choices}, got {value!r}")
-            if check is not None and value is not None:
-                if not isinstance(value, (int, np.integer)) or not check[0](value):
-                    raise ValueError(f"{f.name} must be a whole number, {check[1]}; got {value!r}")
+        check_fields(self)
 
     def as_dict(self):
         """{setting: value}, as a checkpoint and summary.json record them."""
@@ -217,8 +209,11 @@ class GridWorld:
     layout: a map number (1-4, see MAPS) or a layout string in the same format.
     settings: the fields of EnvConfig as keywords (obs, start, edge, collision, max_steps);
         e.g. GridWorld(2, obs="xy", start="fixed"). The episode is truncated after max_steps
-        moves (docs/deviations.md, item 7).
+        moves.
     """
+
+    Settings = EnvConfig  # the dataclass of this kind of env's settings
+    kind = "static"  # what a checkpoint records of the env it was trained on
 
     def __init__(self, layout=2, *, source=None, **settings):
         if isinstance(layout, (int, np.integer)) and not isinstance(layout, bool):
@@ -228,14 +223,17 @@ class GridWorld:
             layout = MAPS[layout]
         elif not isinstance(layout, str):
             raise ValueError(f"layout must be a map number {sorted(MAPS)} or a layout string")
-        unknown = sorted(set(settings) - {f.name for f in fields(EnvConfig)})
+        unknown = sorted(set(settings) - {f.name for f in fields(self.Settings)})
         if unknown:
-            raise ValueError(f"unknown GridWorld setting(s) {unknown}; see env.EnvConfig")
-        self.settings = EnvConfig(**settings)
+            raise ValueError(
+                f"unknown {type(self).__name__} setting(s) {unknown}; see {self.Settings.__name__}"
+            )
+        self.settings = self.Settings(**settings)
         self.grid, self.start, self.goal = parse_layout(layout, source or "layout")
         self.height, self.width = self.grid.shape
+        self._optimum = None  # the BFS route from S to G, searched when first asked
         cfg = self.settings
-        self.max_steps = int(cfg.max_steps or self._episode_length())
+        self.max_steps = int(cfg.max_steps or 4 * self.height * self.width)
         self.collision, self.edge, self.obs = cfg.collision, cfg.edge, cfg.obs
         self.random_start = cfg.start == "random"
         self.rng = np.random.default_rng()
@@ -340,20 +338,55 @@ class GridWorld:
         info = {"position": self.position, "collision": reward == REWARD_COLLISION}
         return self._cell_obs[self.position].copy(), reward, terminated, truncated, info
 
-    def _episode_length(self):
-        """4 * H * W moves, time for an epsilon-random walk to cross the map; on a route longer
-        than LONG_ROUTE, 4 * L, so that exploring starts restart often enough for G's reward
-        to spread back along the route (docs/deviations.md, items 7 and 41)."""
-        route = self.shortest_path_length()
-        return 4 * route if route > LONG_ROUTE else 4 * self.height * self.width
-
     def shortest_path(self):
         """The BFS-optimal route from S to G as a list of cells, S and G included."""
-        return _bfs(self.grid, self.start, self.goal)
+        if self._optimum is None:
+            self._optimum = _bfs(self.grid, self.start, self.goal)
+        return list(self._optimum)
 
     def shortest_path_length(self):
         """The optimal number of moves from S to G (breadth-first search)."""
         return len(self.shortest_path()) - 1
+
+    # --------------------------------------------------------------------- the greedy policy
+    def greedy_route(self, agent):
+        """Follow argmax_a Q from S: (route as a list of cells, reached_goal).
+
+        agent: anything with q_values(obs (B, obs_dim)) -> (B, n_actions). The greedy action of
+        every open cell comes from one batched forward pass; the route stops at the goal, at a
+        collision, or when it revisits a cell (a loop never reaches the goal).
+        """
+        rows, cols = self.free_cells()
+        actions = np.zeros(self.grid.shape, dtype=np.int64)  # (H, W)
+        actions[rows, cols] = np.argmax(agent.q_values(self.encode(rows, cols)), axis=1)
+        position, route, seen = self.start, [self.start], {self.start}
+        while True:
+            position, reward, terminated = self.move(position, actions[position])
+            if position == self.goal:
+                return route + [position], True
+            if terminated or position in seen:
+                return route, False
+            route.append(position)
+            seen.add(position)
+
+    def judge(self, agent):
+        """The greedy policy of `agent` from S against the BFS optimum: {"optimal": the route
+        reaches G in the optimal number of moves, "route": its cells, "reached": it reaches G}."""
+        route, reached = self.greedy_route(agent)
+        optimal = reached and len(route) - 1 == self.shortest_path_length()
+        return {"optimal": optimal, "route": route, "reached": reached}
+
+    def episode_frames(self, agent):
+        """One greedy episode from S as frames for a GIF: [(cell, phase, caption)]; on a static
+        map the greedy route cell by cell (phase 0: nothing moves)."""
+        route, reached = self.greedy_route(agent)
+        end = "reached G" if reached else "stuck"
+        return [(cell, 0, end if i == len(route) - 1 else "") for i, cell in enumerate(route)]
+
+    def marks(self, phase=None):
+        """What moves on the map, for a figure: vessels' tracks and cells in `phase`, currents as
+        (cells, directions, probabilities). A static map has none of them."""
+        return {"tracks": [], "vessels": np.zeros((0, 2)), "currents": None}
 
     def free_cells(self):
         """Every open cell as (rows, cols) arrays, for one batched forward pass over the grid."""

@@ -5,11 +5,12 @@
 - plot_values: V(s) or max_a Q(s, a) over the grid with the greedy action of every cell
   (values.png, --plot-values);
 - animate_routes: a GIF of the greedy route at evaluations during training (route.gif, --animate);
-- animate_sea: on a dynamic sea (sea.py), a GIF of the final greedy episode, one frame per step,
-  the USV threading between the moving vessels (sea.gif, --animate);
+- animate_episode: a GIF of the final greedy episode, one frame per step (episode.gif,
+  --animate); on a dynamic sea (sea.py) the USV threads between the moving vessels;
 - run_figures: those of them that a run asked for, into its output directory.
-draw_map draws a map into an axes (draw_sea adds the vessels and currents); the comparison's
-figures (study/figures.py) build on it.
+draw_map draws a map into an axes, and draw_marks what moves on it (env.marks: a sea's
+vessels and currents, nothing on a static map); the comparison's figures (study/figures.py)
+build on them. No figure asks which kind of env it draws: each env says what it holds.
 
     plot_learning_curves(history, "curves.png", title="map 2, dueling")
     plot_route(env, route, "route.png")
@@ -20,8 +21,6 @@ import matplotlib
 matplotlib.use("Agg")  # files only, no screen needed
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-
-from sea import Sea  # noqa: E402
 
 
 def _smooth(y, window):
@@ -80,17 +79,16 @@ def draw_map(ax, env, route=None, optimal=None, reached=True):
     ax.tick_params(which="both", length=0, labelbottom=False, labelleft=False)
 
 
-def draw_sea(ax, sea, phase=0):
-    """A sea's lanes (thin lines), its vessels in `phase` (squares) and currents (arrows)."""
-    for track in sea.vessels:
+def draw_marks(ax, marks):
+    """What moves on a map (env.marks): lanes as thin lines, vessels as squares, currents as
+    arrows shaded by their probability."""
+    for track in marks["tracks"]:
         ax.plot(track[:, 1], track[:, 0], color="C4", lw=1, alpha=0.5)
-    if len(sea.vessels):
-        cells = sea.vessels[:, phase % sea.period]
+    cells = marks["vessels"]
+    if len(cells):
         ax.plot(cells[:, 1], cells[:, 0], "s", color="C4", ms=7, label="vessel")
-    if sea.currents:
-        cells = np.array(list(sea.currents))  # (n, 2)
-        d = np.array([to for to, _ in sea.currents.values()]) - cells
-        p = [p for _, p in sea.currents.values()]
+    if marks["currents"] is not None:
+        cells, d, p = marks["currents"]
         rows, cols = cells[:, 0], cells[:, 1]
         ax.quiver(cols, rows, d[:, 1], -d[:, 0], p, cmap="Blues",
                   clim=(0, 1.2), pivot="middle", scale=2.5, scale_units="xy", width=0.004)  # fmt: skip
@@ -100,8 +98,7 @@ def plot_route(env, route, path, title="", reached=True):
     """The learned greedy route beside the BFS-optimal one, on the map."""
     fig, ax = plt.subplots(figsize=(5, 5.4))
     draw_map(ax, env, route, env.shortest_path(), reached)
-    if isinstance(env, Sea):  # a dynamic sea: the vessels of the route's first phase
-        draw_sea(ax, env, int(env.reference().s_phases[0]))
+    draw_marks(ax, env.marks())  # on a sea: the vessels of the route's first start phase
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.01), ncol=2, fontsize=8)
     ax.set_title(title)
     fig.tight_layout()
@@ -170,6 +167,7 @@ def animate_routes(env, snapshots, path, title=""):
         ax.clear()
         step, route, reached = snapshots[min(i, len(snapshots) - 1)]
         draw_map(ax, env, route, env.shortest_path(), reached)
+        draw_marks(ax, env.marks())
         moves = len(route) - 1
         state = f"{moves} moves (optimum {optimum})" if reached else f"stuck after {moves} moves"
         ax.set_title(f"{title}\nenv step {step:,}: greedy route {state}", fontsize=10)
@@ -181,48 +179,32 @@ def animate_routes(env, snapshots, path, title=""):
     plt.close(fig)
 
 
-def animate_sea(sea, agent, path, title="", phase=None):
-    """A GIF of one greedy episode from S on a sea, one frame per step: the USV, the vessels of
-    each phase, the track so far. phase: the start phase (default: the first one in which the
-    static shortest route meets a vessel, where timing matters; else the first)."""
+def animate_episode(env, agent, path, title=""):
+    """A GIF of one greedy episode from S (env.episode_frames), one frame per step: the USV, the
+    track so far and what moves on the map in that step's phase."""
     from matplotlib.animation import FuncAnimation, PillowWriter
 
-    phase = _telling_phase(sea) if phase is None else phase
-    obs, info = sea.reset(seed=0, options={"phase": phase})
-    frames, done = [(info["position"], info["phase"], "")], False
-    while not done:
-        obs, reward, terminated, truncated, info = sea.step(agent.act(obs, greedy=True))
-        done = terminated or truncated
-        outcome = {10.0: "reached G", -10.0: "collision"}.get(reward, "") if done else ""
-        frames.append((info["position"], info["phase"], outcome or ("timeout" if done else "")))
-    t_star = sea.reference().t_star_from_s[phase]
+    frames = env.episode_frames(agent)
     fig, ax = plt.subplots(figsize=(5, 5.4))
 
     def draw(i):
         ax.clear()
-        cell, ph, outcome = frames[min(i, len(frames) - 1)]
-        trail = [f[0] for f in frames[: min(i, len(frames) - 1) + 1]]
-        draw_map(ax, sea, trail, reached=True)
-        draw_sea(ax, sea, ph)
+        last = min(i, len(frames) - 1)
+        cell, phase, caption = frames[last]
+        draw_map(ax, env, [f[0] for f in frames[: last + 1]], reached=True)
+        draw_marks(ax, env.marks(phase))
         ax.plot(cell[1], cell[0], "o", color="C0", ms=9, mec="white", label="USV")
-        best = f", T* {t_star:.0f}" if np.isfinite(t_star) else ""
-        ax.set_title(f"{title}\nstart phase {phase}, step {min(i, len(frames) - 1)}{best} "
-                     f"{outcome}", fontsize=10)  # fmt: skip
+        ax.set_title(f"{title}\nstep {last} {caption}", fontsize=10)
 
     anim = FuncAnimation(fig, draw, frames=len(frames) + 4, interval=400)
     anim.save(path, writer=PillowWriter(fps=3), dpi=70)
     plt.close(fig)
 
 
-def _telling_phase(sea):
-    """The first start phase in which the static shortest route meets a vessel, else the first."""
-    phases, route = sea.reference().s_phases, sea.shortest_path()
-    return int(next((p for p in phases if sea.route_collides(route, int(p))), phases[0]))
-
-
 def run_figures(env, agent, history, route, reached, snapshots, out, title, values=False):
-    """curves.png and route.png (if there was training), values.png (if `values`) and route.gif
-    (12 of the snapshots and the final route, if any) in `out`; returns the paths written."""
+    """curves.png and route.png (if there was training), values.png (if `values`), route.gif
+    (12 of the snapshots and the final route) and episode.gif (if there are snapshots) in
+    `out`; returns the paths written."""
     written = []
     if history:
         plot_learning_curves(history, out / "curves.png", title)
@@ -231,12 +213,10 @@ def run_figures(env, agent, history, route, reached, snapshots, out, title, valu
     if values:
         plot_values(env, agent, out / "values.png", title)
         written.append(out / "values.png")
-    if snapshots and isinstance(env, Sea):
-        animate_sea(env, agent, out / "sea.gif", title)
-        written.append(out / "sea.gif")
-    elif snapshots:
+    if snapshots:
         keep = np.unique(np.linspace(0, len(snapshots) - 1, 12).round().astype(int))
         frames = [snapshots[i] for i in keep] + [(agent.env_steps, route, reached)]
         animate_routes(env, frames, out / "route.gif", title)
-        written.append(out / "route.gif")
+        animate_episode(env, agent, out / "episode.gif", title)
+        written += [out / "route.gif", out / "episode.gif"]
     return written

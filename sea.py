@@ -23,9 +23,10 @@ The step's reward is -10 if either collision rule of steps 1 or 4 applied, else 
 The observation (phase=): the location in the map's encoding followed by a one-hot phase
 ("onehot", Markov: the exact state), by the phase and a radar of the vessels around the USV
 ("radar", the default: still a function of the state, and what lets the network generalise
-over phases; docs/deviations.md, item 36), or the location alone ("none", the control that
+over phases; docs/deviations.md), or the location alone ("none", the control that
 cannot tell one phase from another). The text format of lanes and currents is in `parse_sea`;
-plan.py holds the exact reference (time-expanded search, value iteration). Vessels with known
+plan.py holds the exact reference (time-expanded search, value iteration), and `judge` asks
+plan.judge how a greedy policy does against it. Vessels with known
 periodic tracks are the setting of space-time A* (Silver 2005) and safe-interval path planning
 (Phillips and Likhachev 2011); the swap rule is multi-agent path finding's edge conflict.
 
@@ -39,7 +40,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from env import MOVES, REWARD_COLLISION, REWARD_GOAL, EnvConfig, GridWorld, _setting
+from env import MOVES, REWARD_COLLISION, REWARD_GOAL, EnvConfig, GridWorld
+from settings import names, setting
 
 STAY = 4  # the fifth action, with stay="yes"
 MAX_PERIOD = 24  # the longest period of the traffic: P phases, so H * W * P states
@@ -53,12 +55,12 @@ _MAP_ROW = re.compile(r"[SG#.]+")
 class SeaConfig(EnvConfig):
     """A Sea's settings: env.EnvConfig's and two of its own."""
 
-    phase: str = _setting("radar", "the input beside the location: the phase one-hot, the "
-                          "phase and a radar of nearby vessels, or none", PHASE_OBS)  # fmt: skip
-    stay: str = _setting("no", "a fifth action, STAY (dynamic seas only)", ("no", "yes"))
+    phase: str = setting("radar", "the input beside the location: the phase one-hot, the "
+                         "phase and a radar of nearby vessels, or none", choices=PHASE_OBS)  # fmt: skip
+    stay: str = setting("no", "a fifth action, STAY (dynamic seas only)", choices=("no", "yes"))
 
 
-SEA_SETTINGS = ("phase", "stay")  # the fields SeaConfig adds to EnvConfig
+SEA_SETTINGS = tuple(n for n in names(SeaConfig) if n not in names(EnvConfig))  # phase, stay
 
 
 # ------------------------------------------------------------------------- the text format
@@ -167,14 +169,15 @@ class Sea(GridWorld):
     position and phase together are the state; reset() draws the start phase.
     """
 
-    dynamic = True  # Config.for_map: a sea's learning rate and network width (deviations 40)
+    Settings = SeaConfig
+    kind = "sea"
 
-    def __init__(self, text, *, source=None, phase="radar", stay="no", **settings):
+    def __init__(self, text, *, source=None, **settings):
         self.source = source = source or "sea"
         map_text, lanes, currents = parse_sea(text, source)
         super().__init__(map_text, source=source, **settings)
-        self.settings = SeaConfig(**self.settings.as_dict(), phase=phase, stay=stay)
-        self.phase_obs, self.n_actions = phase, 5 if stay == "yes" else 4
+        phase = self.settings.phase
+        self.phase_obs, self.n_actions = phase, 5 if self.settings.stay == "yes" else 4
         H, W = self.height, self.width
         self._lay_traffic(lanes, source)
         self._lay_currents(currents, source)
@@ -359,6 +362,54 @@ class Sea(GridWorld):
     def _info(self, collision, vessel):
         return {"position": self.position, "phase": self.phase, "collision": collision,
                 "vessel_collision": vessel}  # fmt: skip
+
+    # --------------------------------------------------------------------- the greedy policy
+    def judge(self, agent):
+        """The greedy policy of `agent` from S at every start phase against the exact optimum
+        (plan.judge): {"optimal": plan.judge's "solved", "route" and "reached" from S in the
+        first start phase, "sea": plan.judge's metrics with T*(S) per phase and the period}."""
+        from plan import judge  # plan builds on sea: imported when first asked
+
+        metrics = judge(self, agent)
+        sea = {k: v for k, v in metrics.items() if k not in ("route", "reached")}
+        sea["t_star"] = [int(t) for t in self.reference().t_star_from_s if t < np.inf]
+        sea["period"], sea["stochastic"] = self.period, self.stochastic
+        return {"optimal": metrics["solved"], "route": metrics["route"],
+                "reached": metrics["reached"], "sea": sea}  # fmt: skip
+
+    def telling_phase(self):
+        """The first start phase in which the static shortest route meets a vessel (where timing
+        matters), else the first start phase."""
+        phases, route = self.reference().s_phases, self.shortest_path()
+        return int(next((p for p in phases if self.route_collides(route, int(p))), phases[0]))
+
+    def episode_frames(self, agent, phase=None):
+        """One greedy episode from S in `phase` (default: telling_phase) as frames for a GIF:
+        [(cell, phase, caption)], the caption saying how it ended, and T* in the first."""
+        phase = self.telling_phase() if phase is None else phase
+        obs, info = self.reset(seed=0, options={"phase": phase})
+        t_star = self.reference().t_star_from_s[phase]
+        best = f"start phase {phase}" + (f", T* {t_star:.0f}" if np.isfinite(t_star) else "")
+        frames, done = [(info["position"], info["phase"], best)], False
+        while not done:
+            obs, reward, terminated, truncated, info = self.step(agent.act(obs, greedy=True))
+            done = terminated or truncated
+            outcome = {REWARD_GOAL: "reached G", REWARD_COLLISION: "collision"}.get(reward, "")
+            caption = (outcome or "timeout") if done else best
+            frames.append((info["position"], info["phase"], caption))
+        return frames
+
+    def marks(self, phase=None):
+        """What moves on the sea, for a figure: each vessel's track, the vessels' cells in
+        `phase` (default: the first start phase), currents as (cells, directions, p)."""
+        phase = int(self.reference().s_phases[0]) if phase is None else phase
+        currents = None
+        if self.currents:
+            cells = np.array(list(self.currents))  # (n, 2)
+            d = np.array([to for to, _ in self.currents.values()]) - cells  # (n, 2)
+            currents = (cells, d, [p for _, p in self.currents.values()])
+        return {"tracks": list(self.vessels), "vessels": self.vessels[:, phase % self.period],
+                "currents": currents}  # fmt: skip
 
     def reference(self):
         """The exact optimum in time (plan.Reference), computed once."""

@@ -5,16 +5,19 @@
     python train.py --compare                   # the paper's comparison over seeds
     python train.py --map maps/seas/harbour_12.txt --animate   # a dynamic sea (sea.py)
 
-Reads top to bottom: the flags (one per field of agent.Config and env.EnvConfig), the env and
-the agent, training (loop.train), the outputs (study/runs.py, plots.py).
+Reads top to bottom: the flags (one per field of agent.Config, env.EnvConfig, sea.SeaConfig),
+the run (study/recipe.py: the env, the agent, the budget, what the map changes), training
+(loop.train), the outputs (study/runs.py, plots.py). Progress lines and warnings go to stderr,
+the result to stdout.
 """
 
 import argparse
 import os
 import sys
 import time
-from dataclasses import fields
 from pathlib import Path
+
+import settings as setting_fields  # first: an older Python stops here with one line
 
 # The matrices here are tiny (batch 64): BLAS threads only add contention. Must precede numpy.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -22,15 +25,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from agent import Config, DQNAgent, double_for_map  # noqa: E402
+from agent import Config  # noqa: E402
 from env import EnvConfig  # noqa: E402
-from loop import (  # noqa: E402
-    EVAL_EVERY, PATIENCE, Progress, beyond_measured, default_steps, evaluate, train,
-)  # fmt: skip
+from loop import EVAL_EVERY, PATIENCE, Progress, train  # noqa: E402
 from sea import SEA_SETTINGS, SeaConfig  # noqa: E402
-from study import checkpoint, runs  # noqa: E402
+from study import checkpoint, recipe, runs  # noqa: E402
 from study.cli import Parser, add_setting_flags, count, given_dests, refuse, seed  # noqa: E402
-from study.cli import settings_of  # noqa: E402
 
 # --preset NAME: settings under the flags given beside it (the table of docs/deviations.md).
 PRESETS = {
@@ -42,7 +42,8 @@ PRESETS = {
     "standard": dict(loss="huber", rms_rho=0.99),  # a standard-strength DQN (Stable-Baselines3)
 }
 COMPARE_ONLY = {"seeds", "maps", "jobs", "ablation"}
-KEPT_BY_LOAD = {f.name for f in fields(Config)} | {"algo", "per", "double", "preset", "seed"}
+KEPT_BY_LOAD = set(setting_fields.names(Config)) | {"algo", "per", "double", "preset", "seed"}
+SETTING_KEYS = set(setting_fields.names(Config)) | set(setting_fields.names(SeaConfig))
 
 
 # ------------------------------------------------------------------------- the flags
@@ -54,10 +55,10 @@ def build_parser():
     add("--per", action="store_true", default=None, help="prioritized replay (default: dueling)")
     add("--no-per", dest="per", action="store_false", help="uniform replay (default: dqn)")
     add("--double", action=argparse.BooleanOptionalAction,
-        help="double-DQN target (van Hasselt et al. 2016); default: on a route over 88 moves "
-        "(deviations 44)")  # fmt: skip
+        help="double-DQN target (van Hasselt et al. 2016); default: off, or the map's rule")
     add("--preset", choices=sorted(PRESETS), help="named settings; flags beside it override them")
-    add("--steps", type=count, help="env steps (default: the map's; --load: this many more)")
+    add("--steps", type=count,
+        help="env steps (default: 80,000, or the map's rule; --load: this many more)")
     add("--seed", type=seed, default=0, help="random seed (default 0)")
     add("--out", help="output directory (default results/map<N>-<algo>-seed<S>/)")
     add("--save", metavar="FILE.npz", help="write a checkpoint (study/checkpoint.py) at the end")
@@ -68,9 +69,10 @@ def build_parser():
     add("--no-early-stop", action="store_true", help="train the whole budget")
     add("--eval-every", type=count, default=EVAL_EVERY, help="env steps between greedy evaluations")
     add("--patience", type=count, default=PATIENCE, help="stop after this many optimal ones")
-    add_setting_flags(p, EnvConfig, "env settings (env.EnvConfig)")
+    rules = "; a map's rule may change a default unless the flag is given (study/recipe.py)"
+    add_setting_flags(p, EnvConfig, f"env settings (env.EnvConfig{rules})")
     add_setting_flags(p, SeaConfig, "dynamic sea (sea.SeaConfig)", SEA_SETTINGS)
-    add_setting_flags(p, Config, "hyperparameters (agent.Config)")
+    add_setting_flags(p, Config, f"hyperparameters (agent.Config{rules})")
     g = p.add_argument_group("comparison (study/compare.py)")
     g.add_argument("--compare", action="store_true", help="DQN vs the paper's method over seeds")
     g.add_argument("--seeds", type=count, default=10, help="seeds 0..K-1 (default 10)")
@@ -81,51 +83,47 @@ def build_parser():
 
 
 def settings(args, base=None):
-    """(Config, env settings): `base` (a checkpoint's env record), the preset, then the flags;
-    the settings as keywords of runs.load_env, a sea's only where given (a static map has none)."""
-    under = {**(base or {}), **PRESETS.get(args.preset, {})}
-    env = settings_of(EnvConfig, args, under).as_dict()
-    env.update({k: v for k, v in {**under, **vars(args)}.items() if k in SEA_SETTINGS})
-    return settings_of(Config, args, under), env
+    """{name: value} of every setting given: `base` (a checkpoint's env record), the preset, then
+    the flags (a value the map's rules never change); ValueError (one line) if one is bad."""
+    values = {**(base or {}), **PRESETS.get(args.preset, {}), **vars(args)}
+    values = {k: v for k, v in values.items() if k in SETTING_KEYS}
+    for settings_class in (Config, SeaConfig):
+        setting_fields.check_values(settings_class, values)
+    if args.double is not None:
+        values["double"] = args.double
+    return values
 
 
-# ------------------------------------------------------------------------- env and agent
+# ------------------------------------------------------------------------- the run
 def build(args, given):
-    """The env, the agent (new, or from --load), the output directory and the run's env steps
-    (--steps, or the map's budget; with --load, none unless given); ValueError if bad."""
+    """The run (study/recipe.Run: env, agent, budget, what the map changed; new, or from
+    --load) and its output directory; ValueError if bad. With --load the budget is --steps more
+    (none unless given)."""
     refuse(given & COMPARE_ONLY, "applies only with --compare")
-    record = None
     if args.load:
         refuse(given & KEPT_BY_LOAD, "a loaded checkpoint keeps its algorithm, settings and seed")
         agent, record = checkpoint.load(args.load)
-        if "phase" in record and not runs.is_sea_file(args.map):
-            raise ValueError(f"{args.load}: the checkpoint was trained on a dynamic sea; "
-                             f"{args.map} is a static map")  # fmt: skip
-    config, env_settings = settings(args, record)
-    env = runs.load_env(args.map, **env_settings)
-    if args.load:
+        checkpoint.check_kind(record, runs.map_kind(args.map), args.load, args.map)
+        values = settings(args, {k: v for k, v in record.items() if k in SETTING_KEYS})
+        env, changes = recipe.map_env(args.map, values)
         checkpoint.check_fits(record, agent, env, args.load)
-        if args.steps and agent.learning_rate == 0:  # a long route's decay has ended (item 42)
+        if args.steps and agent.learning_rate == 0:  # a decaying rate has reached its end of 0
             raise ValueError(f"{args.load}: its learning rate has decayed to 0 "
                              f"(lr_end 0 after {agent.config.lr_decay_steps} env steps): "
                              "more steps would not change it")  # fmt: skip
         print(checkpoint.describe(args.load, agent, record, env))
-        steps = args.steps or 0
+        run = recipe.Run(env, agent, args.steps or 0, changes, values, env.settings.as_dict())
     else:
-        dueling = args.algo == "dueling"
-        per = dueling if args.per is None else args.per  # the paper pairs the two
-        steps = args.steps if args.steps is not None else default_steps(env)
-        config = config.for_map(env, steps)  # the map's settings, for a run of `steps`
-        double = double_for_map(env, args.double)  # the map's, unless --double/--no-double
-        agent = DQNAgent(env.obs_dim, env.n_actions, config, dueling=dueling, prioritized=per,
-                         double=double, seed=args.seed)  # fmt: skip
+        run = recipe.build_run(args.map, settings(args), args.algo, args.seed, args.steps,
+                               per=args.per)  # fmt: skip
+    agent = run.agent
     name = runs.algo_name(agent.dueling, agent.prioritized, agent.double)
     name += f"-{args.preset}" if args.preset else ""  # a preset's run never overwrites another's
     out = Path(args.out or f"results/map{runs.map_label(args.map)}-{name}-seed{agent.seed}")
     runs.make_output_dir(out)
     if args.save:
         checkpoint.check_writable(args.save)
-    return env, agent, out, steps
+    return run, out
 
 
 def main(argv=None):
@@ -136,16 +134,19 @@ def main(argv=None):
         if args.compare:
             from study import compare  # the comparison machinery, only when asked for
 
-            plan = compare.check_args(args, given, *settings(args))
+            plan = compare.check_args(args, given, settings(args))
         else:
-            env, agent, out, steps = build(args, given)
+            run, out = build(args, given)
     except (ValueError, OSError) as e:
         parser.exit(2, f"{parser.prog}: error: {e}\n")
     if args.compare:
         return compare.main(args, *plan)
 
     # --------------------------------------------------------------------- training
-    warning = beyond_measured(env)
+    env, agent, steps = run.env, run.agent, run.steps
+    if not args.load:
+        print(run.describe())
+    warning = recipe.beyond_measured(env)
     if warning:
         print(warning, file=sys.stderr)
     snapshots = []  # (env step, greedy route, reached) at every evaluation, for --animate
@@ -164,11 +165,9 @@ def main(argv=None):
     wall = time.perf_counter() - t0
 
     # --------------------------------------------------------------------- outputs
-    _, route, reached, metrics = evaluate(env, agent)
-    summary = runs.summarize_run(
-        args.map, agent.seed, env, agent, history, evals, route, reached, wall, args.patience,
-        metrics,
-    )
+    verdict = env.judge(agent)
+    route, reached = verdict["route"], verdict["reached"]
+    summary = runs.summarize_run(args.map, run, history, evals, verdict, wall, args.patience)
     written = runs.write_outputs(out, history, summary)
     if args.save:
         checkpoint.save(agent, args.save, env)

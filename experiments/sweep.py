@@ -8,7 +8,6 @@ Used to choose the shared settings that replace paper values which do not work
 
 import argparse
 import csv
-import dataclasses
 import itertools
 import multiprocessing as mp
 import os
@@ -23,15 +22,10 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from agent import Config, DQNAgent, double_for_map  # noqa: E402
-from env import EnvConfig  # noqa: E402
-from loop import converged_at, default_steps, evaluate, train  # noqa: E402
-from sea import SEA_SETTINGS  # noqa: E402
-from study.runs import load_env  # noqa: E402
+from loop import converged_at, train  # noqa: E402
+from study.recipe import build_run  # noqa: E402
 
-ENV_KEYS = tuple(f.name for f in dataclasses.fields(EnvConfig)) + SEA_SETTINGS  # others: Config
 SEA_COLUMNS = ("success", "optimal_share", "time_spl", "return", "v_star")  # plan.judge's
-AGENT_KEYS = ("double",)  # DQNAgent arguments
 
 
 def parse_value(text):
@@ -64,20 +58,11 @@ def label(setting):
 
 
 def build(setting, map_spec, algo, seed, steps=None):
-    """(env, agent, steps) of one (setting, map, algo, seed): a new agent for a run of `steps`
-    env steps (None: the map's budget, loop.default_steps); ValueError or TypeError if bad."""
-    env_kw = {k: v for k, v in setting.items() if k in ENV_KEYS}
-    agent_kw = {k: v for k, v in setting.items() if k in AGENT_KEYS}
-    env = load_env(str(map_spec), **env_kw)
-    cfg = Config(**{k: v for k, v in setting.items() if k not in ENV_KEYS + AGENT_KEYS})
-    steps = default_steps(env) if steps is None else steps
-    cfg = cfg.for_map(env, steps)
-    agent_kw["double"] = double_for_map(env, agent_kw.get("double"))  # unless --set double=...
-    dueling = algo == "dueling"
-    agent = DQNAgent(
-        env.obs_dim, env.n_actions, cfg, dueling=dueling, prioritized=dueling, seed=seed, **agent_kw
-    )
-    return env, agent, steps
+    """(env, agent, steps) of one (setting, map, algo, seed): study/recipe.build_run, the map's
+    rules filling in what `setting` leaves out (steps None: the map's budget); ValueError or
+    TypeError if bad."""
+    run = build_run(str(map_spec), setting, algo, seed, steps)
+    return run.env, run.agent, run.steps
 
 
 def run_one(task):
@@ -86,9 +71,10 @@ def run_one(task):
     env, agent, steps = build(setting, map_spec, algo, seed, steps)
     t0 = time.perf_counter()
     _, evals, _ = train(env, agent, steps, patience=patience, early_stop=True)
-    optimal, _, _, metrics = evaluate(env, agent)
+    verdict = env.judge(agent)
+    optimal, metrics = verdict["optimal"], verdict.get("sea", {})
     wall = time.perf_counter() - t0
-    sea = [("" if metrics is None or metrics[k] is None else f"{metrics[k]:.4f}") for k in SEA_COLUMNS]
+    sea = ["" if metrics.get(k) is None else f"{metrics[k]:.4f}" for k in SEA_COLUMNS]
     return setting, map_spec, optimal, converged_at(evals, patience), wall, seed, sea
 
 
@@ -107,7 +93,7 @@ def main():
     p.add_argument("--maps", nargs="+", default=["1", "2", "3", "4"])
     p.add_argument("--seeds", type=int, default=4)
     p.add_argument("--first-seed", type=int, default=100, help="sweep seeds differ from test seeds")
-    p.add_argument("--steps", type=int, help="env steps per run (default: loop.default_steps)")
+    p.add_argument("--steps", type=int, help="env steps per run (default: the map's, study/recipe.py)")
     p.add_argument("--patience", type=int, default=8)
     p.add_argument("--obs", help="location encoding, unless --set obs=... (default: the env's)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2")

@@ -1,8 +1,8 @@
 """Checkpoints: an agent and the env it was trained in, to an .npz file and back.
 
 A checkpoint holds the online and target parameters, the RMSprop state, the Config, the
-algorithm's flags, the counters, the random generator's state and every env setting
-(env.EnvConfig) with the map's size. The replay memory is not saved: a loaded agent refills it
+algorithm's flags, the counters, the random generator's state, the kind of env (a static map
+or a sea) and every env setting (env.EnvConfig, sea.SeaConfig) with the map's size. The replay memory is not saved: a loaded agent refills it
 before learning again. Nothing is unpickled on load.
 
     save(agent, "run.npz", env)
@@ -18,8 +18,8 @@ import numpy as np
 from agent import Config, DQNAgent
 from study.cli import flag
 
-FORMAT = "usv-dqn-checkpoint-3"  # 3: every env setting; 2: the encoding and the map size only
-OLD_FORMATS = ("usv-dqn-checkpoint-2",)
+FORMAT = "usv-dqn-checkpoint-4"  # 4: the env's kind; 3: every env setting; 2: encoding and size
+OLD_FORMATS = ("usv-dqn-checkpoint-3", "usv-dqn-checkpoint-2")
 
 
 def _param_groups(agent):
@@ -31,8 +31,8 @@ def _param_groups(agent):
 
 
 def env_record(env):
-    """What a checkpoint records of its env: every EnvConfig setting, and the map's size."""
-    return {**env.settings.as_dict(), "height": env.height, "width": env.width}
+    """What a checkpoint records of its env: its kind, every setting, and the map's size."""
+    return {"kind": env.kind, **env.settings.as_dict(), "height": env.height, "width": env.width}
 
 
 def save(agent, path, env):
@@ -114,8 +114,24 @@ def describe(path, agent, record, env):
     return f"loaded {path}: {agent.env_steps} env steps; env settings {shown}"
 
 
+def recorded_kind(record):
+    """The kind of env a record was trained on ("static" or "sea"); a checkpoint from before
+    the kind was recorded tells a sea by its sea settings."""
+    return record.get("kind") or ("sea" if "phase" in record else "static")
+
+
+def check_kind(record, kind, path, spec):
+    """ValueError (one line) if the map `spec`, of `kind`, is not the kind the checkpoint was
+    trained on: checked before the env is built with the checkpoint's settings."""
+    kinds = {"static": "a static map", "sea": "a dynamic sea"}
+    if recorded_kind(record) != kind:
+        raise ValueError(f"{path}: the checkpoint was trained on {kinds[recorded_kind(record)]}; "
+                         f"{spec} is {kinds[kind]}")  # fmt: skip
+
+
 def check_fits(record, agent, env, path):
     """ValueError (one line) if a loaded agent does not fit this env: its settings, its size."""
+    check_kind(record, env.kind, path, "this map")
     for name, value in env.settings.as_dict().items():
         if name in record and record[name] != value:
             shown = "none" if record[name] is None else record[name]

@@ -16,7 +16,6 @@ summary.json; written under a temporary name, then renamed), so a rerun of the s
 it. The tables and figures are rebuilt from whatever runs are complete.
 """
 
-import dataclasses
 import json
 import multiprocessing as mp
 import os
@@ -29,9 +28,9 @@ from pathlib import Path
 
 import numpy as np
 
-from agent import Config, DQNAgent, double_for_map
-from loop import beyond_measured, evaluate, train
+from loop import train
 from study.cli import flag
+from study.recipe import CONFIG_KEYS, ENV_KEYS, beyond_measured, build_run
 from study.runs import (
     is_complete,
     load_env,
@@ -43,17 +42,17 @@ from study.runs import (
 )
 from study.tables import build_tables, markdown, write_table
 
-# name -> (dueling, prioritized, double); double None: the map's (agent.double_for_map, off on
-# a route of up to 88 moves). The names are runs.algo_name's.
+# name -> (algo, prioritized, double) for study/recipe.build_run; None: the algorithm's replay,
+# or the map's target (study/recipe.py). The names are runs.algo_name's.
 VARIANTS = {
-    "dqn": (False, False, None),  # the paper's baseline (Table II)
-    "dueling": (True, True, None),  # the paper's method (Table I)
-    "dqn+per": (False, True, None),  # ablation: prioritized replay alone
-    "dueling+uniform": (True, False, None),  # ablation: dueling head alone
-    "dueling+double": (True, True, True),  # ablation: the paper's method with a double target
+    "dqn": ("dqn", None, None),  # the paper's baseline (Table II)
+    "dueling": ("dueling", None, None),  # the paper's method (Table I)
+    "dqn+per": ("dqn", True, None),  # ablation: prioritized replay alone
+    "dueling+uniform": ("dueling", False, None),  # ablation: dueling head alone
+    "dueling+double": ("dueling", None, True),  # ablation: the paper's method, a double target
 }
 PAPER_VARIANTS = ["dqn", "dueling"]
-COMPARE_STEPS = 15_000  # fixed budget per run (docs/deviations.md, 17)
+COMPARE_STEPS = 15_000  # fixed budget per run, the same for every variant (docs/deviations.md)
 
 # train.py's flags that a comparison cannot honour, with what to use instead.
 REFUSED = {
@@ -80,35 +79,18 @@ def run_one(task):
     final = Path(runs_dir) / run_name(variant, spec, seed)
     steps, eval_every, patience = setting["steps"], setting["eval_every"], setting["patience"]
     try:
-        env = load_env(str(spec), **setting["env"])
-        dueling, prioritized, double = VARIANTS[variant]
-        agent = DQNAgent(
-            env.obs_dim,
-            env.n_actions,
-            Config(**setting["config"]).for_map(env, steps),
-            dueling=dueling,
-            prioritized=prioritized,
-            double=double_for_map(env, double),
-            seed=seed,
-        )
+        algo, prioritized, double = VARIANTS[variant]
+        given = {**setting["env"], **setting["config"]}
+        given.update({} if double is None else {"double": double})
+        run = build_run(str(spec), given, algo, seed, steps, per=prioritized)
         t0 = time.perf_counter()
         with np.errstate(over="ignore", invalid="ignore"):
-            history, evals, _ = train(env, agent, steps, eval_every, patience, early_stop=False)
-        _, route, reached, metrics = evaluate(env, agent)
-        summary = summarize_run(
-            spec,
-            seed,
-            env,
-            agent,
-            history,
-            evals,
-            route,
-            reached,
-            time.perf_counter() - t0,
-            patience,
-            metrics,
-        )
-        summary["route"] = [list(map(int, cell)) for cell in route]
+            history, evals, _ = train(run.env, run.agent, steps, eval_every, patience,
+                                      early_stop=False)  # fmt: skip
+        verdict = run.env.judge(run.agent)
+        wall = time.perf_counter() - t0
+        summary = summarize_run(spec, run, history, evals, verdict, wall, patience)
+        summary["route"] = [list(map(int, cell)) for cell in verdict["route"]]
         tmp = final.with_name(f".{final.name}.tmp{os.getpid()}")
         shutil.rmtree(tmp, ignore_errors=True)
         write_outputs(tmp, history, summary)
@@ -180,12 +162,12 @@ def collect(runs_dir, variants, specs, seeds):
 
 
 # ------------------------------------------------------------------------- main
-def check_args(args, given, config, env_settings):
+def check_args(args, given, settings):
     """Validate a comparison before any run starts; ValueError (one line) on bad input.
 
     given: the dests of the flags written on the command line (a REFUSED one is an error);
-    config, env_settings: the Config and the env settings (runs.load_env's keywords) that every
-    run of every variant shares.
+    settings: {name: value} of the settings given (train.settings), which every run of every
+    variant shares; the map's rules fill in the others (study/recipe.py).
     Returns (variants, envs, out, setting) for main; `setting` is everything that changes a
     run, and OUT/setting.json holds it so that a rerun resumes only the same setting.
     """
@@ -195,6 +177,8 @@ def check_args(args, given, config, env_settings):
         raise ValueError(f"{flag(name)} does not apply to --compare: {REFUSED[name]}")
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
     out = Path(args.out or "results/compare" + (f"-{args.preset}" if args.preset else ""))
+    env_settings = {k: v for k, v in settings.items() if k in ENV_KEYS}
+    config = {k: v for k, v in settings.items() if k in CONFIG_KEYS}
     envs = {map_label(spec): load_env(str(spec), **env_settings) for spec in args.maps}
     for label, env in envs.items():
         warning = beyond_measured(env)
@@ -206,7 +190,7 @@ def check_args(args, given, config, env_settings):
         "eval_every": args.eval_every,
         "patience": args.patience,
         "env": env_settings,
-        "config": json.loads(json.dumps(dataclasses.asdict(config))),  # tuples as JSON lists
+        "config": json.loads(json.dumps(config)),  # the given ones; tuples as JSON lists
     }
     setting_file = out / "setting.json"
     if (out / "budget.json").exists() and not setting_file.exists():
@@ -216,8 +200,9 @@ def check_args(args, given, config, env_settings):
         if held != setting:
             changed = [k for k in ("steps", "eval_every", "patience") if held.get(k) != setting[k]]
             for part in ("env", "config"):
-                changed += [f"{part}.{k}" for k, v in setting[part].items()
-                            if held.get(part, {}).get(k) != v]  # fmt: skip
+                now, then = setting[part], held.get(part, {})
+                changed += [f"{part}.{k}" for k in sorted(set(now) | set(then))
+                            if now.get(k) != then.get(k)]  # fmt: skip
             raise ValueError(
                 f"{out} holds runs of another setting ({', '.join(changed)} differ); "
                 "use another --out or delete it"

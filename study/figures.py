@@ -13,8 +13,7 @@ import warnings
 import matplotlib.pyplot as plt
 import numpy as np
 
-from plots import draw_map, draw_sea  # plots sets matplotlib's file-only backend
-from sea import Sea
+from plots import draw_map, draw_marks  # plots sets matplotlib's file-only backend
 
 COLORS = {
     "dqn": "C1",
@@ -69,8 +68,8 @@ def plot_maps(envs, path, title, optimal=False):
         text = (
             f"map {label}: {env.height}x{env.width}, BFS route {env.shortest_path_length()} moves"
         )
-        if isinstance(env, Sea):
-            draw_sea(ax, env)
+        draw_marks(ax, env.marks(0))
+        if env.kind == "sea":
             t = env.reference().t_star_from_s[env.reference().s_phases]
             times = f"T* {t.min():.0f}-{t.max():.0f}" if np.isfinite(t).all() else "stochastic"
             text = (f"{label}: {env.height}x{env.width}, period {env.period}\n"

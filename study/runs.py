@@ -4,7 +4,7 @@ What train.py (one run) and study/compare.py (many runs) share. Every file is wr
 temporary name and then renamed, so an interrupted run never leaves half a file behind.
 
     env = load_env("maps/heldout_a.txt", obs="xy")  # or a built-in map number, "1"-"4"
-    write_outputs(Path("out"), history, summarize_run("2", 0, env, agent, history, evals, ...))
+    write_outputs(Path("out"), history, summarize_run("2", run, history, evals, verdict, ...))
 """
 
 import csv
@@ -67,6 +67,11 @@ def is_sea_file(spec):
         return False  # a map number, or a file load_env reports on
 
 
+def map_kind(spec):
+    """"sea" if `spec` names a file with lane or current lines, else "static" (env.kind)."""
+    return "sea" if is_sea_file(spec) else "static"
+
+
 def map_label(spec):
     """'3' -> '3'; 'maps/heldout_a.txt' -> 'heldout_a' (for file and directory names)."""
     spec = str(spec)
@@ -92,20 +97,26 @@ def make_output_dir(out):
     return out
 
 
-def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_seconds, patience,
-                  metrics=None):  # fmt: skip
-    """The summary.json of one run (the keys other tools read); every env setting is a key,
-    episode_length the one in force (max_steps none: the map's) and config every hyperparameter
-    as the agent trained with it, those that follow the map filled in (Config.for_map).
+def summarize_run(spec, run, history, evals, verdict, wall_seconds, patience):
+    """The summary.json of one run (study/recipe.Run; the keys other tools read).
 
-    metrics: on a dynamic sea, plan.judge's numbers of the final greedy policy (key "sea")."""
+    Every env setting is a key, as given (max_steps none: the env's default or the map's);
+    episode_length is the one in force, config every hyperparameter as the agent trained with
+    it, map_changes what the map changed and why (this_map: the line train.py prints). verdict:
+    env.judge's of the final greedy policy; what it holds beyond the route (a sea's metrics,
+    key "sea") is recorded as it is."""
+    env, agent = run.env, run.agent
+    route, reached = verdict["route"], verdict["reached"]
     summary = {
         "map": int(spec) if str(spec).isdigit() else str(spec),
         "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
-        "seed": seed,
-        **env.settings.as_dict(),
+        "seed": agent.seed,
+        "env_kind": env.kind,
+        **run.env_settings,
         "episode_length": env.max_steps,
         "config": dataclasses.asdict(agent.config),  # json writes its tuples as lists
+        "map_changes": run.record(),
+        "this_map": run.describe(),
         "env_steps": agent.env_steps,
         "episodes": len(history),
         "converged_at_step": converged_at(evals, patience),
@@ -118,11 +129,7 @@ def summarize_run(spec, seed, env, agent, history, evals, route, reached, wall_s
         ),
         "wall_seconds": wall_seconds,
     }
-    if metrics is not None:
-        summary["sea"] = {k: v for k, v in metrics.items() if k not in ("route", "reached")}
-        summary["sea"]["t_star"] = [int(t) for t in env.reference().t_star_from_s if t < np.inf]
-        summary["sea"]["period"] = env.period
-        summary["sea"]["stochastic"] = env.stochastic
+    summary.update({k: v for k, v in verdict.items() if k not in ("optimal", "route", "reached")})
     return summary
 
 
@@ -145,7 +152,7 @@ def write_outputs(out, history, summary):
 def report(env, summary, route, written):
     """What train.py prints at the end of a run: the route on the map and what it achieved
     (the numbers from summarize_run's summary)."""
-    moves = f"{len(route) - 1} moves"
+    moves = plural(len(route) - 1, "move")
     if not summary["reached_goal"]:
         moves = f"goal not reached ({moves}, then stuck)"
     conv, steps = summary["converged_at_step"], summary["env_steps"]
@@ -177,6 +184,11 @@ def sea_report(m, moves):
         line += f"; T = T* at {m['optimal_share']:.0%} of phases, time-SPL {m['time_spl']:.3f}"
     line += f"; return {m['return']:.2f} against V* {m['v_star']:.2f}"
     return f"greedy route from S in the first phase: {moves}\n{line}"
+
+
+def plural(n, noun):
+    """'1 move', '2 moves'."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
 
 
 def is_complete(run_dir):
