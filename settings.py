@@ -51,7 +51,7 @@ def problem(f, value):
     if value is None:
         return None if f.default is None else "must not be none"
     if meta["choices"] is not None:
-        return None if value in meta["choices"] else f"one of {', '.join(meta['choices'])}"
+        return None if value in meta["choices"] else f"must be one of {', '.join(meta['choices'])}"
     if kind is int and (isinstance(value, bool) or not isinstance(value, numbers.Integral)):
         return "must be a whole number"
     if kind is float and (isinstance(value, bool) or not isinstance(value, numbers.Real)):

@@ -37,7 +37,8 @@ sys.path.insert(0, str(ROOT))
 from agent import Config, DQNAgent  # noqa: E402
 from env import GridWorld  # noqa: E402
 from sea import Sea, parse_sea  # noqa: E402
-from loop import default_steps, train  # noqa: E402
+from loop import train  # noqa: E402
+from study.recipe import build_run  # noqa: E402
 from reference import ReferencePrioritizedBuffer, ReferenceSumTree  # noqa: E402
 from sumtree import PrioritizedReplayBuffer, SumTree  # noqa: E402
 
@@ -231,13 +232,12 @@ def fill_for_learning(env, agent, rng):
 def bench_large_map(path, number, repeats):
     """Seconds per call of each part of a training step on a large map (the paper's method, its
     defaults for that map, a filled memory): learn(), act(), env.step(), and one greedy
-    evaluation of the route from S (loop.evaluate; train() runs it every EVAL_EVERY steps).
+    evaluation of the route from S (env.judge; train() runs it every EVAL_EVERY steps).
     """
-    from loop import EVAL_EVERY, evaluate
+    from loop import EVAL_EVERY
 
-    env = GridWorld.from_file(path)
-    config = Config().for_map(env, default_steps(env))  # a run of the map's budget
-    agent = DQNAgent(env.obs_dim, 4, config, dueling=True, prioritized=True, seed=0)
+    run = build_run(path, {}, "dueling", seed=0)  # the map's settings, for a run of its budget
+    env, agent = run.env, run.agent
     rng = np.random.default_rng(0)
     obs = fill_for_learning(env, agent, rng)
     length = env.shortest_path_length()
@@ -253,7 +253,7 @@ def bench_large_map(path, number, repeats):
             "learn": agent.learn,
             "act": lambda: agent.act(obs),
             "env_step": step,
-            "evaluate": lambda: evaluate(env, agent, length),
+            "evaluate": lambda: env.judge(agent),
         },
         number,
         repeats,
@@ -274,13 +274,11 @@ def filled_learns(env, agents, number, repeats):
 
 def bench_sea_learn(path, number, repeats):
     """Seconds per agent.learn() of the paper's method on a sea, its defaults (256 x 256 since
-    deviations item 40) against the same agent at 128 x 128, each with a filled memory."""
-    env = Sea.from_file(path)
+    the map's rule) against the same agent at 128 x 128, each with a filled memory."""
     agents = {}
-    for name, hidden in (("default_256x256", None), ("hidden_128x128", (128, 128))):
-        config = Config(hidden=hidden).for_map(env, default_steps(env))
-        agents[name] = DQNAgent(env.obs_dim, env.n_actions, config, dueling=True, prioritized=True,
-                                seed=0)  # fmt: skip
+    for name, given in (("default_256x256", {}), ("hidden_128x128", {"hidden": (128, 128)})):
+        run = build_run(path, given, "dueling", seed=0)
+        env, agents[name] = run.env, run.agent
     times = filled_learns(env, agents, number, repeats)
     times["sea"] = f"{Path(path).name}: {env.height} x {env.width}, obs_dim {env.obs_dim}"
     return times
@@ -288,15 +286,12 @@ def bench_sea_learn(path, number, repeats):
 
 def bench_double_target(path, number, repeats):
     """Seconds per agent.learn() of the paper's method on a map of over 88 moves, its defaults
-    there (the double-DQN target, deviations item 44) against the same agent with the plain
+    there (the double-DQN target, the map's rule) against the same agent with the plain
     target: one more forward pass of the online network a step."""
-    env = GridWorld.from_file(path)
-    config = Config().for_map(env, default_steps(env))
-    agents = {
-        name: DQNAgent(env.obs_dim, env.n_actions, config, dueling=True, prioritized=True,
-                       double=double, seed=0)
-        for name, double in (("double", True), ("plain", False))
-    }  # fmt: skip
+    runs = {name: build_run(path, {"double": double}, "dueling", seed=0)
+            for name, double in (("double", True), ("plain", False))}  # fmt: skip
+    env = runs["double"].env
+    agents = {name: run.agent for name, run in runs.items()}
     times = filled_learns(env, agents, number, repeats)
     moves = env.shortest_path_length()
     times["map"] = f"{Path(path).name}: {env.height} x {env.width}, {moves} moves"

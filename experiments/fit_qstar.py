@@ -25,7 +25,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 
 import plan  # noqa: E402
 from network import QNetwork, RMSprop  # noqa: E402
-from sea import Sea  # noqa: E402
 from study.runs import load_env  # noqa: E402
 
 
@@ -88,7 +87,7 @@ def fit(env, hidden, lr, gamma, seed, steps, batch_size=64, check_every=5000, lr
     """Regress Q* with the dueling network; returns the optimality of the route at each check
     (on a Sea: whether plan.judge calls it solved from every start phase).
     lr_end: the rate falls linearly from lr to lr_end over the steps (None: constant)."""
-    if isinstance(env, Sea):
+    if env.kind == "sea":
         X, Q, not_goal, solved = sea_targets(env, gamma)
     else:
         cells, Q = q_star(env, gamma)

@@ -31,7 +31,7 @@ sys.path.insert(0, str(ROOT))  # the teaching modules
 sys.path.insert(0, str(ROOT / "maps"))  # generate.distances, the BFS distance map
 
 from generate import distances  # noqa: E402
-from loop import EVAL_EVERY, is_optimal, train  # noqa: E402
+from loop import EVAL_EVERY, train  # noqa: E402
 from study import checkpoint  # noqa: E402
 from study.runs import load_env  # noqa: E402
 from sweep import build, parse_setting  # noqa: E402  (experiments/ is on the path)
@@ -75,7 +75,8 @@ def trace(env, agent, steps, band, every):
     def on_eval(step, route, reached):
         if step % every:
             return
-        letter = "O" if is_optimal(route, reached, optimal_length) else "r" if reached else "."
+        optimal = reached and len(route) - 1 == optimal_length
+        letter = "O" if optimal else "r" if reached else "."
         bands = by_distance(env, agent, band, agent.config.gamma)
         cells = "  ".join(f"{first}: {share:.0%} {bias:+.2f} {res:.3f}"
                           for first, _, _, share, bias, res in bands)  # fmt: skip
@@ -92,7 +93,7 @@ def main(argv=None):
     p.add_argument("--train", action="store_true", help="train one run and trace it instead")
     p.add_argument("--seed", type=int, default=0, help="of the --train run")
     p.add_argument("--algo", choices=["dueling", "dqn"], default="dueling", help="of the run")
-    p.add_argument("--steps", type=int, help="of the run (default: loop.default_steps)")
+    p.add_argument("--steps", type=int, help="of the run (default: the map's, study/recipe.py)")
     p.add_argument("--every", type=int, default=20_000, help="env steps between lines of --train")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="a setting of the run, as in sweep.py (repeatable)")  # fmt: skip
@@ -107,9 +108,9 @@ def main(argv=None):
                                       args.steps)  # fmt: skip
         else:
             agent, record = checkpoint.load(args.checkpoint)
-            settings = {k: v for k, v in record.items() if k not in ("height", "width")}
+            settings = {k: v for k, v in record.items() if k not in ("kind", "height", "width")}
             env = load_env(args.map, **settings)  # the env the agent was trained in
-        if getattr(env, "dynamic", False):
+        if env.kind == "sea":
             raise ValueError(f"{args.map}: a dynamic sea; this measures static maps only")
         if not args.train:
             checkpoint.check_fits(record, agent, env, args.checkpoint)

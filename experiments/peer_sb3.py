@@ -3,7 +3,7 @@
 Not part of the project's dependencies: it runs only in a virtual environment of its own with
 stable-baselines3 installed (docs/results.md, "A peer baseline", says how). A small Gymnasium
 adapter gives SB3 our GridWorld; every 250 env steps a callback follows SB3's greedy route from
-S with loop.greedy_route; the convergence step is loop.converged_at and training stops early
+S with env.greedy_route; the convergence step is loop.converged_at and training stops early
 after 8 optimal evaluations in a row, as in train.py and experiments/sweep.py.
 
     python experiments/peer_sb3.py --maps 1 2 3 4 --seeds 10 --csv peer.csv
@@ -32,7 +32,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 
 from agent import Config  # noqa: E402
 from env import EDGE_MODES  # noqa: E402
-from loop import EVAL_EVERY, PATIENCE, converged_at, greedy_route, is_optimal  # noqa: E402
+from loop import EVAL_EVERY, PATIENCE, converged_at  # noqa: E402
+from study.recipe import build_run  # noqa: E402
 from study.runs import load_env  # noqa: E402
 
 
@@ -63,14 +64,14 @@ class GreedyRoute(BaseCallback):
         self.grid, self.early_stop, self.evals, self.streak = grid, early_stop, [], 0
         self.optimal_length = grid.shortest_path_length()
 
-    def q_values(self, obs_batch):  # what loop.greedy_route asks of an agent
+    def q_values(self, obs_batch):  # what env.greedy_route asks of an agent
         with torch.no_grad():
             return self.model.q_net(torch.as_tensor(obs_batch, dtype=torch.float32)).numpy()
 
     def _on_step(self):
         if self.num_timesteps % EVAL_EVERY == 0:
-            route, reached = greedy_route(self.grid, self)
-            optimal = is_optimal(route, reached, self.optimal_length)
+            route, reached = self.grid.greedy_route(self)
+            optimal = reached and len(route) - 1 == self.optimal_length
             self.evals.append((self.num_timesteps, optimal))
             self.streak = self.streak + 1 if optimal else 0
         return not (self.early_stop and self.streak >= PATIENCE)
@@ -81,7 +82,7 @@ def run_one(task):
     spec, seed, args = task
     torch.set_num_threads(1)
     grid = load_env(spec, obs=args.obs, start=args.start, edge=args.edge)
-    cfg = Config().for_map(grid)  # our defaults, where the flags do not set a value
+    cfg = build_run(spec, {}, seed=seed).agent.config  # our defaults and the map's rules
     eval_grid = load_env(spec, obs=args.obs, edge=args.edge)  # a copy: evaluating never moves it
     model = DQN(
         "MlpPolicy",

@@ -4,7 +4,7 @@ Value iteration gives Q*(s, a) of the map (experiments/fit_qstar.py). Every `--e
 this prints the share of open cells whose greedy action is optimal under Q*, the mean |Q - Q*|,
 the greedy route from S, and at its first wrong cell the learned Q beside Q* (actions: up, down,
 left, right); at the end the map, x marking the cells with a wrong greedy action, o the route.
-This is how the free move off the map was found out (docs/deviations.md, item 31):
+This is how the free move off the map was found out (docs/deviations.md, the edge of the map):
 
     python experiments/qstar_check.py maps/tuning/islands_20_seed104.txt --seed 101 --edge stay
 """
@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 
 from env import EDGE_MODES  # noqa: E402
 from fit_qstar import q_star  # noqa: E402  (experiments/ is on the path: this script's folder)
-from loop import greedy_route, is_optimal, train  # noqa: E402
+from loop import train  # noqa: E402
 from sweep import build  # noqa: E402
 
 
@@ -36,9 +36,9 @@ def report(env, agent, cells, qs, step):
     ok[goal] = True  # no action is taken at the goal
     error = np.abs(q - qs)
     error[goal] = 0.0
-    route, reached = greedy_route(env, agent)
+    route, reached = env.greedy_route(agent)
     route = [(int(r), int(c)) for r, c in route]
-    optimal = is_optimal(route, reached, env.shortest_path_length())
+    optimal = reached and len(route) - 1 == env.shortest_path_length()
     print(f"{step:>7,}  greedy action optimal in {ok.mean():.1%} of cells ({(~ok).sum()} not)"
           f"  mean |Q - Q*| {error.mean():.3f}  route {len(route) - 1} moves"
           f"{', optimal' if optimal else ', reaches G' if reached else ', does not reach G'}")  # fmt: skip
@@ -55,7 +55,7 @@ def main():
     p.add_argument("map", help="map number 1-4 or a map file")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--edge", choices=EDGE_MODES, help="default: the env's")
-    p.add_argument("--steps", type=int, help="env steps (default: loop.default_steps)")
+    p.add_argument("--steps", type=int, help="env steps (default: the map's, study/recipe.py)")
     p.add_argument("--every", type=int, default=10_000, help="env steps between reports")
     args = p.parse_args()
     setting = {} if args.edge is None else {"edge": args.edge}

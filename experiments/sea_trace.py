@@ -23,7 +23,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 
 import plan  # noqa: E402
 from loop import train  # noqa: E402
-from sea import Sea  # noqa: E402
 from sweep import build, parse_setting  # noqa: E402  (experiments/ is on the path)
 
 
@@ -45,14 +44,14 @@ def main():
     p.add_argument("map", help="a sea file (lane or current lines)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--algo", choices=["dueling", "dqn"], default="dueling")
-    p.add_argument("--steps", type=int, help="env steps (default: loop.default_steps)")
+    p.add_argument("--steps", type=int, help="env steps (default: the map's, study/recipe.py)")
     p.add_argument("--every", type=int, default=5000, help="env steps between lines")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="a setting, as in sweep.py (repeatable)")  # fmt: skip
     args = p.parse_args()
     try:
         env, agent, steps = build(parse_setting(args.set), args.map, args.algo, args.seed, args.steps)
-        if not isinstance(env, Sea):
+        if env.kind != "sea":
             raise ValueError(f"{args.map} is a static map (no lane or current lines): "
                              "use experiments/trace.py")  # fmt: skip
     except (ValueError, TypeError) as e:

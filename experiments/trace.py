@@ -21,7 +21,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as in sweep.py: the same n
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from env import EDGE_MODES  # noqa: E402
-from loop import EVAL_EVERY, greedy_route, is_optimal, train  # noqa: E402
+from loop import EVAL_EVERY, train  # noqa: E402
 from sweep import build  # noqa: E402  (experiments/ is on the path: this script's folder)
 
 
@@ -30,8 +30,8 @@ def main():
     p.add_argument("map", help="map number 1-4 or a map file")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--algo", choices=["dueling", "dqn"], default="dueling")
-    p.add_argument("--steps", type=int, help="env steps (default: loop.default_steps)")
-    p.add_argument("--epsilon-decay-steps", type=int, help="default: the map's (Config.for_map)")
+    p.add_argument("--steps", type=int, help="env steps (default: the map's, study/recipe.py)")
+    p.add_argument("--epsilon-decay-steps", type=int, help="default: the map's (study/recipe.py)")
     p.add_argument("--edge", choices=EDGE_MODES, help="default: the env's")
     args = p.parse_args()
     setting = {"epsilon_decay_steps": args.epsilon_decay_steps, "edge": args.edge}
@@ -44,7 +44,7 @@ def main():
     letters, lengths = [], Counter()
 
     def on_eval(step, route, reached):
-        optimal = is_optimal(route, reached, optimal_length)
+        optimal = reached and len(route) - 1 == optimal_length
         letters.append("O" if optimal else "r" if reached else ".")
         if reached:
             lengths[len(route) - 1] += 1
@@ -56,7 +56,7 @@ def main():
     by_length = ", ".join(f"{n} moves {k} times" for n, k in sorted(lengths.items()))
     print(f"G reached at {sum(lengths.values())} of {len(letters)} evaluations"
           + (f": {by_length}" if lengths else ""))  # fmt: skip
-    route, _ = greedy_route(env, agent)
+    route, _ = env.greedy_route(agent)
     print(env.render(route))
 
 

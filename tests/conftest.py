@@ -1,14 +1,37 @@
-"""Make the flat modules at the repository root importable from the tests."""
+"""Make the flat modules at the repository root importable from the tests, and the two tiers.
+
+`python -m pytest -q` runs the fast tier: every module, every exercise's hand tests, every bad
+input, in under a minute. `python -m pytest -q --slow` adds the tests marked `slow` (training
+runs, the mistake catalogue, the golden-data regeneration, the lab's own grading runs).
+"""
 
 import os
 import sys
 from pathlib import Path
 
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import settings  # noqa: E402,F401  first: an older Python stops here with one line
+
 # As train.py does: single-threaded BLAS for the tiny matrices here (set before numpy loads).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+def pytest_addoption(parser):
+    parser.addoption("--slow", action="store_true", help="also run the tests marked slow")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Without --slow, the tests marked slow are skipped, and the summary says how to run them."""
+    if config.getoption("--slow"):
+        return
+    skip = pytest.mark.skip(reason="slow tier: python -m pytest -q --slow")
+    for item in items:
+        if "slow" in item.keywords:
+            item.add_marker(skip)
 
 
 def pytest_terminal_summary(terminalreporter):

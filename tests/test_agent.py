@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from agent import Config, DQNAgent
-from env import GridWorld
-from loop import greedy_route, is_optimal, train
+from env import DOWN, RIGHT, UP, GridWorld
+from loop import train
 
 
 def agent_with_constant_target(q_value, double=False):
@@ -86,7 +86,7 @@ def test_epsilon_schedule_and_greedy_act():
 
 
 def test_learning_rate_schedule_by_hand_and_in_the_step():
-    """lr_end: linear from lr to lr_end over lr_decay_steps env steps, then lr_end (item 42);
+    """lr_end: linear from lr to lr_end over lr_decay_steps env steps, then lr_end;
     RMSprop takes the step with the rate of the moment: at a rate of 0 nothing moves."""
     agent = DQNAgent(2, 4, Config(lr=1e-3, lr_end=1e-4, lr_decay_steps=100), seed=0)
     got = []
@@ -112,10 +112,11 @@ def test_learning_rate_schedule_by_hand_and_in_the_step():
 
 
 def test_a_decay_needs_both_its_end_and_its_length():
-    with pytest.raises(ValueError, match="lr_decay_steps=500 has no effect without lr_end"):
+    """A decay has an end and a length: either one alone is refused by name."""
+    with pytest.raises(ValueError, match="lr_decay_steps=500 needs lr_end"):
         Config(lr_decay_steps=500)
     with pytest.raises(ValueError, match="lr_end=0.0 needs lr_decay_steps"):
-        DQNAgent(2, 4, Config(lr_end=0.0))
+        Config(lr_end=0.0)
 
 
 def test_random_action_frequency_is_epsilon():
@@ -174,16 +175,38 @@ def test_learns_the_optimal_route_on_a_small_maze(dueling):
     env = GridWorld(SMALL_MAZE)
     agent = DQNAgent(env.obs_dim, 4, Config(), dueling=dueling, prioritized=dueling, seed=0)
     train(env, agent, 15_000, early_stop=True)
-    route, reached = greedy_route(env, agent)
-    assert reached and len(route) - 1 == env.shortest_path_length() == 8, env.render(route)
+    verdict = env.judge(agent)
+    route = verdict["route"]
+    assert verdict["optimal"] and len(route) - 1 == env.shortest_path_length() == 8, env.render(route)
 
 
-def test_is_optimal_counts_moves_not_cells():
-    """A route lists cells S..G, so 9 cells are 8 moves; a route that stops short is never optimal."""
-    nine_cells = [(0, i) for i in range(9)]
-    assert is_optimal(nine_cells, True, 8)
-    assert not is_optimal(nine_cells, True, 7)  # one move longer than the optimum
-    assert not is_optimal(nine_cells, False, 8)  # same length, but stuck before G
+class TablePolicy:
+    """A stand-in agent whose greedy action in each cell is given by a table {cell: action}
+    (it reads the cell back from the rowcol encoding)."""
+
+    def __init__(self, env, table):
+        self.env, self.table = env, table
+
+    def q_values(self, obs):
+        rows = np.argmax(obs[:, : self.env.height], axis=1)
+        cols = np.argmax(obs[:, self.env.height :], axis=1)
+        q = np.zeros((len(obs), 4))
+        q[np.arange(len(obs)), [self.table.get((r, c), UP) for r, c in zip(rows, cols)]] = 1.0
+        return q
+
+
+def test_judge_counts_moves_not_cells_and_a_detour_or_a_loop_is_not_optimal():
+    """GridWorld.judge on 2 x 3 water, S top-left, G top-right (optimum 2 moves): straight on is
+    optimal (3 cells, 2 moves); the detour below reaches G in 4 moves, not optimal; a policy that
+    bumps into the top edge never reaches G."""
+    env = GridWorld("S.G\n...")
+    straight = env.judge(TablePolicy(env, {(0, 0): RIGHT, (0, 1): RIGHT}))
+    assert straight == {"optimal": True, "route": [(0, 0), (0, 1), (0, 2)], "reached": True}
+    detour = {(0, 0): DOWN, (1, 0): RIGHT, (1, 1): RIGHT, (1, 2): UP}
+    verdict = env.judge(TablePolicy(env, detour))
+    assert verdict["reached"] and len(verdict["route"]) - 1 == 4 and not verdict["optimal"]
+    stuck = env.judge(TablePolicy(env, {}))  # UP everywhere: a bump, back to S, a revisit
+    assert (stuck["reached"], stuck["optimal"], stuck["route"]) == (False, False, [(0, 0)])
 
 
 # ------------------------------------------------------------------------- n-step returns

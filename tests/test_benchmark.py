@@ -6,9 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
+@pytest.mark.slow
 def test_benchmark_quick_run_writes_its_results(tmp_path):
     out = tmp_path / "results.json"
     proc = subprocess.run(

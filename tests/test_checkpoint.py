@@ -58,12 +58,13 @@ def test_load_rejects_bad_files(tmp_path):
 
 
 def test_the_record_holds_every_env_setting(tmp_path):
-    """A checkpoint records every EnvConfig field and the map size, as trained."""
+    """A checkpoint records the kind of env, every EnvConfig field and the map size, as trained."""
     env = GridWorld(2, obs="onehot", start="fixed", edge="stay", collision="end", max_steps=77)
     agent = DQNAgent(env.obs_dim, env.n_actions, seed=0)
     checkpoint.save(agent, tmp_path / "a.npz", env)
     _, record = checkpoint.load(tmp_path / "a.npz")
     assert record == {
+        "kind": "static",
         "obs": "onehot",
         "start": "fixed",
         "edge": "stay",

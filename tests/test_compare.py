@@ -116,6 +116,7 @@ def test_small_comparison_writes_every_output(small):
     assert not (out / "ablation.png").exists(), "no ablation figure without --ablation"
 
 
+@pytest.mark.slow
 def test_rerun_skips_finished_runs_and_gives_the_same_table(small):
     out, first = small
     assert first.returncode == 0, first.stderr
@@ -144,6 +145,7 @@ def test_a_folder_of_other_runs_is_refused_not_mixed(small, change):
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
+@pytest.mark.slow
 def test_same_seeds_give_the_same_table_apart_from_times(small, tmp_path):
     out, _ = small
     proc = run("--seeds", 2, "--maps", 1, 3, "--steps", 800, "--out", tmp_path)
@@ -174,6 +176,7 @@ def test_a_run_that_raises_does_not_lose_the_others(tmp_path):
     assert not list(tmp_path.glob(".*tmp*")), "no half-written run is left behind"
 
 
+@pytest.mark.slow
 def test_ablation_adds_the_other_variants_and_its_figure(tmp_path):
     proc = run("--ablation", "--seeds", 1, "--maps", 2, "--steps", 600, "--out", tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -183,6 +186,7 @@ def test_ablation_adds_the_other_variants_and_its_figure(tmp_path):
     assert_png(tmp_path / "ablation.png")
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_finished_runs_and_still_writes_the_table(tmp_path):
     cmd = [
         sys.executable,

@@ -12,7 +12,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
-DOCS = [ROOT / "README.md", ROOT / "EXERCISES.md", *sorted((ROOT / "docs").glob("*.md"))]
+DOCS = [ROOT / "README.md", ROOT / "EXERCISES.md", *sorted((ROOT / "docs").glob("*.md")),
+        *sorted((ROOT / "docs" / "research").glob("*.md"))]  # fmt: skip
 INLINE_DOCS = [ROOT / "EXERCISES.md", ROOT / "docs" / "reading_guide.md"]
 ASSIGNMENT = re.compile(r"^[\w\[\], .()*/+-]+ ([-+*/]|//)?= (?!=)")  # `x = ...`, `v -= ...`
 
@@ -109,8 +110,7 @@ def test_the_preset_table_is_the_preset_and_the_defaults():
     table = {name.replace("-", "_"): (paper.strip(), default.strip()) for name, paper, default in rows}
     paper = train.PRESETS["paper"]
     assert set(table) == set(paper), f"rows {sorted(table)} vs the preset's {sorted(paper)}"
-    static = Config().without_map()  # a default that follows the map: its static-map value
-    defaults = {f.name: getattr(static, f.name) for f in dataclasses.fields(Config)}
+    defaults = {f.name: f.default for f in dataclasses.fields(Config)}  # the plain defaults
     defaults.update({f.name: f.default for f in dataclasses.fields(EnvConfig)})
     for name, (says_paper, says_default) in table.items():
         assert says_paper == shown(paper[name]), f"--{name}: table {says_paper}, preset {paper[name]}"
@@ -150,3 +150,52 @@ def test_every_train_command_in_the_docs_parses():
 def test_the_command_finder_finds_commands():
     page = "Run `python train.py --map 2 --lr 1e-3` or\n    python train.py --compare  # all\n"
     assert train_commands(page) == ["--map 2 --lr 1e-3", "--compare"]
+
+
+def slug(heading):
+    """A heading's anchor as GitHub makes it: lower case, punctuation dropped, spaces to '-'."""
+    text = re.sub(r"[`*_]", "", heading.strip().lower())
+    return re.sub(r"[^\w\- ]", "", text).replace(" ", "-")
+
+
+def anchors(path):
+    return {slug(h) for h in re.findall(r"^#+ (.+)$", path.read_text(), re.M)}
+
+
+def links(text):
+    """The relative targets of the markdown links [text](target) of a page (not web addresses),
+    code spans and blocks left out."""
+    text = re.sub(r"```.*?```", "", text, flags=re.S)
+    text = re.sub(r"`[^`\n]*`", "", text)
+    return [t for t in re.findall(r"\]\(([^)\s]+)\)", text) if not re.match(r"\w+://", t)]
+
+
+def test_the_link_finder_and_the_slugs():
+    assert links("see [a](docs/x.md#b-c), [w](https://e.org), `f[k](x)`") == ["docs/x.md#b-c"]
+    assert slug("The edge of the map (item 31)") == "the-edge-of-the-map-item-31"
+    assert slug("`--preset paper`: the paper's own setting") == "--preset-paper-the-papers-own-setting"
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name)
+def test_every_link_in_the_docs_resolves(doc):
+    """Each relative link of a page names a file that exists, and its #anchor a heading there."""
+    bad = []
+    for target in links(doc.read_text()):
+        path, _, anchor = target.partition("#")
+        where = (doc.parent / path).resolve() if path else doc
+        if not where.exists():
+            bad.append(f"{target}: no such file")
+        elif anchor and where.suffix == ".md" and anchor not in anchors(where):
+            bad.append(f"{target}: no heading #{anchor} in {where.name}")
+    assert not bad, f"{doc.name}: " + "; ".join(bad)
+
+
+def test_deviations_is_a_short_table_with_its_evidence():
+    """docs/deviations.md: at most 150 lines, and every row of its table links its evidence."""
+    text = (ROOT / "docs" / "deviations.md").read_text()
+    assert len(text.splitlines()) <= 150
+    rows = re.findall(r"^\| (\d+) \|.*\|$", text, re.M)
+    assert len(rows) >= 40, f"{len(rows)} numbered rows"
+    lines = [line for line in text.splitlines() if re.match(r"^\| \d+ \|", line)]
+    unlinked = [line.split("|")[1].strip() for line in lines if "](" not in line.split("|")[-2]]
+    assert not unlinked, f"rows without an evidence link: {unlinked}"

@@ -59,7 +59,7 @@ def test_edge_collide_makes_the_edge_a_shore():
     ending = GridWorld(TINY, start="fixed", edge="collide", collision="end")
     assert ending.move((0, 0), UP) == ((0, 0), -10.0, True)
     assert GridWorld(TINY, collision="end", edge="stay").move((0, 0), UP) == ((0, 0), 0.0, False)
-    assert GridWorld(TINY).edge == "collide", "the default (docs/deviations.md, item 31)"
+    assert GridWorld(TINY).edge == "collide", "the default (docs/deviations.md)"
 
 
 def test_truncation_at_max_steps():
@@ -195,7 +195,7 @@ def test_bad_constructor_arguments():
         GridWorld(7)
     with pytest.raises(ValueError, match="collision"):
         GridWorld(1, collision="bounce")
-    with pytest.raises(ValueError, match="edge must be one of"):
+    with pytest.raises(ValueError, match="edge=.wrap. .must be one of stay, collide"):
         GridWorld(1, edge="wrap")
     with pytest.raises(ValueError, match="max_steps"):
         GridWorld(1, max_steps=0)
@@ -246,5 +246,5 @@ def test_every_cell_gets_its_own_observation_and_step_returns_it(obs):
 
 
 def test_unknown_encoding_is_an_error_naming_the_choices():
-    with pytest.raises(ValueError, match="obs must be one of"):
+    with pytest.raises(ValueError, match="obs=.* .must be one of xy, onehot, rowcol"):
         GridWorld(1, obs="polar")

@@ -69,6 +69,7 @@ def test_every_exercise_is_listed_in_order_with_its_place():
     )
 
 
+@pytest.mark.slow
 def test_full_student_copy_imports_and_every_exercise_test_fails(tmp_path):
     copy = exercises.make(tmp_path / "lab")
     stub = (copy / "network.py").read_text()
@@ -94,6 +95,7 @@ def test_full_student_copy_imports_and_every_exercise_test_fails(tmp_path):
         assert f"NotImplementedError: Exercise {n}:" in out, f"exercise {n}'s stub message is shown"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", ALL)
 def test_only_the_missing_exercise_fails(tmp_path, n):
     copy = exercises.make(tmp_path / "lab", only=[n])
@@ -104,6 +106,7 @@ def test_only_the_missing_exercise_fails(tmp_path, n):
     ), f"with only exercise {n} cut out, exactly its tests should fail: {wrong}\n{out}"
 
 
+@pytest.mark.slow
 def test_putting_one_solution_back_makes_its_tests_pass(tmp_path):
     copy = exercises.make(tmp_path / "lab", only=[n for n in ALL if n != 3])
     found, out = outcomes(copy)
@@ -128,6 +131,7 @@ def test_make_refuses_a_non_empty_or_inner_directory(tmp_path):
     assert not (ROOT / "lab_inside").exists()
 
 
+@pytest.mark.slow
 def test_check_grades_a_copy_one_line_per_exercise(tmp_path):
     """`exercises.py check` in a copy with exercise 3 cut out: exercise 3 fails with its stub's
     message, the other nine pass, exit status 1; with nothing cut out, all pass, status 0."""
@@ -146,6 +150,7 @@ def test_check_grades_a_copy_one_line_per_exercise(tmp_path):
     assert proc.returncode == 0 and proc.stdout.strip().endswith("10/10 exercises pass"), proc.stdout
 
 
+@pytest.mark.slow
 def test_golden_data_is_regenerated_from_the_solution_only(tmp_path):
     """In a student copy tests/golden.py refuses: the golden outputs come from the solution."""
     copy = exercises.make(tmp_path / "lab", only=[1])

@@ -508,19 +508,25 @@ def test_golden_cases(n):
     assert not mismatch, mismatch
 
 
-def test_golden_data_holds_the_generators_inputs():
-    """tests/golden.py regenerates the files: their inputs are what its generators draw now.
-    (NumPy may change a generator's stream between versions: then the check is skipped.)"""
-    if any(golden.drawn_with(n) != np.__version__ for n in EXERCISES):
-        pytest.skip(f"the golden inputs were drawn with another NumPy than {np.__version__}")
+@pytest.mark.slow
+def test_golden_data_is_what_the_solution_gives_on_the_stored_inputs():
+    """tests/golden.py's files, checked on any NumPy: each exercise has at least 20 stored
+    cases, each case has the inputs its generator draws (the same names), and the solution run
+    on the stored inputs gives the stored outputs to 1e-12. The inputs are stored, so no
+    generator's stream is asked for again."""
     for n in EXERCISES:
-        drawn = getattr(golden, f"make_ex{n}")(np.random.default_rng([golden.SEED, n]))
-        stored = [inputs for inputs, _ in golden.load(n)]
-        assert len(drawn) >= 20, f"exercise {n} has {len(drawn)} golden cases, fewer than 20"
-        assert len(drawn) == len(stored), (
-            f"tests/golden/ex{n}.npz holds {len(stored)} cases, the generator draws {len(drawn)}: "
-            "run python tests/golden.py"
-        )
-        for i, (a, b) in enumerate(zip(drawn, stored)):
-            same = a.keys() == b.keys() and all(np.array_equal(a[k], b[k]) for k in a)
-            assert same, f"golden case {i + 1} of exercise {n} is stale: run python tests/golden.py"
+        stored = golden.load(n)
+        assert len(stored) >= 20, f"exercise {n} has {len(stored)} golden cases, fewer than 20"
+        names = set(getattr(golden, f"make_ex{n}")(np.random.default_rng([golden.SEED, n]))[0])
+        run = getattr(golden, f"run_ex{n}")
+        for i, (inputs, expected) in enumerate(stored):
+            assert set(inputs) == names, f"exercise {n}, case {i + 1}: inputs {sorted(inputs)}"
+            got = run(inputs)
+            for name, value in expected.items():
+                if value.dtype.kind in "fc":
+                    same = np.allclose(np.asarray(got[name], dtype=float), value, rtol=1e-12,
+                                       atol=1e-12)  # fmt: skip
+                else:
+                    same = np.array_equal(np.asarray(got[name]), value)
+                assert same, f"exercise {n}, case {i + 1}, {name}: run python tests/golden.py"
+

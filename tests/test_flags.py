@@ -81,7 +81,7 @@ def compare_plan(argv, tmp_path):
     args = PARSER.parse_args(argv)
     given = given_dests(PARSER, argv)
     try:
-        return compare.check_args(args, given, *train.settings(args)), args
+        return compare.check_args(args, given, train.settings(args)), args
     except ValueError as e:
         return str(e), args
 
@@ -124,16 +124,14 @@ def test_compare_honours_or_refuses_every_flag(tmp_path):
 
 
 def test_compare_records_what_changes_a_run(tmp_path):
-    """setting.json holds the budget, the evaluation, every env setting and every Config field."""
+    """setting.json holds the budget, the evaluation and every setting given: the map's rules
+    (study/recipe.py) fill in the rest the same way at every rerun."""
     plan, _ = compare_plan(["--eval-every", "100", "--patience", "3", "--edge", "stay",
                             "--collision", "end", "--max-steps", "99", "--alpha", "0"], tmp_path)  # fmt: skip
     held = json.loads((tmp_path / "cmp" / "setting.json").read_text())
     assert (held["eval_every"], held["patience"]) == (100, 3)
-    assert held["env"] == {**EnvConfig().as_dict(), "edge": "stay", "collision": "end",
-                           "max_steps": 99}  # fmt: skip
-    assert held["config"]["alpha"] == 0.0 and set(held["config"]) == {
-        f.name for f in dataclasses.fields(Config)
-    }
+    assert held["env"] == {"edge": "stay", "collision": "end", "max_steps": 99}
+    assert held["config"] == {"alpha": 0.0}
     again, _ = compare_plan(["--collision", "stay"], tmp_path)
     assert isinstance(again, str) and "holds runs of another setting" in again
     assert "env.collision" in again and "eval_every" in again
@@ -157,10 +155,11 @@ def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
         with pytest.raises(ValueError, match=f"{action.option_strings[0]}: applies only to a dyn"):
             train.build(args, given)
         argv += ["--map", SEA]
-        env, _, _, _ = train.build(PARSER.parse_args(argv), given_dests(PARSER, argv))
-        assert getattr(env.settings, action.dest) != getattr(SeaConfig(), action.dest)
+        run, _ = train.build(PARSER.parse_args(argv), given_dests(PARSER, argv))
+        assert getattr(run.env.settings, action.dest) != getattr(SeaConfig(), action.dest)
         return
-    env, agent, out, _ = train.build(args, given)
+    run, out = train.build(args, given)
+    env, agent = run.env, run.agent
     config_names = {f.name for f in dataclasses.fields(Config)}
     env_names = {f.name for f in dataclasses.fields(EnvConfig)}
     if action.dest in config_names:
@@ -171,17 +170,18 @@ def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
         assert action.dest in RUN_OWN, f"{words}: neither refused nor read by a single run"
 
 
-def test_a_preset_sets_and_a_flag_beside_it_wins():
+def test_a_preset_sets_and_a_flag_beside_it_wins(tmp_path):
     """--preset paper gives section III-C's values; --lr beside it overrides only the lr."""
-    config, env = train.settings(PARSER.parse_args(["--preset", "paper"]))
+    run, _ = train.build(PARSER.parse_args(["--preset", "paper", "--out", str(tmp_path)]), set())
+    config, env = run.agent.config, run.env.settings
     assert (config.lr, config.gamma, config.memory_size, config.hidden) == (1e-4, 0.9, 3000, (50, 20))
     assert (config.alpha, config.beta, config.beta_increment, config.tau) == (0.6, 0.4, 0.001, 0.01)
-    assert (env["obs"], env["start"], env["edge"]) == ("xy", "fixed", "stay")
-    config, env = train.settings(PARSER.parse_args(["--preset", "paper", "--lr", "0.001",
-                                                    "--obs", "rowcol"]))  # fmt: skip
-    assert (config.lr, config.gamma, env["obs"]) == (0.001, 0.9, "rowcol")
-    standard, _ = train.settings(PARSER.parse_args(["--preset", "standard"]))
-    assert (standard.loss, standard.rms_rho, standard.lr) == ("huber", 0.99, Config().lr)
+    assert (env.obs, env.start, env.edge) == ("xy", "fixed", "stay")
+    given = train.settings(PARSER.parse_args(["--preset", "paper", "--lr", "0.001",
+                                              "--obs", "rowcol"]))  # fmt: skip
+    assert (given["lr"], given["gamma"], given["obs"]) == (0.001, 0.9, "rowcol")
+    standard = train.settings(PARSER.parse_args(["--preset", "standard"]))
+    assert standard == {"loss": "huber", "rms_rho": 0.99}, "the rest: the plain defaults"
 
 
 def test_every_preset_key_is_a_setting():
@@ -227,9 +227,9 @@ def test_a_preset_writes_to_its_own_directory(tmp_path, monkeypatch):
     overwrites the defaults' run of the same map and seed (nor --compare's folder)."""
     monkeypatch.chdir(tmp_path)  # the default directories are relative: make them here
     args = PARSER.parse_args(["--preset", "paper", "--map", "3"])
-    _, _, out, _ = train.build(args, {"preset", "map"})
+    _, out = train.build(args, {"preset", "map"})
     assert out.name == "map3-dueling-paper-seed0"
     argv = ["--compare", "--preset", "paper"]
     plan = compare.check_args(PARSER.parse_args(argv), given_dests(PARSER, argv),
-                              *train.settings(PARSER.parse_args(argv)))  # fmt: skip
+                              train.settings(PARSER.parse_args(argv)))  # fmt: skip
     assert plan[2] == Path("results/compare-paper")

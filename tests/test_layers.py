@@ -8,6 +8,7 @@ a cycle hidden in a function is still a cycle for a reader following the code.
 """
 
 import ast
+import re
 from pathlib import Path
 
 import pytest
@@ -20,28 +21,33 @@ MODULES = TOP + STUDY
 # Each module may import only modules of a lower layer. The paper's core imports nothing of the
 # project; the sea builds on env; the study builds on the paper; train.py is the top.
 LAYERS = {
-    "env": 0,
+    "settings": 0,  # how a setting is declared: the standard library only
     "sumtree": 0,
     "network": 0,
     "plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
     "exercises": 0,
     "study.cli": 0,  # the standard library only: a helper the study's modules share
-    "agent": 1,
-    "sea": 1,
-    "loop": 2,
-    "plots": 2,  # draws what it is given (a Sea with its vessels)
-    "study.stats": 3,
-    "study.figures": 3,
-    "study.runs": 3,
-    "study.checkpoint": 3,
-    "study.tables": 4,
-    "study.compare": 5,
-    "train": 6,
+    "env": 1,
+    "agent": 2,
+    "sea": 2,
+    "loop": 3,  # asks the env to judge: it never imports a kind of env
+    "plots": 3,  # draws what the env says it holds (env.marks, env.episode_frames)
+    "study.stats": 4,
+    "study.figures": 4,
+    "study.runs": 4,
+    "study.checkpoint": 4,
+    "study.tables": 5,
+    "study.recipe": 5,
+    "study.compare": 6,
+    "train": 7,
 }
 # The paper's floor: one module per concept, the lab's entry and the one script. A new concept
 # module joins this list with its layer above. sea and plan are the paper's section V.
-PAPER_FLOOR = {"env", "sumtree", "network", "agent", "loop", "plots", "exercises", "train",
-               "sea", "plan"}  # fmt: skip
+PAPER_FLOOR = {"settings", "env", "sumtree", "network", "agent", "loop", "plots", "exercises",
+               "train", "sea", "plan"}  # fmt: skip
+# The paper's own modules: they know nothing of the sea, the study or what measures.
+PAPER_MODULES = ("env", "sumtree", "network", "agent", "loop")
+NOT_THE_PAPER = ("sea", "plan", "study", "experiments", "benchmarks")
 
 
 def project_imports(path):
@@ -164,6 +170,55 @@ def test_imports_point_down(module):
 
 
 def test_core_modules_import_nothing_of_the_project():
+    """The bottom modules import nothing of the project but settings.py, how a setting is
+    declared."""
     graph = import_graph()
     for module in ("env", "sumtree", "network", "plan"):
-        assert graph[module] == set(), f"{module}.py imports {sorted(graph[module])}"
+        assert graph[module] <= {"settings"}, f"{module}.py imports {sorted(graph[module])}"
+
+
+def imported_names(path):
+    """The first part of every module name the file at `path` imports, anywhere in it."""
+    found = set()
+    for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+        if isinstance(node, ast.Import):
+            found |= {alias.name.split(".")[0] for alias in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            found.add(node.module.split(".")[0])
+    return found
+
+
+def test_imported_names_sees_a_planted_import(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("import numpy\ndef g():\n    from experiments.sweep import build\n    import plan\n")
+    assert imported_names(f) == {"numpy", "experiments", "plan"}
+
+
+@pytest.mark.parametrize("module", PAPER_MODULES)
+def test_the_papers_modules_import_no_sea_plan_study_experiment_or_benchmark(module):
+    """env, sumtree, network, agent and loop hold the paper: the sea, its planner, the study and
+    what measures build on them, never the other way."""
+    found = sorted(imported_names(module_path(module)) & set(NOT_THE_PAPER))
+    assert not found, f"{module}.py imports {found}: the paper's modules hold the paper only"
+
+
+RESEARCH_LOG = re.compile(
+    r"\bitems? \d+|\bdeviations,? (items? )?\d+|\(deviations [\d, ]+\)|\b[0-9a-f]{7,40}\b"
+)
+
+
+def test_research_log_pattern_catches_what_it_should():
+    for text in ("(item 42)", "items 41 and 43", "deviations 44", "(deviations 5, 40, 44)",
+                 "deviations, item 30", "commit 0e1b993"):  # fmt: skip
+        assert RESEARCH_LOG.search(text), text
+    for text in ("one item per line", "a sea item (lane, current)", "1e-3", "docs/deviations.md"):
+        assert not RESEARCH_LOG.search(text), text
+
+
+@pytest.mark.parametrize("module", TOP + STUDY)
+def test_no_research_log_in_the_code(module):
+    """Comments, docstrings and help strings say why in words: no item numbers, no 'deviations
+    N', no commit hashes (those belong in docs/research/)."""
+    text = module_path(module).read_text()
+    hits = [m.group(0) for m in RESEARCH_LOG.finditer(text)]
+    assert not hits, f"{module}.py: {hits[:5]}"

@@ -252,7 +252,7 @@ def test_horizon_cli_traces_a_run_and_refuses_bad_input():
 def test_q_star_of_a_corridor_in_closed_form(edge, edge_reward):
     """experiments/fit_qstar.q_star on 'S...G' (one row): d moves from G the best move is worth
     10 gamma^(d-1); a move off the map stays, so it is worth r_edge + gamma V(s). With edge="stay"
-    that is (1 - gamma) V(s) below the best move: the smallest gap of all (deviations, item 31)."""
+    that is (1 - gamma) V(s) below the best move: the smallest gap of all (docs/deviations.md)."""
     sys.path.insert(0, str(ROOT / "experiments"))
     from fit_qstar import q_star
 

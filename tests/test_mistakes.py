@@ -16,10 +16,13 @@ import pytest
 import exercises
 from mistakes import MISTAKES
 
-pytestmark = pytest.mark.skipif(
-    (exercises.ROOT / exercises.MARKER).exists(),
-    reason="a student copy: the catalogue patches the solution's text, not the student's",
-)
+pytestmark = [
+    pytest.mark.slow,  # 74 mistakes, one pytest run each
+    pytest.mark.skipif(
+        (exercises.ROOT / exercises.MARKER).exists(),
+        reason="a student copy: the catalogue patches the solution's text, not the student's",
+    ),
+]
 
 
 EXERCISE_TESTS = "tests/test_exercises.py"  # every exercise test is there (checked below)

@@ -252,9 +252,10 @@ def train_py(*args):
                           capture_output=True, text=True, timeout=240)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_train_py_on_a_sea_reports_the_metrics_and_draws_the_gif(tmp_path):
     """A short run on a sea file: the metrics against T* in the output and in summary.json
-    (every start phase judged), the sea's settings recorded, sea.gif drawn with --animate."""
+    (every start phase judged), the sea's settings recorded, episode.gif drawn with --animate."""
     sea_file = tmp_path / "tiny.txt"
     sea_file.write_text(LANE)
     out = tmp_path / "run"
@@ -268,7 +269,8 @@ def test_train_py_on_a_sea_reports_the_metrics_and_draws_the_gif(tmp_path):
     assert sea["phases"] == 4 and sea["period"] == 4 and sea["t_star"] == [6, 6, 6, 6]
     assert set(sea) >= {"success", "vessel_collision", "timeout", "optimal_share", "time_spl",
                         "return", "v_star", "solved"}  # fmt: skip
-    assert (out / "sea.gif").stat().st_size > 0
+    assert summary["env_kind"] == "sea"
+    assert (out / "episode.gif").stat().st_size > 0 and (out / "route.gif").stat().st_size > 0
 
 
 @pytest.mark.parametrize(
@@ -294,6 +296,7 @@ def test_a_bad_sea_file_is_one_line_and_exit_2(tmp_path):
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
+@pytest.mark.slow
 def test_a_sea_checkpoint_loads_on_its_sea_only(tmp_path):
     """--save on a sea records phase and stay; --load goes on in them, refuses another input
     (--phase none) and a static map, each in one line."""

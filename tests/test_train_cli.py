@@ -13,6 +13,9 @@ from env import GridWorld
 
 ROOT = Path(__file__).resolve().parent.parent
 SUMMARY_KEYS = {
+    "env_kind",
+    "map_changes",
+    "this_map",
     "map",
     "algo",
     "seed",
@@ -50,7 +53,7 @@ def run(*args, cwd=ROOT):
     )
 
 
-@pytest.mark.parametrize("algo", ["dqn", "dueling"])
+@pytest.mark.parametrize("algo", [pytest.param("dqn", marks=pytest.mark.slow), "dueling"])
 def test_smoke_run_writes_every_output(tmp_path, algo):
     out = tmp_path / "run"
     proc = run(
@@ -91,6 +94,7 @@ def test_smoke_run_writes_every_output(tmp_path, algo):
     assert "BFS optimum: 18 moves" in proc.stdout
 
 
+@pytest.mark.slow
 def test_same_seed_same_history(tmp_path):
     """Times aside, two runs with the same seed and arguments agree exactly."""
     outs = []
@@ -104,6 +108,7 @@ def test_same_seed_same_history(tmp_path):
     assert outs[0] == outs[1]
 
 
+@pytest.mark.slow
 def test_load_evaluates_and_continues(tmp_path):
     ckpt = tmp_path / "a.npz"
     first = run(
@@ -202,6 +207,7 @@ def test_diverging_loss_is_a_one_line_error(tmp_path, monkeypatch, capsys):
     assert len(err) == 1 and "loss became nan at learning step 7" in err[0]
 
 
+@pytest.mark.slow
 def test_ctrl_c_keeps_what_was_trained(tmp_path):
     """SIGINT mid-training: exit status 130, and history, summary and checkpoint are still written."""
     import signal
@@ -239,6 +245,7 @@ def test_ctrl_c_keeps_what_was_trained(tmp_path):
     assert (tmp_path / "a.npz").exists()
 
 
+@pytest.mark.slow
 def test_plot_values_and_animate_write_real_images(tmp_path):
     from PIL import Image
 
@@ -290,6 +297,7 @@ def test_older_python_gets_one_sentence_not_a_traceback(entry):
     )
 
 
+@pytest.mark.slow
 def test_checkpoint_remembers_its_encoding_and_map_size(tmp_path):
     """A one-hot checkpoint has one input per cell of its map: loading it with another encoding,
     or on a map of another size, is a one-line error (status 2); on its own map it evaluates."""
@@ -337,6 +345,7 @@ def test_value_map_reads_every_cell_in_its_encoding(tmp_path, obs):
         assert np.asarray(im.convert("L"), float).std() > 10, "the value map looks blank"
 
 
+@pytest.mark.slow
 def test_exploring_starts_flag_reaches_the_env_and_the_summary(tmp_path):
     """A corridor whose goal is 9 moves from S, with 5-step episodes: from S no episode can end
     early; from random cells some start within reach of the goal and do."""
@@ -355,6 +364,7 @@ def test_exploring_starts_flag_reaches_the_env_and_the_summary(tmp_path):
     assert min(lengths["random"]) < 5
 
 
+@pytest.mark.slow
 def test_edge_flag_reaches_the_env_and_the_summary(tmp_path):
     """A one-row map: with --edge collide the moves off the map are collisions (-10 each)."""
     corridor = tmp_path / "corridor.txt"
@@ -376,18 +386,19 @@ def test_edge_flag_reaches_the_env_and_the_summary(tmp_path):
 
 
 def test_flag_defaults_are_the_env_and_config_defaults():
-    """One set of defaults: with no flag given, train.py's settings are EnvConfig()'s and Config()
-    (and no sea setting, which a static map would refuse)."""
+    """One set of defaults: with no flag given, no setting is given (a run takes Config()'s and
+    EnvConfig()'s plain defaults and the map's rules); a flag given is a setting given."""
     import train
     from agent import Config
-    from env import EnvConfig
+    from study.recipe import build_run
 
     args = train.build_parser().parse_args([])
-    assert train.settings(args) == (Config(), EnvConfig().as_dict())
-    changed, _ = train.settings(train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"]))
-    assert (changed.n_step, changed.gamma) == (3, 0.5), "the flags reach the Config"
+    assert train.settings(args) == {}
+    assert build_run("2", train.settings(args)).agent.config == Config()
+    given = train.settings(train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"]))
+    assert given == {"n_step": 3, "gamma": 0.5}, "the flags reach the settings"
     flags = ["--loss", "huber", "--clip-grad", "10", "--init", "torch", "--rms-rho", "0.99"]
-    standard, _ = train.settings(train.build_parser().parse_args(flags))
+    standard = build_run("2", train.settings(train.build_parser().parse_args(flags))).agent.config
     assert (standard.loss, standard.clip_grad, standard.init, standard.rms_rho) == (
         "huber",
         10.0,
@@ -396,102 +407,7 @@ def test_flag_defaults_are_the_env_and_config_defaults():
     ), "the flags of the standard-strength setting reach the Config"
 
 
-def test_step_budget_grows_with_the_map_beyond_20_by_20_and_doubles_beyond_88_moves():
-    """loop.default_steps (deviations 43): 80,000 steps, or 200 per cell beyond 20 x 20; twice
-    that on a shortest route of over 88 moves. Open seas of 45 x 45 (88 moves) and 46 x 46 (90
-    moves) sit either side of the line."""
-    from loop import default_steps
-
-    assert default_steps(GridWorld(2)) == 80_000  # 10 x 10
-    assert default_steps(GridWorld("S" + "." * 19 + "\n" + "." * 19 + "G")) == 80_000  # 2 x 20
-    assert default_steps(GridWorld(open_sea(40, 40))) == 200 * 40 * 40  # 78 moves
-    short, long = GridWorld(open_sea(45, 45)), GridWorld(open_sea(46, 46))
-    assert (short.shortest_path_length(), long.shortest_path_length()) == (88, 90)
-    assert (default_steps(short), default_steps(long)) == (200 * 45 * 45, 2 * 200 * 46 * 46)
-    serpentine = GridWorld.from_file(ROOT / "maps" / "long" / "tuning" / "serpentine_24_seed103.txt")
-    assert default_steps(serpentine) == 2 * 200 * 24 * 24, "130 moves on 24 x 24"
-
-
-def test_double_target_and_a_faster_rate_beyond_88_moves_unless_given(tmp_path):
-    """Deviations 44: on a shortest route of over 88 moves the double-DQN target
-    (agent.double_for_map) and a rate that starts at 1e-3 (Config.for_map), the open seas of
-    45 x 45 (88) and 46 x 46 (90) either side of the line; train.py takes the target unless
-    --double or --no-double is given, and summary.json names what ran; a given lr is kept."""
-    from agent import Config, double_for_map
-
-    short, long = GridWorld(open_sea(45, 45)), GridWorld(open_sea(46, 46))
-    assert not double_for_map(GridWorld(2))
-    assert (double_for_map(short), double_for_map(long)) == (False, True)
-    assert (double_for_map(short, True), double_for_map(long, False)) == (True, False), "given"
-    assert (Config().for_map(short).lr, Config().for_map(long).lr) == (3e-4, 1e-3)
-    assert Config(lr=2e-4).for_map(long).lr == 2e-4, "a given rate is kept"
-    long_map = tmp_path / "sea46.txt"
-    long_map.write_text(open_sea(46, 46) + "\n")
-    expected = {(): "dueling+double", ("--no-double",): "dueling", ("--double",): "dueling+double"}
-    for flags, algo in expected.items():
-        out = tmp_path / f"run{len(flags)}{algo}"
-        proc = run("--map", long_map, "--steps", 300, "--quiet", "--out", out, *flags)
-        assert proc.returncode == 0, proc.stderr
-        assert json.loads((out / "summary.json").read_text())["algo"] == algo, flags
-    sys.path.insert(0, str(ROOT / "experiments"))
-    from sweep import build  # a sweep's runs take the same rule, and --set double=False
-
-    assert build({}, long_map, "dueling", 0, 300)[1].double
-    assert not build({"double": False}, long_map, "dueling", 0, 300)[1].double
-    out = tmp_path / "short"
-    assert run("--map", 2, "--steps", 300, "--quiet", "--out", out).returncode == 0
-    assert json.loads((out / "summary.json").read_text())["algo"] == "dueling", "18 moves: off"
-
-
-def test_epsilon_decay_follows_the_map_unless_given():
-    """Config.for_map: 20,000 env steps up to 200 cells, then 100 per cell; a given value stays."""
-    from agent import Config, DQNAgent
-
-    sea14, sea15, sea20 = (GridWorld(open_sea(n, n)) for n in (14, 15, 20))
-    assert Config().for_map(GridWorld(2)).epsilon_decay_steps == 20_000  # 10 x 10
-    assert Config().for_map(sea14).epsilon_decay_steps == 20_000  # 196 cells
-    assert Config().for_map(sea15).epsilon_decay_steps == 22_500
-    assert Config().for_map(sea20).epsilon_decay_steps == 40_000
-    assert Config(epsilon_decay_steps=500).for_map(sea20).epsilon_decay_steps == 500
-    assert DQNAgent(2, 4, Config()).config.epsilon_decay_steps == 20_000  # no map: a small map's
-
-
-def test_the_horizon_follows_a_long_route_unless_given():
-    """Config.for_map and GridWorld (deviations 41): up to 44 moves from S to G, gamma 0.95 and
-    episodes of 4 * H * W moves; beyond, gamma 0.98 and episodes of 4 * L.
-    Open seas of 23 x 23 (44 moves) and 24 x 24 (46 moves) sit either side of the line."""
-    from agent import Config, DQNAgent
-
-    short, long = GridWorld(open_sea(23, 23)), GridWorld(open_sea(24, 24))
-    assert (short.shortest_path_length(), long.shortest_path_length()) == (44, 46)
-    assert Config().for_map(short).gamma == 0.95
-    assert Config().for_map(long).gamma == 0.98
-    assert (short.max_steps, long.max_steps) == (4 * 23 * 23, 4 * 46)
-    assert Config(gamma=0.9).for_map(long).gamma == 0.9, "a given gamma is kept"
-    assert GridWorld(open_sea(24, 24), max_steps=99).max_steps == 99, "a given length is kept"
-    assert DQNAgent(2, 4, Config()).config.gamma == 0.95, "no map: a short route's"
-
-
-def test_the_learning_rate_decays_over_the_run_on_a_long_route_only():
-    """Config.for_map (deviations 42): beyond 44 moves the rate falls to 0 over the run's steps;
-    up to 44 it stays constant; a given end or length stays. Without the run's steps a long
-    route's agent is refused by name rather than built with a constant rate."""
-    from agent import Config, DQNAgent
-    from loop import default_steps
-
-    short, long = GridWorld(open_sea(23, 23)), GridWorld(open_sea(24, 24))
-    assert (Config().for_map(short).lr_end, Config().for_map(short).lr_decay_steps) == (None, None)
-    filled = Config().for_map(long, default_steps(long))
-    assert (filled.lr_end, filled.lr_decay_steps) == (0.0, 115_200)
-    assert Config().for_map(long, 5_000).lr_decay_steps == 5_000, "the run's own --steps"
-    with pytest.raises(ValueError, match="needs lr_decay_steps.*for_map.env, steps"):
-        DQNAgent(long.obs_dim, 4, Config().for_map(long))
-    assert Config(lr_end=1e-5).for_map(long).lr_end == 1e-5, "a given end is kept"
-    assert Config(lr_end=1e-5).for_map(short, 700).lr_decay_steps == 700, "given: on any map"
-    kept = Config(lr_end=0.0, lr_decay_steps=300).for_map(long, 5_000)
-    assert kept.lr_decay_steps == 300, "a given length is kept"
-
-
+@pytest.mark.slow
 def test_load_refuses_to_train_on_when_the_rate_has_decayed_to_0(tmp_path):
     """A checkpoint whose learning rate has reached 0 would not learn: --load with --steps is
     refused in one line (exit 2); evaluating it (no --steps) still works."""
@@ -504,23 +420,6 @@ def test_load_refuses_to_train_on_when_the_rate_has_decayed_to_0(tmp_path):
     assert len(proc.stderr.strip().splitlines()) == 1 + proc.stderr.count("usage:"), proc.stderr
     proc = run("--map", 2, "--load", ckpt, "--quiet", "--out", tmp_path / "r3")
     assert proc.returncode == 0, proc.stderr
-
-
-def test_a_sea_has_its_own_learning_rate_and_width_unless_given():
-    """Config.for_map: lr 3e-4 and 128 x 128 on a static map, 1e-3 and 256 x 256 on a dynamic
-    sea (deviations 40); a value given is kept; an agent built without a map gets the static."""
-    from agent import Config, DQNAgent
-    from sea import Sea, parse_sea
-
-    sea = Sea((ROOT / "maps" / "seas" / "harbour_12.txt").read_text())
-    static = GridWorld(parse_sea((ROOT / "maps" / "seas" / "harbour_12.txt").read_text())[0])
-    got = [(c.lr, c.hidden) for c in (Config().for_map(static), Config().for_map(sea))]
-    assert got == [(3e-4, (128, 128)), (1e-3, (256, 256))], got
-    given = Config(lr=5e-4, hidden=(64, 32)).for_map(sea)
-    assert (given.lr, given.hidden) == (5e-4, (64, 32)), "a given lr and width are kept"
-    agent = DQNAgent(2, 4, Config())
-    assert (agent.config.lr, agent.config.hidden) == (3e-4, (128, 128))
-    assert agent.online.params["W1"].shape == (2, 128), "the network is built with those units"
 
 
 @pytest.mark.parametrize("flags, decay", [([], 40_000), (["--epsilon-decay-steps", "900"], 900)])
@@ -537,10 +436,10 @@ def test_train_gives_the_agent_the_maps_epsilon_decay(tmp_path, flags, decay):
 
 
 def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tmp_path):
-    """A route beyond loop.MEASURED_ROUTE (the 130-move tuning serpentine), or a map beyond
+    """A route beyond recipe.MEASURED_ROUTE (the 130-move tuning serpentine), or a map beyond
     MEASURED_SIDE (an open 33 x 33 sea, 64 moves): one line says so and the run goes on; map 2
-    (18 moves) gets none. The long route's run records item 41's and item 42's settings."""
-    from loop import MEASURED_ROUTE, MEASURED_SIDE
+    (18 moves) gets none. The long route's run records the map's long-route settings."""
+    from study.recipe import MEASURED_ROUTE, MEASURED_SIDE
 
     serpentine = ROOT / "maps" / "long" / "tuning" / "serpentine_24_seed103.txt"
     wide = tmp_path / "wide.txt"
@@ -556,13 +455,7 @@ def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tm
         assert f"up to {MEASURED_ROUTE} moves on maps of up to {MEASURED_SIDE}" in lines[0], lines
     summary = json.loads((tmp_path / serpentine.stem / "summary.json").read_text())
     config = summary["config"]
-    assert (summary["episode_length"], config["gamma"]) == (4 * 130, 0.98), "item 41"
-    assert (config["lr_end"], config["lr_decay_steps"]) == (0.0, 60), "item 42: over --steps"
+    assert (summary["episode_length"], config["gamma"]) == (4 * 130, 0.98), "a long route's horizon"
+    assert (config["lr_end"], config["lr_decay_steps"]) == (0.0, 60), "a falling rate, over --steps"
     proc = run("--map", 2, "--steps", 60, "--quiet", "--out", tmp_path / "short")
     assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
-    from loop import beyond_measured
-
-    suite = sorted((ROOT / "maps" / "long").glob("*.txt"))
-    suite += sorted((ROOT / "maps" / "long" / "generated").glob("*.txt"))
-    warned = [p.name for p in suite if beyond_measured(GridWorld.from_file(p)) is not None]
-    assert len(suite) == 12 and warned == [], "the measured suite (docs/results.md) is within"
