@@ -144,7 +144,8 @@ def parse_layout(text, source="layout"):
     for name, found in (("start 'S'", starts), ("goal 'G'", goals)):
         if len(found) != 1:
             cells = ", ".join(f"line {first + r + 1} column {c + 1}" for r, c in found)
-            raise ValueError(f"{source}: expected exactly one {name}, found {len(found)} {cells}")
+            at = f" at {cells}" if cells else ""
+            raise ValueError(f"{source}: expected exactly one {name}, found {len(found)}{at}")
     grid = np.array([[ch == "#" for ch in row] for row in rows])  # (H, W)
     if _bfs(grid, starts[0], goals[0]) is None:
         r, c = goals[0]

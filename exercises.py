@@ -17,6 +17,8 @@ In the solution code each piece is fenced by a pair of comments:
 imports cleanly and only a call of an unfinished piece fails. EXERCISES.md explains each one.
 """
 
+import settings  # noqa: F401  first: an older Python stops here with one line
+
 import argparse
 import re
 import shutil
@@ -35,11 +37,9 @@ COPY = [
     "requirements.txt",
     "pytest.ini",
     "maps",
-    "study",
+    "study",  # train.py builds its run and writes its files with it (EXERCISES.md)
     "tests",
     "docs",
-    "benchmarks",
-    "experiments",
     ".ci",
     ".gitignore",
 ]  # plus every *.py at the top level

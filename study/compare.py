@@ -36,6 +36,7 @@ from study.runs import (
     load_env,
     make_output_dir,
     map_label,
+    plural,
     read_history,
     summarize_run,
     write_outputs,
@@ -223,9 +224,10 @@ def main(args, variants, envs, out, setting):
     ]
     total = len(variants) * len(specs) * len(seeds)
     print(
-        f"{total} runs ({len(variants)} algorithms x {len(specs)} maps x {len(seeds)} seeds), "
-        f"{budget:,} env steps each; {total - len(tasks)} already complete, {len(tasks)} to run "
-        f"on {args.jobs} worker processes",
+        f"{plural(total, 'run')} ({plural(len(variants), 'algorithm')} x "
+        f"{plural(len(specs), 'map')} x {plural(len(seeds), 'seed')}), {budget:,} env steps "
+        f"each; {total - len(tasks)} already complete, {len(tasks)} to run on "
+        f"{plural(args.jobs, 'worker process')}",
         file=sys.stderr,
     )
     t0 = time.perf_counter()
@@ -246,7 +248,7 @@ def main(args, variants, envs, out, setting):
     n_done = sum(len(v) for v in found.values())
     print(
         f"{n_done}/{total} runs complete; this invocation ran {ran} "
-        f"in {_clock(wall)} on {args.jobs} processes"
+        f"in {_clock(wall)} on {plural(args.jobs, 'process')}"
     )
     print("wrote " + ", ".join(str(p) for p in written))
     if failures:

@@ -187,8 +187,10 @@ def sea_report(m, moves):
 
 
 def plural(n, noun):
-    """'1 move', '2 moves'."""
-    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+    """'1 move', '2 moves', '2 processes'."""
+    if n == 1:
+        return f"{n} {noun}"
+    return f"{n} {noun}es" if noun.endswith(("s", "x")) else f"{n} {noun}s"
 
 
 def is_complete(run_dir):

@@ -20,18 +20,25 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
+ROOT = Path(__file__).resolve().parent.parent
+# A student copy (exercises.py make) holds no experiments/ or benchmarks/: their tests stay out.
+collect_ignore = [] if (ROOT / "benchmarks").exists() else ["test_benchmark.py"]
+
+
 def pytest_addoption(parser):
     parser.addoption("--slow", action="store_true", help="also run the tests marked slow")
 
 
 def pytest_collection_modifyitems(config, items):
-    """Without --slow, the tests marked slow are skipped, and the summary says how to run them."""
-    if config.getoption("--slow"):
-        return
-    skip = pytest.mark.skip(reason="slow tier: python -m pytest -q --slow")
+    """Without --slow, the tests marked slow are skipped, and the summary says how to run them;
+    without experiments/ (a student copy), the tests marked research."""
+    skip_slow = pytest.mark.skip(reason="slow tier: python -m pytest -q --slow")
+    skip_research = pytest.mark.skip(reason="experiments/ is not in this copy")
     for item in items:
-        if "slow" in item.keywords:
-            item.add_marker(skip)
+        if "slow" in item.keywords and not config.getoption("--slow"):
+            item.add_marker(skip_slow)
+        if "research" in item.keywords and not (ROOT / "experiments").exists():
+            item.add_marker(skip_research)
 
 
 def pytest_terminal_summary(terminalreporter):

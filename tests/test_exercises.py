@@ -270,13 +270,22 @@ def test_ex5_dueling_forward_by_hand():
 
 @pytest.mark.ex5
 def test_ex5_dueling_backward_against_finite_differences():
+    """The backward against a centred difference of the reference forward, Q = V + A - mean A
+    (Wang et al. 2016, Eq. 9), so that a correct backward is never blamed for a wrong forward."""
     rng = np.random.default_rng(0)
     v, a, dq = rng.normal(size=(3, 1)), rng.normal(size=(3, 4)), rng.normal(size=(3, 4))
-    _, cache = dueling_forward(v, a)
+
+    def reference_forward(v, a):
+        return v + (a - a.mean(axis=1, keepdims=True))  # (B, n)
+
+    q, cache = dueling_forward(v, a)
+    if not np.allclose(q, reference_forward(v, a)):
+        pytest.fail("dueling_forward is wrong, so its cache may be too: get "
+                    "test_ex5_dueling_forward_by_hand to pass first (Q = V + A - mean_a A)")  # fmt: skip
     dv, da = dueling_backward(dq, cache)
     assert_gradients_match(
         {"dv": (dv, v), "da": (da, a)},
-        lambda: np.sum(dq * dueling_forward(v, a)[0]),
+        lambda: np.sum(dq * reference_forward(v, a)),
         "every Q_j contains V once, and A_k enters Q_j with weight [j = k] - 1/n",
     )
 

@@ -25,7 +25,7 @@ LAYERS = {
     "sumtree": 0,
     "network": 0,
     "plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
-    "exercises": 0,
+    "exercises": 1,  # the lab: it imports settings first, for its one-line version check
     "study.cli": 0,  # the standard library only: a helper the study's modules share
     "env": 1,
     "agent": 2,

@@ -148,6 +148,7 @@ def test_a_serpentine_is_one_long_lane():
     assert text == generate.serpentine(16, 0.05, np.random.default_rng(0)), "same seed, same map"
 
 
+@pytest.mark.research
 def test_random_walk_hitting_time_of_a_two_cell_corridor_is_geometric():
     """experiments/reach.py on 'SG': only RIGHT of the four actions reaches G (the others stay),
     so the moves to G are geometric with p = 1/4: mean 4, standard deviation sqrt(12)."""
@@ -159,6 +160,7 @@ def test_random_walk_hitting_time_of_a_two_cell_corridor_is_geometric():
     assert np.mean(times == 1) == pytest.approx(0.25, abs=5 * np.sqrt(0.25 * 0.75 / 4000))
 
 
+@pytest.mark.research
 def test_summarize_counts_the_runs_stable_within_each_budget(tmp_path):
     """Patience 8 every 250 steps: a stable optimum first seen at 10,000 is complete at 11,750,
     so it counts within 11,750 and not within 11,500; a run that never converged never counts,
@@ -180,6 +182,7 @@ def test_summarize_counts_the_runs_stable_within_each_budget(tmp_path):
     assert row == "| 2 | 10x10 | 18 | 3/3 | 2/3 | 6,500 | 1.0 s |", "optimal at end, stable, median"
 
 
+@pytest.mark.research
 @pytest.mark.parametrize(
     "args, named",
     [
@@ -207,6 +210,7 @@ class _FixedAgent:
         return np.eye(self.n_actions)[np.full(len(obs), self.action)]
 
 
+@pytest.mark.research
 def test_horizon_counts_greedy_moves_that_step_closer_to_g():
     """experiments/horizon.py on a bent corridor, S at the top left, G at the bottom right:
     the BFS distances by hand, and a fixed greedy action counted optimal exactly on the cells
@@ -230,6 +234,7 @@ def test_horizon_counts_greedy_moves_that_step_closer_to_g():
     # a bump into land at (0,0) and (0,1), 10.5 each; 0.5 at (0,2); 9 into G from (1,2)
 
 
+@pytest.mark.research
 def test_horizon_cli_traces_a_run_and_refuses_bad_input():
     """horizon.py --train prints one line per --every env steps with a band per distance; a
     missing checkpoint, or both a checkpoint and --train, is one line and exit 2."""
@@ -248,6 +253,7 @@ def test_horizon_cli_traces_a_run_and_refuses_bad_input():
         assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
 
 
+@pytest.mark.research
 @pytest.mark.parametrize("edge, edge_reward", [("stay", 0.0), ("collide", -10.0)])
 def test_q_star_of_a_corridor_in_closed_form(edge, edge_reward):
     """experiments/fit_qstar.q_star on 'S...G' (one row): d moves from G the best move is worth
@@ -277,6 +283,7 @@ def test_q_star_of_a_corridor_in_closed_form(edge, edge_reward):
 FERRY_SEA = "S....\n.....\n....G\nlane 1,1 1,3 back\n"  # a ferry across a 3 x 5 sea
 
 
+@pytest.mark.research
 def test_q_star_check_of_a_sea_calls_the_exact_q_solved_and_its_negative_not():
     """experiments/fit_qstar.sea_targets: one target per viable (cell, phase) state, equal to
     plan's Q*; its check calls a network that outputs Q* solved, and one that outputs -Q* not
@@ -305,6 +312,7 @@ def test_q_star_check_of_a_sea_calls_the_exact_q_solved_and_its_negative_not():
     assert not solved(Net(-q_exact))
 
 
+@pytest.mark.research
 def test_sea_trace_measures_no_error_for_q_star_and_finds_a_wrong_action():
     """experiments/sea_trace.q_error: a network that outputs Q* has |V - V*| = 0 and the optimal
     action everywhere; swapping the first state's best and worst action values loses exactly

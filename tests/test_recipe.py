@@ -152,6 +152,7 @@ def test_the_measured_suite_is_within_the_warning_and_longer_routes_are_not():
     assert beyond_measured(GridWorld(2)) is None
 
 
+@pytest.mark.research
 def test_train_compare_and_sweep_build_the_same_run(tmp_path):
     """The one recipe: a sweep's build and --compare's run_one give the agent train.py gives."""
     sys.path.insert(0, str(ROOT / "experiments"))
