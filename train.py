@@ -69,7 +69,7 @@ def build_parser():
     add("--no-early-stop", action="store_true", help="train the whole budget")
     add("--eval-every", type=count, default=EVAL_EVERY, help="env steps between greedy evaluations")
     add("--patience", type=count, default=PATIENCE, help="stop after this many optimal ones")
-    rules = "; a map's rule may change a default unless the flag is given (study/recipe.py)"
+    rules = "; a map's rule, study/recipe.py, may change a default that is not given"
     add_setting_flags(p, EnvConfig, f"env settings (env.EnvConfig{rules})")
     add_setting_flags(p, SeaConfig, "dynamic sea (sea.SeaConfig)", SEA_SETTINGS)
     add_setting_flags(p, Config, f"hyperparameters (agent.Config{rules})")

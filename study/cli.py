@@ -12,7 +12,8 @@ a new field brings its flag with it.
 import argparse
 import dataclasses
 import math
-import types
+
+from settings import base_type, problem
 
 
 class Parser(argparse.ArgumentParser):
@@ -57,20 +58,12 @@ def flag(name):
     return "--" + name.replace("_", "-")
 
 
-def _base_type(f):
-    """The type a field's flag parses (float for `float | None`), and whether None is allowed."""
-    kind = f.type
-    if isinstance(kind, types.UnionType):
-        kind = next(t for t in kind.__args__ if t is not type(None))
-    return kind, f.default is None
-
-
 def field_type(f):
-    """An argparse type for one value of field f: parsed as the field's type, then its check."""
-    kind, optional = _base_type(f)
+    """An argparse type for one value of field f: parsed as the field's type, then its check
+    (settings.problem, the words the field itself refuses a value with)."""
+    kind, optional = base_type(f), f.default is None
     if kind is tuple:  # a tuple field (the hidden sizes) takes several whole numbers
         return count
-    check = f.metadata.get("check")
     noun = {int: "a whole number", float: "a number"}.get(kind)
 
     def parse(text):
@@ -82,8 +75,9 @@ def field_type(f):
             raise argparse.ArgumentTypeError(f"expected {noun}, got {text!r}") from None
         if kind is float and not math.isfinite(value):
             raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
-        if check is not None and not check[0](value):
-            raise argparse.ArgumentTypeError(f"must be {check[1]}, got {text!r}")
+        why = problem(f, value)
+        if why is not None:
+            raise argparse.ArgumentTypeError(f"{why}, got {text!r}")
         return value
 
     return parse
@@ -97,8 +91,7 @@ def add_setting_flags(parser, settings_class, title, names=None):
     for f in dataclasses.fields(settings_class):
         if names is not None and f.name not in names:
             continue
-        _, optional = _base_type(f)
-        default = f.default
+        optional, default = f.default is None, f.default
         shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
         text = f"{f.metadata['help']} (default {'none' if default is None else shown})"
         text = text.replace("%", "%%")
@@ -108,18 +101,10 @@ def add_setting_flags(parser, settings_class, title, names=None):
         else:
             kwargs["type"] = field_type(f)
             kwargs["metavar"] = f.name.upper() + ("|none" if optional else "")
-        if _base_type(f)[0] is tuple:  # the hidden sizes: two whole numbers (none: the map's)
-            kwargs["nargs"] = 2 if default is None else len(default)
+        if base_type(f) is tuple:  # the hidden sizes: as many whole numbers as the default
+            kwargs["nargs"] = len(default)
             kwargs["metavar"] = "H"
         group.add_argument(flag(f.name), dest=f.name, **kwargs)
-
-
-def settings_of(settings_class, args, base=None):
-    """An instance of settings_class: `base` (a preset's values), then every field's flag given."""
-    names = {f.name for f in dataclasses.fields(settings_class)}
-    values = {k: v for k, v in (base or {}).items() if k in names}
-    values.update({k: v for k, v in vars(args).items() if k in names})
-    return settings_class(**values)
 
 
 def given_dests(parser, argv):

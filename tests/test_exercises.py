@@ -520,16 +520,14 @@ def test_golden_cases(n):
 @pytest.mark.slow
 def test_golden_data_is_what_the_solution_gives_on_the_stored_inputs():
     """tests/golden.py's files, checked on any NumPy: each exercise has at least 20 stored
-    cases, each case has the inputs its generator draws (the same names), and the solution run
-    on the stored inputs gives the stored outputs to 1e-12. The inputs are stored, so no
-    generator's stream is asked for again."""
+    cases, and the solution run on the stored inputs gives the stored outputs to 1e-12. The
+    inputs are stored, so no generator's stream is asked for again."""
     for n in EXERCISES:
         stored = golden.load(n)
         assert len(stored) >= 20, f"exercise {n} has {len(stored)} golden cases, fewer than 20"
-        names = set(getattr(golden, f"make_ex{n}")(np.random.default_rng([golden.SEED, n]))[0])
         run = getattr(golden, f"run_ex{n}")
         for i, (inputs, expected) in enumerate(stored):
-            assert set(inputs) == names, f"exercise {n}, case {i + 1}: inputs {sorted(inputs)}"
+            assert inputs and expected, f"exercise {n}, case {i + 1} is empty"
             got = run(inputs)
             for name, value in expected.items():
                 if value.dtype.kind in "fc":

@@ -26,7 +26,7 @@ LAYERS = {
     "network": 0,
     "plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
     "exercises": 1,  # the lab: it imports settings first, for its one-line version check
-    "study.cli": 0,  # the standard library only: a helper the study's modules share
+    "study.cli": 1,  # flags made from settings fields: a helper the study's modules share
     "env": 1,
     "agent": 2,
     "sea": 2,
