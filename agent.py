@@ -19,7 +19,7 @@ One learning step, as the paper's algorithm lists it:
 
 import math
 from collections import deque
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 import numpy as np
 

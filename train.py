@@ -42,8 +42,8 @@ PRESETS = {
     "standard": dict(loss="huber", rms_rho=0.99),  # a standard-strength DQN (Stable-Baselines3)
 }
 COMPARE_ONLY = {"seeds", "maps", "jobs", "ablation"}
-KEPT_BY_LOAD = set(setting_fields.names(Config)) | {"algo", "per", "double", "preset", "seed"}
-SETTING_KEYS = set(setting_fields.names(Config)) | set(setting_fields.names(SeaConfig))
+KEPT_BY_LOAD = set(recipe.CONFIG_KEYS) | {"algo", "per", "double", "preset", "seed"}
+SETTING_KEYS = set(recipe.CONFIG_KEYS) | set(recipe.ENV_KEYS)
 
 
 # ------------------------------------------------------------------------- the flags

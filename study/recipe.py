@@ -129,9 +129,13 @@ def map_env(spec, env_settings, given=None):
     given = set(env_settings) if given is None else set(given)
     env = load_env(str(spec), **env_settings)
     changes = [c for c in map_changes(env, given) if c.name in ENV_KEYS]
-    if changes:
-        env = load_env(str(spec), **env_settings, **{c.name: c.value for c in changes})
-    return env, changes
+    return _with_env_changes(spec, env_settings, env, changes), changes
+
+
+def _with_env_changes(spec, env_settings, env, changes):
+    """`env`, built again with the env settings among `changes` (the episode length), if any."""
+    ruled = {c.name: c.value for c in changes if c.name in ENV_KEYS}
+    return load_env(str(spec), **env_settings, **ruled) if ruled else env
 
 
 def build_run(spec, settings, algo="dueling", seed=0, steps=None, per=None):
@@ -145,9 +149,10 @@ def build_run(spec, settings, algo="dueling", seed=0, steps=None, per=None):
     if unknown:
         raise ValueError(f"unknown setting(s) {', '.join(unknown)}")
     env_given = {k: v for k, v in settings.items() if k in ENV_KEYS}
-    env, _ = map_env(spec, env_given)
+    env = load_env(str(spec), **env_given)
     given = set(settings) | ({"steps"} if steps is not None else set())
     changes = map_changes(env, given, steps)
+    env = _with_env_changes(spec, env_given, env, changes)
     ruled = {c.name: c.value for c in changes}
     steps = steps if steps is not None else ruled.get("steps", DEFAULT_STEPS)
     values = {**{k: v for k, v in ruled.items() if k in CONFIG_KEYS},
