@@ -2,21 +2,23 @@
 
 On a static map the optimum is a BFS route; on a sea it depends on when the USV sets out. The
 states are (cell, phase), P phases per cell, and from them:
-- time-expanded breadth-first search (deterministic seas): T*(s), the fewest steps from state s
-  to G without a collision (with a vessel, an obstacle or a shore), built one layer at a time:
-  layer k holds the states with an action whose outcome is G, or a state of layer k - 1, one
-  phase later;
+- time-expanded breadth-first search: T*(s), the fewest steps from state s to G without a
+  collision (with a vessel, an obstacle or a shore), built one layer at a time: layer k holds
+  the states with an action whose outcome is G, or a state of layer k - 1, one phase later;
 - value iteration (any sea): V*(s) = max_a Q*(s, a), Q*(s, a) = sum_o p_o (r_o + gamma (1 -
   done_o) V*(s'_o)), under the env's own rewards, actions and discount (Sutton & Barto 4.4).
 Both plan with Sea.outcomes, the outcomes Sea.step can have (tested), so waiting is what the env's
 rules allow: STAY (stay="yes"), a move there and back, or a move off the map with edge="stay"
-(no collision, reward 0); a bump that is a collision (-10) is no part of a route of T*, as a
-reward-maximizing USV would not take it either. The episode limit (max_steps) is left out: it
-truncates, it is not part of the MDP.
+(no collision, reward 0). A bump is a collision (-10), never a wait: no route of T* has one.
+One rule decides both what can be reached and how fast: a state is viable if G can be reached
+from it without a collision (with a probability above 0), and T* counts the steps of such a
+route that is certain; on a deterministic sea, viable is T* < inf. The episode limit
+(max_steps) is left out: it truncates, it is not part of the MDP.
 
-judge(sea, agent) follows the greedy policy from S at every start phase and reports success,
-vessel collisions, timeouts, the share of phases with T = T*, time-SPL and (stochastic seas)
-the return against V*.
+judge(sea, agent) follows the greedy policy from S at every viable start phase and reports how
+each rollout ends (success: G without a collision on the way; a vessel collision; a land or edge
+collision; a timeout), the share of phases with T = T*, time-SPL and the return against V*; on
+a sea where chance decides it judges the policy against the optimal policy on the same draws.
 
     ref = Reference(sea); ref.t_star_from_s     # T*(S, phi0) for every phase phi0
     metrics = judge(sea, agent)                 # {"success": 1.0, "time_spl": 0.97, ...}
@@ -27,15 +29,20 @@ import numpy as np
 ROLLOUTS = 50  # greedy rollouts per start phase on a sea with stochastic currents
 SOLVED_SPL = 0.95  # a deterministic sea is solved at success 1, time-SPL >= this, and ...
 SOLVED_OPTIMAL_SHARE = 0.8  # ... T = T* on at least this share of the start phases
-SOLVED_SUCCESS = 0.98  # a stochastic sea: success >= this and mean return >= SOLVED_SPL V*
+# A sea where chance decides: on the same draws as the optimal policy (greedy on Q*), success
+# at most this far below its success, and a mean return at most this far below its mean
+# return: 0.4 is 2% of the range of one episode's reward, from a collision's -10 to G's +10.
+SOLVED_SUCCESS_GAP = 0.02
+SOLVED_RETURN_GAP = 0.4
 
 
 class Reference:
     """The sea as arrays over states s = (r * W + c) * P + phase, and its exact optimum.
 
     next: (S, A, 2) next state of each of the (at most two) outcomes; prob, reward, done,
-    arrive (done at G): the same shape. T: (S,) T*(s) (inf: G cannot be reached, or only by
-    chance, see viable). viable: (S,) G is reachable with a probability above 0.
+    arrive (G reached with +10), vessel (a vessel hit), land (an obstacle or the edge hit): the
+    same shape. T: (S,) T*(s) (inf: G cannot be reached without a collision, or only by
+    chance). viable: (S,) G is reachable without a collision with a probability above 0.
     """
 
     def __init__(self, sea):
@@ -48,6 +55,7 @@ class Reference:
         self.done = np.ones((S, A, 2), dtype=bool)  # land and G: nothing follows
         self.arrive = np.zeros((S, A, 2), dtype=bool)
         self.vessel = np.zeros((S, A, 2), dtype=bool)  # the outcome is a collision with a vessel
+        self.land = np.zeros((S, A, 2), dtype=bool)  # ... with an obstacle or the edge
         self.open = np.zeros(S, dtype=bool)  # a state the USV can be in: open water, no vessel
         for r in range(H):
             for c in range(W):
@@ -62,8 +70,9 @@ class Reference:
                             self.next[s, a, k] = self.index(*cell, (phase + 1) % P)
                             self.prob[s, a, k], self.reward[s, a, k] = p, rew
                             self.done[s, a, k], self.vessel[s, a, k] = done, hit
-                            self.arrive[s, a, k] = done and not hit and cell == sea.goal
-        self._values = {}  # gamma -> (V*, Q*)
+                            self.arrive[s, a, k] = done and rew > 0  # G's +10, the only reward above 0
+                            self.land[s, a, k] = rew < 0 and not hit
+        self._values, self._optimal = {}, {}  # gamma -> (V*, Q*); judge's optimal rollouts
         self.T = self.time_expanded_bfs(certain=True)
         self.viable = np.isfinite(self.time_expanded_bfs(certain=False)) & self.open
         s_states = self.index(*sea.start, np.arange(P))
@@ -83,15 +92,13 @@ class Reference:
     def time_expanded_bfs(self, certain=True):
         """T(s), steps to G, one BFS layer per sweep; inf where G is never reached.
 
-        certain=True: T*, through outcomes of probability 1 only (a deterministic sea's every
-        outcome) and without a collision. certain=False: through any outcome of probability
-        above 0, collisions that go on included (viability: G can be reached at all).
+        Only outcomes without a collision count (reward >= 0): a bump is no wait. certain=True:
+        T*, through outcomes of probability 1 only (a deterministic sea's every outcome).
+        certain=False: through any outcome of probability above 0 (viability: G can be reached
+        without a collision at all, if chance allows).
         """
         T = np.full(self.n_states, np.inf)
-        if certain:
-            usable = (self.prob >= 1.0) & (self.reward >= 0)  # (S, A, 2)
-        else:
-            usable = self.prob > 0.0
+        usable = (self.prob >= 1.0 if certain else self.prob > 0.0) & (self.reward >= 0)
         for k in range(1, self.n_states + 1):
             # an outcome that arrives now takes 1 step; one into layer k - 1 takes k
             reach = self.arrive | (~self.done & (T[self.next] == k - 1))
@@ -123,14 +130,16 @@ def greedy_actions(sea, agent):
 def rollouts(ref, actions, starts, rng, max_steps):
     """Follow `actions` (S,) from each state of `starts` (n,) until done or max_steps.
 
-    Returns (arrived, vessel, steps, rewards): arrived, vessel, steps (n,) each; rewards
-    (T, n), the reward of every rollout at every step (0 once it has ended), which judge
-    discounts. A deterministic rollout that returns to a state it has visited loops for ever
-    and is stopped there (a timeout).
+    Returns (outcome, steps, rewards): outcome (n,) how each rollout ended, one of OUTCOMES
+    (a vessel hit counts before a bump earlier on; a bump before reaching G makes it no
+    success); steps (n,); rewards (T, n), the reward of every rollout at every step (0 once
+    it has ended), which judge discounts. A deterministic rollout that returns to a state it
+    has visited loops for ever and is stopped there (a timeout, or a land collision if it
+    bumped on the way).
     """
     n = len(starts)
     s, alive = starts.copy(), np.ones(n, dtype=bool)
-    arrived, vessel = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    arrived, vessel, land = (np.zeros(n, dtype=bool) for _ in range(3))
     steps, rewards = np.zeros(n, dtype=np.int64), []
     seen = np.zeros((n, ref.n_states), dtype=bool) if not ref.sea.stochastic else None
     rows = np.arange(n)
@@ -147,46 +156,61 @@ def rollouts(ref, actions, starts, rng, max_steps):
         steps += alive
         arrived |= alive & ref.arrive[s, a, k]
         vessel |= alive & ref.vessel[s, a, k]
+        land |= alive & ref.land[s, a, k]
         s = np.where(alive, ref.next[s, a, k], s)
         alive &= ~done
-    return arrived, vessel, steps, np.array(rewards).reshape(-1, n)
+    outcome = np.select([vessel, land, arrived], [1, 2, 0], default=3)
+    return outcome, steps, np.array(rewards).reshape(-1, n)
+
+
+OUTCOMES = ("success", "vessel_collision", "land_collision", "timeout")  # rollouts' codes 0-3
 
 
 def judge(sea, agent, gamma=None):
     """The greedy policy from S at every viable start phase, against the exact optimum.
 
-    Returns {"success", "vessel_collision", "timeout": rates over the rollouts; "optimal_share":
-    share of phases with T = T*, "time_spl": mean over phases of success * T* / max(T, T*)
-    (None on a stochastic sea); "return", "v_star": mean discounted return and mean V*(S, phi0);
-    "solved": the bars of SOLVED_*; "route": the greedy route from S in the first start phase}.
+    Returns {"phases": how many start phases; "success", "vessel_collision", "land_collision",
+    "timeout": shares of the rollouts that end so (they add up to 1; success is G without a
+    collision on the way); "optimal_share": share of phases with T = T*, "time_spl": mean over
+    phases of success * T* / max(T, T*) (None on a stochastic sea); "return", "v_star": mean
+    discounted return and mean V*(S, phi0); on a stochastic sea also "optimal_success" and
+    "optimal_return", the optimal policy's on the same draws; "solved": the bars of SOLVED_*;
+    "route": the greedy route from S in the first start phase}. No value is NaN or infinite.
     """
     ref = sea.reference()
     gamma = agent.config.gamma if gamma is None else gamma
-    actions = greedy_actions(sea, agent)
     phases = ref.s_phases
     n = ROLLOUTS if sea.stochastic else 1
     starts = np.repeat(ref.index(*sea.start, phases), n)  # (phases * n,)
-    rng = np.random.default_rng(0)  # the same draws at every evaluation
-    arrived, vessel, steps, rewards = rollouts(ref, actions, starts, rng, sea.max_steps)
-    ret = (gamma ** np.arange(len(rewards)))[:, None] * rewards
-    V, _ = ref.value_iteration(gamma)
-    metrics = {
-        "phases": len(phases),
-        "success": float(arrived.mean()),
-        "vessel_collision": float(vessel.mean()),
-        "timeout": float((~arrived & ~vessel).mean()),
-        "return": float(ret.sum(axis=0).mean()),
-        "v_star": float(V[ref.index(*sea.start, phases)].mean()),
-        "optimal_share": None,
-        "time_spl": None,
-    }
+    V, Q = ref.value_iteration(gamma)
+
+    def play(actions):
+        rng = np.random.default_rng(0)  # the same draws at every evaluation, for every policy
+        outcome, steps, rewards = rollouts(ref, actions, starts, rng, sea.max_steps)
+        ret = ((gamma ** np.arange(len(rewards)))[:, None] * rewards).sum(axis=0)
+        return outcome, steps, float(ret.mean())
+
+    actions = greedy_actions(sea, agent)
+    outcome, steps, mean_return = play(actions)
+    metrics = {"phases": len(phases)}
+    metrics.update({name: float((outcome == code).mean()) for code, name in enumerate(OUTCOMES)})
+    metrics.update({"return": mean_return, "v_star": float(V[ref.index(*sea.start, phases)].mean()),
+                    "optimal_share": None, "time_spl": None})  # fmt: skip
     if sea.stochastic:
-        metrics["solved"] = bool(metrics["success"] >= SOLVED_SUCCESS
-                                 and metrics["return"] >= SOLVED_SPL * metrics["v_star"])  # fmt: skip
+        key = (gamma, sea.max_steps)
+        if key not in ref._optimal:  # greedy on Q*: what the best policy achieves on these draws
+            best, _, best_return = play(np.argmax(Q, axis=1))
+            ref._optimal[key] = float((best == 0).mean()), best_return
+        metrics["optimal_success"], metrics["optimal_return"] = ref._optimal[key]
+        metrics["solved"] = bool(
+            metrics["success"] >= metrics["optimal_success"] - SOLVED_SUCCESS_GAP
+            and metrics["return"] >= metrics["optimal_return"] - SOLVED_RETURN_GAP
+        )
     else:
-        t_star = ref.t_star_from_s[phases]
-        metrics["optimal_share"] = float((arrived & (steps == t_star)).mean())
-        metrics["time_spl"] = float((arrived * t_star / np.maximum(steps, t_star)).mean())
+        t_star = ref.t_star_from_s[phases]  # finite: a viable phase has a route of T*
+        success = outcome == 0
+        metrics["optimal_share"] = float((success & (steps == t_star)).mean())
+        metrics["time_spl"] = float((success * t_star / np.maximum(steps, t_star)).mean())
         metrics["solved"] = bool(
             metrics["success"] == 1.0
             and metrics["time_spl"] >= SOLVED_SPL
@@ -194,6 +218,16 @@ def judge(sea, agent, gamma=None):
         )
     metrics["route"], metrics["reached"] = route_of_actions(sea, actions, phases[0])
     return metrics
+
+
+def solved_bar(stochastic):
+    """judge's bar for "solved", in words (what a run prints beside its verdict)."""
+    if stochastic:
+        return (f"success at most {SOLVED_SUCCESS_GAP:.0%} below the optimal policy's and a mean "
+                f"return at most {SOLVED_RETURN_GAP:g} below its, on the same {ROLLOUTS} rollouts per "
+                "start phase")  # fmt: skip
+    return (f"success from every start phase, time-SPL >= {SOLVED_SPL} and T = T* from at "
+            f"least {SOLVED_OPTIMAL_SHARE:.0%} of them")  # fmt: skip
 
 
 def route_of_actions(sea, actions, phase):

@@ -11,13 +11,15 @@ and an optional fifth action, STAY (stay="yes"; the paper's four moves remain th
 
 One step from (cell u0, phase phi), in this order:
   1. own move: GridWorld.move (the static rules: obstacles, the edge, reaching G ends it; no
-     lane may cross S or G, so no vessel is ever there);
-  2. drift: in a current, one more cell with probability p;
+     lane may cross S or G, so no vessel is ever there): u0 -> m;
+  2. drift: in a current, one more cell with probability p: m -> u1 (no drift: u1 = m);
   3. vessels move: phase phi -> phi + 1 (mod P);
-  4. collision: the USV ends in a vessel's cell, or swaps cells with a vessel (it goes u0 -> u1
-     while a vessel goes u1 -> u0): reward -10 and the episode ends. Entering the cell a vessel
-     has just left is no collision. A collision and G in one step: the collision counts;
-  5. goal: at G, +10 and the episode ends.
+  4. collision: the USV ends in a vessel's cell, or swaps cells with a vessel on either leg of
+     its step (a vessel goes m -> u0 while the USV moves u0 -> m, or u1 -> m while it drifts
+     m -> u1): reward -10 and the episode ends. Entering the cell a vessel has just left is no
+     collision, nor is a vessel ending in m after the USV has drifted on. A collision and G in
+     one step: the collision counts;
+  5. goal: at G, +10 and the episode ends, unless step 1 bumped (then -10 stays).
 The step's reward is -10 if either collision rule of steps 1 or 4 applied, else +10 at G, else 0.
 
 The observation (phase=): the location in the map's encoding followed by a one-hot phase
@@ -74,11 +76,17 @@ def parse_sea(text, source="sea"):
             a vessel's track through the waypoints, along rows and columns, one cell per step;
             "back": there and back (period 2 * (cells - 1)); "loop": round to the first
             waypoint again (period = cells). "at K": a vessel that starts K steps along the
-            track (several K: several vessels on the lane; default one vessel at 0).
+            track, 0 <= K < the period (several K: several vessels; default one vessel at 0).
+        lane R,C R,C ... oneway every K [at J ...]
+            a stream in one direction (a traffic separation scheme): a vessel enters at the
+            first waypoint at every phase J (mod K; default 0), moves one cell a step along
+            the track and leaves after its last cell; the lane's period is K, 1 <= K <= 24,
+            0 <= J < K. A vessel entering or leaving swaps with no one.
         current R,C R,C up|down|left|right [p]
             the rectangle between two corners sets the USV one cell per step with probability
             p (default 1).
-    Returns (map text, lanes, currents): lanes a list of (line, cells, kind, offsets), currents
+    Returns (map text, lanes, currents): lanes a list of (line, cells, kind, period, offsets)
+    (cells: one period of the vessel for back and loop, the stream's track for oneway), currents
     a list of (line, (r0, c0, r1, c1), direction, p). Raises ValueError naming the line.
     """
     lines = text.splitlines()
@@ -114,19 +122,26 @@ def _cell(word, where):
 
 
 def _parse_lane(words, where):
-    kinds = [k for k, w in enumerate(words) if w in ("back", "loop")]
+    form = "'lane R,C R,C ... back|loop [at K ...]' or 'lane R,C R,C ... oneway every K [at J ...]'"
+    kinds = [k for k, w in enumerate(words) if w in ("back", "loop", "oneway")]
     if len(kinds) != 1:
-        raise ValueError(f"{where}: a lane is 'lane R,C R,C ... back|loop [at K ...]'")
+        raise ValueError(f"{where}: a lane is {form}")
     k = kinds[0]
     waypoints, kind, rest = [_cell(w, where) for w in words[:k]], words[k], words[k + 1 :]
     if len(waypoints) < 2:
         raise ValueError(f"{where}: a lane needs at least two waypoints")
+    every = None
+    if kind == "oneway":
+        if len(rest) < 2 or rest[0] != "every" or not re.fullmatch(r"-?\d+", rest[1]):
+            raise ValueError(f"{where}: a one-way lane is 'lane R,C R,C ... oneway every K [at J ...]'")
+        every, rest = int(rest[1]), rest[2:]
+        if not 1 <= every <= MAX_PERIOD:
+            raise ValueError(f"{where}: 'every {every}': K must be 1-{MAX_PERIOD} (a vessel "
+                             f"enters every K steps; {MAX_PERIOD} is the longest period)")  # fmt: skip
     offsets = [0]
     if rest:
         if rest[0] != "at" or len(rest) < 2 or not all(w.isdigit() for w in rest[1:]):
-            raise ValueError(
-                f"{where}: after back|loop expected 'at K ...', got {' '.join(rest)!r}"
-            )
+            raise ValueError(f"{where}: after {kind} expected 'at K ...', got {' '.join(rest)!r}")
         offsets = [int(w) for w in rest[1:]]
     stops = waypoints + ([waypoints[0]] if kind == "loop" else [])
     track = [waypoints[0]]
@@ -137,10 +152,19 @@ def _parse_lane(words, where):
         track += [(r0 + (r1 - r0) * s // n, c0 + (c1 - c0) * s // n) for s in range(1, n + 1)]
     if kind == "loop":
         track.pop()  # the last cell is the first again
-    cycle = track + track[-2:0:-1] if kind == "back" else track  # one period of the vessel
+    cycle = track + track[-2:0:-1] if kind == "back" else track  # one period, or the stream
     if len(set(track)) < len(track) or len(cycle) < 2:
         raise ValueError(f"{where}: a lane's track must not cross itself or stand still")
-    return cycle, kind, offsets
+    period = every or len(cycle)
+    for k in offsets:
+        if k >= period:
+            raise ValueError(f"{where}: 'at {k}' is at or beyond the lane's period {period} "
+                             f"(K must be 0-{period - 1})")  # fmt: skip
+    if len(set(offsets)) < len(offsets):
+        twice = next(k for k in offsets if offsets.count(k) > 1)
+        raise ValueError(f"{where}: 'at {twice}' is given twice: two vessels of the lane would "
+                         "meet in every cell of it")  # fmt: skip
+    return cycle, kind, period, offsets
 
 
 def _parse_current(words, where):
@@ -154,6 +178,24 @@ def _parse_current(words, where):
     if not 0 < p <= 1:
         raise ValueError(f"{where}: a current's probability must be above 0 and at most 1")
     return (min(r0, r1), min(c0, c1), max(r0, r1), max(c0, c1)), DIRECTIONS[words[2]], p
+
+
+def _vessels_of(cycle, kind, period, k, t):
+    """The vessels of one 'at k' of a lane in phase t: [(cell, its cell one phase earlier, or
+    None if it has just entered)].
+
+    back, loop: one vessel, k steps along its cycle at phase 0. oneway: a vessel is at the
+    stream's i-th cell at phase t if it entered i steps earlier, at a phase = k (mod period).
+    """
+    if kind != "oneway":
+        return [(cycle[(k + t) % period], cycle[(k + t - 1) % period])]
+    return [(cycle[i], cycle[i - 1] if i else None)
+            for i in range(len(cycle)) if (t - i - k) % period == 0]  # fmt: skip
+
+
+def _lines(source, a, b):
+    """Where two vessels of lines a and b clash, for a message."""
+    return f"{source}, line {a}" if a == b else f"{source}, lines {min(a, b)} and {max(a, b)}"
 
 
 def is_sea_text(text):
@@ -189,16 +231,12 @@ class Sea(GridWorld):
         self.reference()  # the exact optimum, at once: it refuses a sea whose S is doomed
 
     def _lay_traffic(self, lanes, source):
-        """vessels: (n, P, 2) cells of each vessel at each phase; occupied and came_from."""
-        periods = [len(cycle) for _, cycle, _, _ in lanes]
-        self.period = math.lcm(*periods) if periods else 1
-        if self.period > MAX_PERIOD:
-            raise ValueError(
-                f"{source}: the lanes' periods {periods} make a period of {self.period}; "
-                f"the largest supported is {MAX_PERIOD}"
-            )
-        tracks = []
-        for line, cycle, _, offsets in lanes:
+        """occupied[phase]: the vessels' cells in that phase; came_from[phase]: {a vessel's cell
+        in that phase: its cell one phase earlier, or None if it has just entered}, what the
+        swap rule of step 4 asks. vessels: (n, P, 2) for figures, each vessel's (or, on a
+        one-way lane, each place in the stream's) cell at each phase, -1 where there is none;
+        tracks: each lane's cells, in order."""
+        for line, cycle, _, _, _ in lanes:  # the cells first: a lane off the map is off the map
             where = f"{source}, line {line}"
             for r, c in cycle:
                 if not (0 <= r < self.height and 0 <= c < self.width):
@@ -209,21 +247,40 @@ class Sea(GridWorld):
                 for name, cell in (("start S", self.start), ("goal G", self.goal)):
                     if (r, c) == cell:
                         raise ValueError(f"{where}: the lane crosses the {name} at {r},{c}")
+        periods = [period for _, _, _, period, _ in lanes]
+        self.period = P = math.lcm(*periods) if periods else 1
+        if P > MAX_PERIOD:
+            raise ValueError(
+                f"{source}: the lanes' periods {periods} make a period of {P}; "
+                f"the largest supported is {MAX_PERIOD}"
+            )
+        self.occupied = [set() for _ in range(P)]
+        self.came_from = [{} for _ in range(P)]
+        line_of = [{} for _ in range(P)]  # phase -> {cell: the line of its lane}, for messages
+        slots, self.tracks = [], []
+        for line, cycle, kind, period, offsets in lanes:
+            self.tracks.append(np.array(cycle + (cycle[:1] if kind == "loop" else [])))
             for k in offsets:
-                tracks.append([cycle[(k + t) % len(cycle)] for t in range(self.period)])
-        self.vessels = np.array(tracks, dtype=np.int64).reshape(-1, self.period, 2)  # (n, P, 2)
-        # occupied[phase]: the vessels' cells in that phase; came_from[phase]: {a vessel's cell
-        # in that phase: its cell one phase earlier}, what the swap rule of step 4 asks
-        self.occupied = [set() for _ in range(self.period)]
-        self.came_from = [{} for _ in range(self.period)]
-        for track in self.vessels:
-            cells = [(int(r), int(c)) for r, c in track]
-            for phase, cell in enumerate(cells):
-                if cell in self.occupied[phase]:
-                    raise ValueError(f"{source}: two vessels meet at {cell[0]},{cell[1]} in phase "
-                                     f"{phase}")  # fmt: skip
-                self.occupied[phase].add(cell)
-                self.came_from[phase][cell] = cells[phase - 1]
+                phases = [_vessels_of(cycle, kind, period, k, t) for t in range(P)]
+                for t, moves in enumerate(phases):
+                    for cell, before in moves:
+                        if cell in self.occupied[t]:
+                            raise ValueError(f"{_lines(source, line_of[t][cell], line)}: two "
+                                             f"vessels meet at {cell[0]},{cell[1]} in phase {t}")  # fmt: skip
+                        self.occupied[t].add(cell)
+                        self.came_from[t][cell], line_of[t][cell] = before, line
+                for j in range(max(len(moves) for moves in phases)):
+                    slots.append([moves[j][0] if j < len(moves) else (-1, -1) for moves in phases])
+        self.vessels = np.array(slots, dtype=np.int64).reshape(-1, P, 2)  # (n, P, 2)
+        for t in range(P):  # two vessels must not pass through each other either
+            for cell, before in self.came_from[t].items():
+                other = self.came_from[t].get(before, "none") if before is not None else "none"
+                if other == cell:
+                    raise ValueError(
+                        f"{_lines(source, line_of[t][before], line_of[t][cell])}: two vessels "
+                        f"pass through each other between {before[0]},{before[1]} and "
+                        f"{cell[0]},{cell[1]} from phase {(t - 1) % P} to phase {t}"
+                    )
 
     def _lay_currents(self, currents, source):
         """currents: {cell: (the cell the current sets the USV to, probability p)}."""
@@ -282,11 +339,15 @@ class Sea(GridWorld):
             return cell, 0.0, False
         return self.move(cell, action)
 
-    def settle(self, u0, u1, phase, reward):
-        """Steps 3-5 after the USV went u0 -> u1 in `phase`: (u1, reward, terminated, vessel hit)."""
+    def settle(self, u0, u1, phase, reward=0.0, via=None):
+        """Steps 3-5 after the USV went u0 -> u1 in `phase`, through `via` if a current set it
+        on (u0 -> via by its own move, via -> u1 by the drift; default: no drift, via = u1):
+        (u1, reward, terminated, vessel hit)."""
         # EXERCISE 10: the swap-aware collision check with moving vessels (paper section V)
         nxt = (phase + 1) % self.period  # step 3: the vessels move to their cells of phase + 1
-        swapped = self.came_from[nxt].get(u0) == u1  # the vessel now in u0 came from u1
+        via = u1 if via is None else via
+        came_from = self.came_from[nxt]  # a vessel's cell in phase + 1 -> its cell in phase
+        swapped = came_from.get(u0) == via or came_from.get(via) == u1  # a swap on either leg
         if u1 in self.occupied[nxt] or swapped:  # step 4: the collision counts before the goal
             return u1, REWARD_COLLISION, True, True
         if u1 == self.goal:  # step 5
@@ -303,7 +364,7 @@ class Sea(GridWorld):
             return [(1.0, moved, reward, True, False)]
         drifted, p = self.currents.get(moved, (moved, 0.0))
         branches = [(1.0 - p, moved), (p, drifted)] if 0 < p < 1 else [(1.0, drifted)]
-        return [(prob, *self.settle(cell, u1, phase, reward)) for prob, u1 in branches]
+        return [(prob, *self.settle(cell, u1, phase, reward, via=moved)) for prob, u1 in branches]
 
     def route_collides(self, route, phase):
         """Whether following the moves of `route` (cells from S, as a BFS route) from S in
@@ -351,7 +412,7 @@ class Sea(GridWorld):
             u1, current = moved, self.currents.get(moved)
             if current is not None and self.rng.random() < current[1]:  # step 2: drift
                 u1 = current[0]
-            moved, reward, terminated, vessel = self.settle(u0, u1, self.phase, reward)
+            moved, reward, terminated, vessel = self.settle(u0, u1, self.phase, reward, moved)
         self.position, self.phase = moved, (self.phase + 1) % self.period
         self.steps += 1
         truncated = not terminated and self.steps >= self.max_steps
@@ -367,13 +428,17 @@ class Sea(GridWorld):
     def judge(self, agent):
         """The greedy policy of `agent` from S at every start phase against the exact optimum
         (plan.judge): {"optimal": plan.judge's "solved", "route" and "reached" from S in the
-        first start phase, "sea": plan.judge's metrics with T*(S) per phase and the period}."""
-        from plan import judge  # plan builds on sea: imported when first asked
+        first start phase, "sea": plan.judge's metrics with the start phases, T*(S) at each
+        (None where no route is certain: chance decides), the period and the bar judged by}."""
+        from plan import judge, solved_bar  # plan builds on sea: imported when first asked
 
-        metrics = judge(self, agent)
+        metrics, ref = judge(self, agent), self.reference()
         sea = {k: v for k, v in metrics.items() if k not in ("route", "reached")}
-        sea["t_star"] = [int(t) for t in self.reference().t_star_from_s if t < np.inf]
+        t_star = ref.t_star_from_s[ref.s_phases]
+        sea["start_phases"] = [int(p) for p in ref.s_phases]
+        sea["t_star"] = [int(t) if np.isfinite(t) else None for t in t_star]
         sea["period"], sea["stochastic"] = self.period, self.stochastic
+        sea["bar"] = solved_bar(self.stochastic)
         return {"optimal": metrics["solved"], "route": metrics["route"],
                 "reached": metrics["reached"], "sea": sea}  # fmt: skip
 
@@ -408,8 +473,8 @@ class Sea(GridWorld):
             cells = np.array(list(self.currents))  # (n, 2)
             d = np.array([to for to, _ in self.currents.values()]) - cells  # (n, 2)
             currents = (cells, d, [p for _, p in self.currents.values()])
-        return {"tracks": list(self.vessels), "vessels": self.vessels[:, phase % self.period],
-                "currents": currents}  # fmt: skip
+        cells = self.vessels[:, phase % self.period]  # (n, 2), -1 where a stream has no vessel
+        return {"tracks": self.tracks, "vessels": cells[cells[:, 0] >= 0], "currents": currents}
 
     def reference(self):
         """The exact optimum in time (plan.Reference), computed once."""
@@ -425,6 +490,6 @@ class Sea(GridWorld):
         for (r, c), ((r1, c1), _) in self.currents.items():
             if chars[r, c] == ".":
                 chars[r, c] = "^v<>"[[(-1, 0), (1, 0), (0, -1), (0, 1)].index((r1 - r, c1 - c))]
-        for r, c in self.vessels[:, phase % self.period]:
+        for r, c in sorted(self.occupied[phase % self.period]):
             chars[r, c] = "V"
         return "\n".join("".join(row) for row in chars)
