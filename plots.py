@@ -5,8 +5,9 @@
 - plot_values: V(s) or max_a Q(s, a) over the grid with the greedy action of every cell
   (values.png, --plot-values);
 - animate_routes: a GIF of the greedy route at evaluations during training (route.gif, --animate);
-- animate_episode: a GIF of the final greedy episode, one frame per step (episode.gif,
-  --animate); on a dynamic sea (sea.py) the USV threads between the moving vessels;
+- animate_episode: a GIF of the final greedy episode, one frame per step (env.episode_gif:
+  episode.gif, or sea.gif on a dynamic sea, where the USV threads between moving vessels;
+  --animate);
 - run_figures: those of them that a run asked for, into its output directory.
 draw_map draws a map into an axes, and draw_marks what moves on it (env.marks: a sea's
 vessels and currents, nothing on a static map); the comparison's figures (study/figures.py)
@@ -203,7 +204,7 @@ def animate_episode(env, agent, path, title=""):
 
 def run_figures(env, agent, history, route, reached, snapshots, out, title, values=False):
     """curves.png and route.png (if there was training), values.png (if `values`), route.gif
-    (12 of the snapshots and the final route) and episode.gif (if there are snapshots) in
+    (12 of the snapshots and the final route) and env.episode_gif (if there are snapshots) in
     `out`; returns the paths written."""
     written = []
     if history:
@@ -217,6 +218,6 @@ def run_figures(env, agent, history, route, reached, snapshots, out, title, valu
         keep = np.unique(np.linspace(0, len(snapshots) - 1, 12).round().astype(int))
         frames = [snapshots[i] for i in keep] + [(agent.env_steps, route, reached)]
         animate_routes(env, frames, out / "route.gif", title)
-        animate_episode(env, agent, out / "episode.gif", title)
-        written += [out / "route.gif", out / "episode.gif"]
+        animate_episode(env, agent, out / env.episode_gif, title)
+        written += [out / "route.gif", out / env.episode_gif]
     return written

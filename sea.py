@@ -213,6 +213,7 @@ class Sea(GridWorld):
 
     Settings = SeaConfig
     kind = "sea"
+    episode_gif = "sea.gif"  # --animate's episode: the USV among the moving vessels
 
     def __init__(self, text, *, source=None, **settings):
         self.source = source = source or "sea"

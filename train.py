@@ -65,7 +65,9 @@ def build_parser():
     add("--load", metavar="FILE.npz", help="start from a checkpoint, in its env settings")
     add("--quiet", action="store_true", help="no progress line")
     add("--plot-values", action="store_true", help="values.png: V(s) or max Q, greedy arrows")
-    add("--animate", action="store_true", help="route.gif: the greedy route at evaluations")
+    add("--animate", action="store_true", help="route.gif: the greedy route at evaluations; "
+        "episode.gif (on a dynamic sea, sea.gif: the vessels moving): the final greedy episode, "
+        "step by step")  # fmt: skip
     add("--no-early-stop", action="store_true", help="train the whole budget")
     add("--eval-every", type=count, default=EVAL_EVERY, help="env steps between greedy evaluations")
     add("--patience", type=count, default=PATIENCE, help="stop after this many optimal ones")

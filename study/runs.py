@@ -176,14 +176,22 @@ def report(env, summary, route, written):
 
 
 def sea_report(m, moves):
-    """The lines of a dynamic sea's result: the metrics of plan.judge."""
+    """The lines of a dynamic sea's result: the metrics of plan.judge, T* of the printed route's
+    start phase, and the verdict with the bar it was judged by."""
     rollouts = "" if not m["stochastic"] else f" ({m['phases']} phases x 50 rollouts)"
-    line = (f"from S at {m['phases']} start phases{rollouts}: success {m['success']:.0%}, "
-            f"vessel collisions {m['vessel_collision']:.0%}, timeouts {m['timeout']:.0%}")  # fmt: skip
+    phase, t_star = m["start_phases"][0], m["t_star"][0]
+    best = f"T* {t_star} from this phase" if t_star is not None else "no certain route: chance decides"
+    line = (f"from S at {plural(m['phases'], 'start phase')}{rollouts}: success {m['success']:.0%}, "
+            f"vessel collisions {m['vessel_collision']:.0%}, land collisions "
+            f"{m['land_collision']:.0%}, timeouts {m['timeout']:.0%}")  # fmt: skip
     if m["time_spl"] is not None:
         line += f"; T = T* at {m['optimal_share']:.0%} of phases, time-SPL {m['time_spl']:.3f}"
     line += f"; return {m['return']:.2f} against V* {m['v_star']:.2f}"
-    return f"greedy route from S in the first phase: {moves}\n{line}"
+    if m["stochastic"]:
+        line += (f" (the optimal policy on the same draws: success {m['optimal_success']:.0%}, "
+                 f"return {m['optimal_return']:.2f})")  # fmt: skip
+    verdict = f"{'solved' if m['solved'] else 'not solved'} (the bar: {m['bar']})"
+    return f"greedy route from S in start phase {phase}: {moves} ({best})\n{line}\n{verdict}"
 
 
 def plural(n, noun):

@@ -5,6 +5,7 @@ input, in under a minute. `python -m pytest -q --slow` adds the tests marked `sl
 runs, the mistake catalogue, the golden-data regeneration, the lab's own grading runs).
 """
 
+import json
 import os
 import sys
 from pathlib import Path
@@ -39,6 +40,26 @@ def pytest_collection_modifyitems(config, items):
             item.add_marker(skip_slow)
         if "research" in item.keywords and not (ROOT / "experiments").exists():
             item.add_marker(skip_research)
+
+
+def refuse_constant(name):
+    raise ValueError(f"{name} is not JSON: a metric must never be NaN or infinite")
+
+
+@pytest.fixture(autouse=True)
+def summaries_are_valid_json(request):
+    """After every test that had a tmp_path: each summary.json written there parses as strict
+    JSON, with no NaN or Infinity (Python's json would write them, and others cannot read
+    them)."""
+    yield
+    tmp = request.node.funcargs.get("tmp_path")
+    if tmp is None:
+        return
+    for path in Path(tmp).rglob("summary.json"):
+        try:
+            json.loads(path.read_text(), parse_constant=refuse_constant)
+        except ValueError as e:
+            pytest.fail(f"{path.relative_to(tmp)}: {e}")
 
 
 def pytest_terminal_summary(terminalreporter):

@@ -494,16 +494,31 @@ MISTAKES = [
     (
         10,
         "sea.py",
-        "swapped = self.came_from[nxt].get(u0) == u1",
+        "swapped = came_from.get(u0) == via or came_from.get(via) == u1",
         "swapped = False",
         "no swap check: USV and vessel pass through each other unharmed",
     ),
     (
         10,
         "sea.py",
-        "self.came_from[nxt].get(u0) == u1",
-        "self.came_from[nxt].get(u1) == u0",
+        "came_from.get(u0) == via or came_from.get(via) == u1",
+        "came_from.get(via) == u0 or came_from.get(u1) == via",
         "the swap rule turned round: following a vessel into the cell it left is a collision",
+    ),
+    (
+        10,
+        "sea.py",
+        "came_from.get(u0) == via or came_from.get(via) == u1",
+        "came_from.get(u0) == u1",
+        "the swap checked only between the end points: a vessel passing through the USV on the "
+        "drift's leg is missed",
+    ),
+    (
+        10,
+        "sea.py",
+        "        via = u1 if via is None else via\n",
+        "        via = u1\n",
+        "the cell between the own move and the drift ignored (via taken as u1)",
     ),
     (
         10,
@@ -530,8 +545,8 @@ MISTAKES = [
     (
         10,
         "sea.py",
-        "swapped = self.came_from[nxt].get(u0) == u1",
-        "swapped = u0 in self.occupied[nxt] and u1 in self.occupied[phase]",
+        "swapped = came_from.get(u0) == via or came_from.get(via) == u1",
+        "swapped = u0 in self.occupied[nxt] and via in self.occupied[phase]",
         "a swap told from the sets of cells, not from one vessel's own move",
     ),
     (
@@ -540,5 +555,43 @@ MISTAKES = [
         "if u1 in self.occupied[nxt] or swapped:",
         "if u1 == next(iter(self.occupied[nxt])) or swapped:",
         "only one vessel's cell checked: the sea has one vessel",
+    ),
+]
+
+# Wrong planners and wrong rules of the sea that the sea's and the planner's own tests must
+# catch (tests/test_mistakes.py runs tests/test_plan.py and tests/test_sea.py on each): (file,
+# what the code says, what the mutant says, the mistake in words). Each text occurs once in
+# its file.
+PLANNER_MUTANTS = [
+    (
+        "plan.py",
+        "                        outcomes = sea.outcomes((r, c), phase, a)\n",
+        "                        outcomes = [(p, u, 0.0 if hit else w, d and not hit, False)\n"
+        "                                    for p, u, w, d, hit in sea.outcomes((r, c), phase, a)]\n",
+        "a planner that sails through vessels (a vessel's cell is open water to it)",
+    ),
+    (
+        "plan.py",
+        "usable = (self.prob >= 1.0 if certain else self.prob > 0.0) & (self.reward >= 0)",
+        "usable = self.prob >= 1.0 if certain else self.prob > 0.0",
+        "a planner that counts bumps (-10) as waits",
+    ),
+    (
+        "sea.py",
+        " or came_from.get(via) == u1  # a swap on either leg",
+        "  # a swap on the own move's leg only",
+        "no swap on the drift's leg: a current carries the USV through a vessel unharmed",
+    ),
+    (
+        "plan.py",
+        "self.arrive[s, a, k] = done and rew > 0",
+        "self.arrive[s, a, k] = done and not hit and cell == sea.goal",
+        "arrival told from the cell, not the reward: a bump and then a drift onto G is a success",
+    ),
+    (
+        "plan.py",
+        "self.viable = np.isfinite(self.time_expanded_bfs(certain=False)) & self.open",
+        "self.viable = self.open",
+        "every open state counted viable",
     ),
 ]

@@ -66,10 +66,10 @@ class Traffic:
         self.occupied = [{c[k] for c in cells} for k in range(self.period)]  # phase -> cells
         self.came_from = [{c[k]: c[k - 1] for c in cells} for k in range(self.period)]
 
-    def settle(self, u0, u1, phase, reward=0.0):
+    def settle(self, u0, u1, phase, reward=0.0, via=None):
         from sea import Sea
 
-        return tuple(Sea.settle(self, u0, u1, phase, reward))
+        return tuple(Sea.settle(self, u0, u1, phase, reward, via))
 
 
 def ferry():

@@ -19,7 +19,7 @@ from network import (
     dueling_forward,
     relu_backward,
 )
-from standins import StandInTree, ferry, tree_with
+from standins import StandInTree, Traffic, ferry, tree_with
 from sumtree import PrioritizedReplayBuffer, SumTree
 
 
@@ -488,11 +488,40 @@ def test_ex10_the_phase_wraps_round_the_period():
 
 
 @pytest.mark.ex10
+@pytest.mark.parametrize(
+    "u0, via, u1, phase, expected, why",
+    [
+        ((0, 3), (1, 3), (1, 2), 1, ((1, 2), -10, True, True),
+         "the current sets the USV from (1,3) to (1,2) as the vessel goes (1,2) -> (1,3): a swap "
+         "on the drift's leg"),
+        ((0, 2), (1, 2), (1, 1), 1, ((1, 1), 0, False, False),
+         "the USV goes (0,2) -> (1,2) -> (1,1) behind the vessel, which goes (1,2) -> (1,3)"),
+        ((0, 2), (1, 2), (2, 2), 0, ((2, 2), 0, False, False),
+         "the vessel arrives in (1,2) after the current has set the USV on to (2,2)"),
+        ((1, 3), (1, 2), (2, 2), 1, ((2, 2), -10, True, True),
+         "the USV goes (1,3) -> (1,2) as the vessel goes (1,2) -> (1,3), then drifts on: a swap "
+         "on the own move's leg"),
+        ((1, 4), (1, 3), (2, 3), 2, ((2, 3), 0, False, False),
+         "into (1,3) as the vessel leaves it, then set on to (2,3)"),
+    ],
+)  # fmt: skip
+def test_ex10_a_drifting_step_has_two_legs(u0, via, u1, phase, expected, why):
+    """A current sets the USV on after its own move: u0 -> via, then via -> u1. A swap with a
+    vessel on either leg is a collision; the cells in between are passed, not held."""
+    got = ferry().settle(u0, u1, phase, via=via)
+    assert got == expected, (
+        f"{why}: settle(u0={u0}, u1={u1}, phase={phase}, via={via}) should give (cell, reward, "
+        f"terminated, vessel hit) {expected}, got {got}"
+    )
+
+
+@pytest.mark.ex10
 def test_ex10_the_collision_counts_before_the_goal():
-    """A vessel that arrives on G as the USV does: the collision counts (-10), not the goal."""
-    sea = ferry()
-    sea.occupied[3].add((2, 4))
-    got = sea.settle((1, 4), (2, 4), 2)
+    """A vessel shuttles (1,3) <-> (1,4) above G at (2,4). In phase 1 it goes (1,4) -> (1,3)
+    while the USV goes (1,3) -> (1,4) (they pass through each other), and a current then sets
+    the USV down onto G: the collision counts (-10), not the goal."""
+    sea = Traffic([[(1, 3), (1, 4)]], goal=(2, 4))
+    got = sea.settle((1, 3), (2, 4), 1, via=(1, 4))
     assert got == ((2, 4), -10, True, True), f"collision before goal: expected -10, got {got}"
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 import exercises
-from mistakes import MISTAKES
+from mistakes import MISTAKES, PLANNER_MUTANTS
 
 pytestmark = [
     pytest.mark.slow,  # 74 mistakes, one pytest run each
@@ -65,6 +65,26 @@ def test_mistake_is_caught(tmp_path, n, file, old, new, what):
     assert message.startswith("AssertionError: ") and len(message.split()) >= 5, (
         f"exercise {n} with the mistake '{what}' fails, but not with a message a student can act "
         f"on (an assertion saying what was expected):\n{proc.stdout[-1500:]}"
+    )
+
+
+@pytest.mark.parametrize(
+    "file, old, new, what", PLANNER_MUTANTS, ids=[f"planner-{i}" for i in range(len(PLANNER_MUTANTS))]
+)
+def test_planner_mutant_is_caught(tmp_path, file, old, new, what):
+    """A wrong planner or a wrong rule of the sea fails the sea's and the planner's tests."""
+    copy = exercises.make(tmp_path / "lab", only=[])
+    text = (copy / file).read_text()
+    assert text.count(old) == 1, f"{old!r} is not once in {file}: the mutant list is stale"
+    (copy / file).write_text(text.replace(old, new))
+    proc = subprocess.run(
+        [sys.executable, "-m", "pytest", "tests/test_plan.py", "tests/test_sea.py", "-q", "-x",
+         "-p", "no:cacheprovider"],
+        cwd=copy, capture_output=True, text=True, timeout=300,
+    )  # fmt: skip
+    assert proc.returncode == 1, (
+        f"the mutant '{what}' should fail tests/test_plan.py or tests/test_sea.py (status 1), got "
+        f"status {proc.returncode}:\n{proc.stdout[-1500:]}"
     )
 
 

@@ -118,6 +118,15 @@ def test_drift_never_off_the_map_or_off_the_goal():
     assert (reward, terminated, info["position"]) == (10.0, True, (2, 3))
 
 
+def test_a_current_over_g_sets_nothing_on_from_g():
+    """A current over the whole bottom row, G included: G has no current, and the step onto G
+    ends there with +10 (the current does not carry the USV off G)."""
+    sea = Sea("S...\n....\n...G\ncurrent 2,0 2,3 left\n")
+    assert (2, 3) not in sea.currents and sea.currents[(2, 2)] == ((2, 1), 1.0)
+    _, reward, terminated, _, info = at(sea, (1, 3), 0).step(DOWN)
+    assert (reward, terminated, info["position"]) == (10.0, True, (2, 3))
+
+
 def test_drift_never_onto_land():
     """A current setting south from row 1 over column 0 would go onto the '#' at (2,0)."""
     sea = Sea("S...\n....\n#..G\ncurrent 1,0 1,2 down\n")
@@ -149,11 +158,33 @@ def test_stochastic_current_drifts_at_its_rate():
 
 
 def test_collision_counts_before_the_goal():
-    """settle() checks vessels before G: with a vessel on G (which a sea file may not draw), the
-    step that reaches G is a collision."""
-    sea = Sea(LANE)
-    sea.occupied[1].add((2, 4))  # a vessel on G in phase 1
-    assert sea.settle((1, 4), (2, 4), 0, 0.0) == ((2, 4), -10.0, True, True)
+    """A vessel shuttles (1,3) <-> (1,4) above G; a current at (1,4) sets south onto G. In
+    phase 1 the USV goes (1,3) -> (1,4) as the vessel goes (1,4) -> (1,3), and the current then
+    sets it onto G: the step reaches G, but the collision counts."""
+    sea = at(Sea("S....\n.....\n....G\nlane 1,3 1,4 back\ncurrent 1,4 1,4 down\n"), (1, 3), 1)
+    _, reward, terminated, _, info = sea.step(RIGHT)
+    assert (reward, terminated, info["position"], info["vessel_collision"]) == (
+        -10.0, True, (2, 4), True)  # fmt: skip
+
+
+def test_a_swap_on_the_drifts_leg_collides():
+    """The USV moves (0,0) -> (0,1), and the current sets it on to (1,1), while the vessel goes
+    (1,1) -> (0,1): they pass through each other on the drift's leg (phase 3 -> 0 of the lane
+    (0,1) (1,1) (2,1) (1,1))."""
+    sea = at(Sea("S..\n...\n..G\nlane 0,1 2,1 back\ncurrent 0,1 0,1 down\n"), (0, 0), 3)
+    _, reward, terminated, _, info = sea.step(RIGHT)
+    assert (reward, terminated, info["position"], info["vessel_collision"]) == (
+        -10.0, True, (1, 1), True)  # fmt: skip
+
+
+def test_drifting_into_the_cell_a_vessel_has_just_left_is_no_collision():
+    """The USV enters (0,1) and the current sets it on to (1,1). Phase 0 -> 1 the vessel goes
+    (0,1) -> (1,1): the USV ends in the vessel's cell, a collision. Phase 1 -> 2 the vessel goes
+    (1,1) -> (2,1): the USV ends in the cell the vessel has just left, no collision."""
+    sea = Sea("S..\n...\n..G\nlane 0,1 2,1 back\ncurrent 0,1 0,1 down\n")
+    assert at(sea, (0, 0), 0).step(RIGHT)[1] == -10.0
+    _, reward, terminated, _, info = at(sea, (0, 0), 1).step(RIGHT)
+    assert (reward, terminated, info["position"]) == (0.0, False, (1, 1))
 
 
 def test_phase_in_the_observation_or_the_location_alone():
@@ -225,12 +256,52 @@ def test_static_rules_still_apply():
         ("S.\n..\n.G\nlane 0,1 1,1 back\nlane 1,0 1,1 back\n", "meet"),
         # a one-cell-wide channel with a vessel shuttling between S and G: no way past it
         ("S...G\nlane 0,1 0,3 back\n", "in no start phase"),
+        # two vessels of one two-cell lane swap cells at every step
+        ("S...\n....\n....\n...G\nlane 1,2 2,2 back at 0 1\n", "line 5: two vessels pass through"),
+        ("S...\n....\n....\n...G\nlane 1,0 1,2 back\nlane 1,1 1,3 back at 2\n",
+         "lines 5 and 6: two vessels pass through each other between"),
+        # off the map, although its period (2 * 29 = 58) is also too long
+        ("S....\n.....\n....G\nlane 1,0 1,30 back\n", "off the 3x5 map"),
+        ("S....\n.....\n....G\nlane 1,0 1,3 back at 6\n", "'at 6' is at or beyond the lane's period 6"),
+        ("S....\n.....\n....G\nlane 1,0 1,3 oneway\n", "a one-way lane is"),
+        ("S....\n.....\n....G\nlane 1,0 1,3 oneway every 0\n", "K must be 1-24"),
+        ("S....\n.....\n....G\nlane 1,0 1,3 oneway every 25\n", "K must be 1-24"),
+        ("S....\n.....\n....G\nlane 1,0 1,3 oneway every 3 at 3\n", "'at 3' is at or beyond"),
+        ("S....\n.....\n....G\nlane 1,0 1,3 oneway every 3 at 1 1\n", "'at 1' is given twice"),
+        ("S....\n.....\n....G\nlane 0,0 2,0 oneway every 3\n", "crosses the start S"),
+        ("S....\n.....\n....G\nlane 2,4 2,1 oneway every 3\n", "crosses the goal G"),
     ],
 )
 def test_bad_sea_is_one_clear_error(text, named):
     """Each malformed or impossible sea raises ValueError with words that name the problem."""
     with pytest.raises(ValueError, match=named):
         Sea(text)
+
+
+def test_a_one_way_stream_enters_moves_and_leaves():
+    """lane 1,0 1,3 oneway every 3 at 1: a vessel enters (1,0) at phases 1 (mod 3), moves one
+    cell east a step and leaves after (1,3); at phase t a vessel is i cells along if it entered
+    at t - i. Entering and leaving, it swaps with no one."""
+    sea = Sea("S...\n....\n...G\nlane 1,0 1,3 oneway every 3 at 1\n")
+    assert sea.period == 3
+    assert [sorted(cells) for cells in sea.occupied] == [[(1, 2)], [(1, 0), (1, 3)], [(1, 1)]]
+    assert sea.came_from[1] == {(1, 0): None, (1, 3): (1, 2)}
+    # at the entry cell as a vessel enters: it arrives in the USV's cell, a collision
+    _, reward, terminated, _, info = at(sea, (0, 0), 0).step(DOWN)
+    assert (reward, terminated, info["vessel_collision"]) == (-10.0, True, True)
+    # into the last cell as its vessel leaves the lane: no collision, and no swap from nowhere
+    _, reward, terminated, _, info = at(sea, (0, 3), 1).step(DOWN)
+    assert (reward, terminated, info["position"]) == (0.0, False, (1, 3))
+
+
+def test_a_one_way_stream_may_be_longer_than_its_period():
+    """every 2 on a 5-cell track: three vessels at once, two cells apart, none meeting."""
+    sea = Sea("S....\n.....\n....G\nlane 1,0 1,4 oneway every 2\n")
+    assert sea.period == 2
+    assert [sorted(c) for c in sea.occupied] == [[(1, 0), (1, 2), (1, 4)], [(1, 1), (1, 3)]]
+    marks = sea.marks(0)
+    assert sorted(map(tuple, marks["vessels"])) == [(1, 0), (1, 2), (1, 4)]
+    assert sea.render(phase=1).splitlines()[1] == ".V.V."
 
 
 def test_period_over_the_bound_is_refused():
@@ -255,7 +326,7 @@ def train_py(*args):
 @pytest.mark.slow
 def test_train_py_on_a_sea_reports_the_metrics_and_draws_the_gif(tmp_path):
     """A short run on a sea file: the metrics against T* in the output and in summary.json
-    (every start phase judged), the sea's settings recorded, episode.gif drawn with --animate."""
+    (every start phase judged), the sea's settings recorded, sea.gif drawn with --animate."""
     sea_file = tmp_path / "tiny.txt"
     sea_file.write_text(LANE)
     out = tmp_path / "run"
@@ -270,7 +341,7 @@ def test_train_py_on_a_sea_reports_the_metrics_and_draws_the_gif(tmp_path):
     assert set(sea) >= {"success", "vessel_collision", "timeout", "optimal_share", "time_spl",
                         "return", "v_star", "solved"}  # fmt: skip
     assert summary["env_kind"] == "sea"
-    assert (out / "episode.gif").stat().st_size > 0 and (out / "route.gif").stat().st_size > 0
+    assert (out / "sea.gif").stat().st_size > 0 and (out / "route.gif").stat().st_size > 0
 
 
 @pytest.mark.parametrize(
