@@ -3,6 +3,7 @@
     python maps/generate.py --size 16 --density 0.25 --seed 3 > m.txt     # islands and piers
     python maps/generate.py --size 15 --kind maze --loops 0.1 --seed 1     # channels, several routes
     python maps/generate.py --size 12 --traffic 2 --seed 5 > sea.txt         # + ferries (sea.py)
+    python maps/generate.py --size 14 --streams 2 --seed 7 > tss.txt         # + one-way streams
     python maps/generate.py --size 24 --kind serpentine --route 100 --seed 2  # a long route
 
 islands: rectangles of obstacles (1-3 x 1-4 cells, like islands, piers and breakwaters) are
@@ -13,7 +14,8 @@ S and G in opposite corners. serpentine: breakwaters across the map from alterna
 rows apart, with a few islands (density 0.05) between them: one long lane back and forth. --route
 N then moves S and G to two open cells N moves apart (within 5%), on any kind. --traffic K adds K ferry lanes (sea.py's format) that cross the
 static shortest route, each at right angles to the route where it crosses, so that following the
-static plan collides in some start phases. A draw that does not fit (no route, too short, a
+static plan collides in some start phases; --streams K adds K one-way streams the same way
+(3-8 cells, running either way, a vessel entering every 3, 4 or 6 steps). A draw that does not fit (no route, too short, a
 sea that sea.Sea refuses, a static plan that never collides) is drawn again from the same
 generator, so one seed always gives the same map.
 """
@@ -158,6 +160,8 @@ def aim(text, route, rng, tries=200):
 
 
 LANE_CELLS = (3, 4, 5, 7)  # there-and-back periods 4, 6, 8, 12: any mix has a period <= 24
+STREAM_CELLS = (3, 4, 5, 6, 7, 8)  # a one-way stream's length, and the steps between vessels:
+STREAM_EVERY = (3, 4, 6)  # with the ferries' periods, still a period of at most 24
 
 
 def route_of(grid, start, goal):
@@ -172,8 +176,9 @@ def route_of(grid, start, goal):
     return route
 
 
-def traffic(text, n_lanes, rng, tries=500):
-    """`text` (a map) with n_lanes ferry lanes across its static shortest route (see above)."""
+def traffic(text, n_lanes, rng, tries=500, n_streams=0):
+    """`text` (a map) with n_lanes ferry lanes and n_streams one-way streams across its static
+    shortest route (see above)."""
     from sea import Sea
 
     grid, rows = grid_of(text)
@@ -182,29 +187,39 @@ def traffic(text, n_lanes, rng, tries=500):
     )  # noqa: E731
     start, goal = find("S"), find("G")
     route = route_of(grid, start, goal)
+    kinds = ["back"] * n_lanes + ["oneway"] * n_streams
     for _ in range(tries):
         lanes = []
-        for k in rng.choice(np.arange(2, len(route) - 2), size=n_lanes, replace=False):
+        crossings = rng.choice(np.arange(2, len(route) - 2), size=len(kinds), replace=False)
+        for kind, k in zip(kinds, crossings):
             (r, c), (nr, _) = route[k], route[k + 1]
             dr, dc = (1, 0) if r == nr else (0, 1)  # at right angles to the route here
-            length = int(rng.choice(LANE_CELLS))
+            length = int(rng.choice(LANE_CELLS if kind == "back" else STREAM_CELLS))
             first = int(rng.integers(-length + 1, 1))
             cells = [(r + dr * s, c + dc * s) for s in range(first, first + length)]
+            if kind == "oneway" and rng.random() < 0.5:
+                cells = cells[::-1]  # the stream runs either way
             if all(0 <= a < grid.shape[0] and 0 <= b < grid.shape[1] and not grid[a, b]
                    and (a, b) not in (start, goal) for a, b in cells):  # fmt: skip
-                period = 2 * (length - 1)
                 (a0, b0), (a1, b1) = cells[0], cells[-1]
-                lanes.append(f"lane {a0},{b0} {a1},{b1} back at {rng.integers(period)}")
-        if len(lanes) < n_lanes:
+                if kind == "back":
+                    period = 2 * (length - 1)
+                    lanes.append(f"lane {a0},{b0} {a1},{b1} back at {rng.integers(period)}")
+                else:
+                    every = int(rng.choice(STREAM_EVERY))
+                    lanes.append(f"lane {a0},{b0} {a1},{b1} oneway every {every} at "
+                                 f"{rng.integers(every)}")  # fmt: skip
+        if len(lanes) < len(kinds):
             continue
-        sea_text = text + "# ferries across the static shortest route\n" + "\n".join(lanes) + "\n"
+        what = " and ".join(w for n, w in ((n_lanes, "ferries"), (n_streams, "one-way streams")) if n)
+        sea_text = text + f"# {what} across the static shortest route\n" + "\n".join(lanes) + "\n"
         try:
             sea = Sea(sea_text)
         except ValueError:
             continue
         if any(sea.route_collides(route, int(p)) for p in sea.reference().s_phases):
             return sea_text  # the static plan meets a vessel in some start phase
-    raise ValueError(f"no sea with {n_lanes} lanes across the route in {tries} draws")
+    raise ValueError(f"no sea with {len(kinds)} lanes across the route in {tries} draws")
 
 
 def main(argv=None):
@@ -217,12 +232,17 @@ def main(argv=None):
     p.add_argument("--route", type=int, help="move S and G to cells this many moves apart (+-5%%)")
     p.add_argument("--loops", type=float, default=0.1, help="maze: fraction of walls removed")
     p.add_argument("--traffic", type=int, default=0, help="ferry lanes across the route (sea.py)")
+    p.add_argument("--streams", type=int, default=0,
+                   help="one-way streams across the route (sea.py's 'oneway every K')")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
     if not 4 <= args.size <= 100:
         p.exit(2, f"{p.prog}: error: --size must be 4-100, got {args.size}\n")
     if not 0 <= args.traffic <= 6:
         p.exit(2, f"{p.prog}: error: --traffic must be 0-6 lanes, got {args.traffic}\n")
+    if not 0 <= args.streams <= 6 - args.traffic:
+        p.exit(2, f"{p.prog}: error: --streams must be 0-{6 - args.traffic} with --traffic "
+                  f"{args.traffic} (at most 6 lanes in all), got {args.streams}\n")  # fmt: skip
     if args.density is None:
         args.density = 0.05 if args.kind == "serpentine" else 0.25
     if not 0 <= args.density < 0.6 or not 0 <= args.loops <= 1:
@@ -244,8 +264,8 @@ def main(argv=None):
             except ValueError:
                 if draw == 49:
                     raise
-        if args.traffic:
-            text = traffic(text, args.traffic, rng)
+        if args.traffic or args.streams:
+            text = traffic(text, args.traffic, rng, n_streams=args.streams)
     except ValueError as e:
         p.exit(2, f"{p.prog}: error: {e}\n")
     sys.stdout.write(text)

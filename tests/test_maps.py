@@ -359,3 +359,22 @@ def test_traffic_generator_crosses_the_static_route_and_is_seeded():
     sea = Sea(sea_text)
     route = generate.route_of(sea.grid, sea.start, sea.goal)
     assert any(sea.route_collides(route, int(p)) for p in sea.reference().s_phases)
+
+
+def test_stream_generator_draws_one_way_streams_across_the_route():
+    """--streams K: K one-way lanes ('oneway every K at J', K in 3, 4, 6) that sea.Sea accepts,
+    seeded, the static route meeting a vessel in some start phase; --traffic 0 keeps the
+    ferries' draws as they were (the held-out seas' commands are unchanged)."""
+    from sea import Sea
+
+    text = generate.islands(14, 0.2, np.random.default_rng(3))
+    sea_text = generate.traffic(text, 0, np.random.default_rng(3), n_streams=2)
+    assert sea_text == generate.traffic(text, 0, np.random.default_rng(3), n_streams=2)
+    streams = [line for line in sea_text.splitlines() if line.startswith("lane ")]
+    assert len(streams) == 2 and all(" oneway every " in line for line in streams), streams
+    assert all(int(line.split("every ")[1].split()[0]) in (3, 4, 6) for line in streams)
+    sea = Sea(sea_text)
+    route = generate.route_of(sea.grid, sea.start, sea.goal)
+    assert any(sea.route_collides(route, int(p)) for p in sea.reference().s_phases)
+    ferries = generate.traffic(text, 2, np.random.default_rng(3))
+    assert ferries == generate.traffic(text, 2, np.random.default_rng(3), n_streams=0)
