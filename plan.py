@@ -31,9 +31,9 @@ SOLVED_SPL = 0.95  # a deterministic sea is solved at success 1, time-SPL >= thi
 SOLVED_OPTIMAL_SHARE = 0.8  # ... T = T* on at least this share of the start phases
 # A sea where chance decides: on the same draws as the optimal policy (greedy on Q*), success
 # at most this far below its success, and a mean return at most this far below its mean
-# return: 0.4 is 2% of the range of one episode's reward, from a collision's -10 to G's +10.
+# return: 0.2 is 1% of the range of one episode's reward, from a collision's -10 to G's +10.
 SOLVED_SUCCESS_GAP = 0.02
-SOLVED_RETURN_GAP = 0.4
+SOLVED_RETURN_GAP = 0.2
 
 
 class Reference:

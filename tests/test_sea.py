@@ -334,12 +334,17 @@ def test_train_py_on_a_sea_reports_the_metrics_and_draws_the_gif(tmp_path):
                     "--quiet", "--animate", "--out", out)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "from S at 4 start phases: success" in proc.stdout, proc.stdout
+    assert "greedy route from S in start phase 0: " in proc.stdout and "(T* 6 from this phase)" in proc.stdout, proc.stdout
+    verdict = [line for line in proc.stdout.splitlines() if line.startswith(("solved (", "not solved ("))]
+    assert len(verdict) == 1 and "the bar: success from every start phase, time-SPL >= 0.95" in verdict[0], proc.stdout
     summary = json.loads((out / "summary.json").read_text())
     assert (summary["phase"], summary["stay"]) == ("radar", "yes")
     sea = summary["sea"]
     assert sea["phases"] == 4 and sea["period"] == 4 and sea["t_star"] == [6, 6, 6, 6]
-    assert set(sea) >= {"success", "vessel_collision", "timeout", "optimal_share", "time_spl",
-                        "return", "v_star", "solved"}  # fmt: skip
+    assert sea["start_phases"] == [0, 1, 2, 3]
+    assert set(sea) >= {"success", "vessel_collision", "land_collision", "timeout", "optimal_share",
+                        "time_spl", "return", "v_star", "solved", "bar"}  # fmt: skip
+    assert verdict[0].startswith("solved") == sea["solved"]
     assert summary["env_kind"] == "sea"
     assert (out / "sea.gif").stat().st_size > 0 and (out / "route.gif").stat().st_size > 0
 
