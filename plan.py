@@ -70,7 +70,7 @@ class Reference:
                             self.next[s, a, k] = self.index(*cell, (phase + 1) % P)
                             self.prob[s, a, k], self.reward[s, a, k] = p, rew
                             self.done[s, a, k], self.vessel[s, a, k] = done, hit
-                            self.arrive[s, a, k] = done and rew > 0  # G's +10, the only reward above 0
+                            self.arrive[s, a, k] = done and rew > 0  # G's +10, the one reward > 0
                             self.land[s, a, k] = rew < 0 and not hit
         self._values, self._optimal = {}, {}  # gamma -> (V*, Q*); judge's optimal rollouts
         self.T = self.time_expanded_bfs(certain=True)
@@ -224,8 +224,8 @@ def solved_bar(stochastic):
     """judge's bar for "solved", in words (what a run prints beside its verdict)."""
     if stochastic:
         return (f"success at most {SOLVED_SUCCESS_GAP:.0%} below the optimal policy's and a mean "
-                f"return at most {SOLVED_RETURN_GAP:g} below its, on the same {ROLLOUTS} rollouts per "
-                "start phase")  # fmt: skip
+                f"return at most {SOLVED_RETURN_GAP:g} below its, on the same {ROLLOUTS} rollouts "
+                "per start phase")  # fmt: skip
     return (f"success from every start phase, time-SPL >= {SOLVED_SPL} and T = T* from at "
             f"least {SOLVED_OPTIMAL_SHARE:.0%} of them")  # fmt: skip
 

@@ -2,9 +2,10 @@
 
 The paper's environment is static; its section V names the next step, "a complex and changing
 ocean environment". A Sea is a GridWorld (env.py) with two additions:
-- traffic: scripted vessels on lanes, one cell per step, never giving way (the USV is always the
-  give-way vessel). A vessel's cell is a function of the phase t mod P, with the sea's period P
-  at most MAX_PERIOD, so the world is a finite MDP over (cell, phase);
+- traffic: scripted vessels on lanes (there and back, round a loop, or a one-way stream that
+  vessels enter and leave), one cell per step, never giving way (the USV is always the
+  give-way vessel). The vessels' cells are a function of the phase t mod P, with the sea's
+  period P at most MAX_PERIOD, so the world is a finite MDP over (cell, phase);
 - currents: cells where, after its own move, the USV is set one more cell in the current's
   direction with probability p (p = 1: deterministic); never onto land, off the map or off G.
 and an optional fifth action, STAY (stay="yes"; the paper's four moves remain the default).
@@ -133,11 +134,13 @@ def _parse_lane(words, where):
     every = None
     if kind == "oneway":
         if len(rest) < 2 or rest[0] != "every" or not re.fullmatch(r"-?\d+", rest[1]):
-            raise ValueError(f"{where}: a one-way lane is 'lane R,C R,C ... oneway every K [at J ...]'")
+            raise ValueError(
+                f"{where}: a one-way lane is 'lane R,C R,C ... oneway every K [at J ...]'"
+            )
         every, rest = int(rest[1]), rest[2:]
         if not 1 <= every <= MAX_PERIOD:
-            raise ValueError(f"{where}: 'every {every}': K must be 1-{MAX_PERIOD} (a vessel "
-                             f"enters every K steps; {MAX_PERIOD} is the longest period)")  # fmt: skip
+            raise ValueError(f"{where}: 'every {every}': K must be 1-{MAX_PERIOD} (a vessel enters "
+                             f"every K steps; {MAX_PERIOD} is the longest period)")  # fmt: skip
     offsets = [0]
     if rest:
         if rest[0] != "at" or len(rest) < 2 or not all(w.isdigit() for w in rest[1:]):
@@ -266,8 +269,9 @@ class Sea(GridWorld):
                 for t, moves in enumerate(phases):
                     for cell, before in moves:
                         if cell in self.occupied[t]:
-                            raise ValueError(f"{_lines(source, line_of[t][cell], line)}: two "
-                                             f"vessels meet at {cell[0]},{cell[1]} in phase {t}")  # fmt: skip
+                            where = _lines(source, line_of[t][cell], line)
+                            raise ValueError(f"{where}: two vessels meet at {cell[0]},{cell[1]} in "
+                                             f"phase {t}")  # fmt: skip
                         self.occupied[t].add(cell)
                         self.came_from[t][cell], line_of[t][cell] = before, line
                 for j in range(max(len(moves) for moves in phases)):

@@ -3,7 +3,7 @@
     python train.py --map 2 --algo dueling      # the paper's method: dueling network + PER
     python train.py --map 2 --preset paper      # ... with section III-C's settings as written
     python train.py --compare                   # the paper's comparison over seeds
-    python train.py --map maps/seas/harbour_12.txt --animate   # a dynamic sea (sea.py)
+    python train.py --map maps/seas/separation_14.txt --animate  # a dynamic sea (sea.py)
 
 Reads top to bottom: the flags (one per field of agent.Config, env.EnvConfig, sea.SeaConfig),
 the run (study/recipe.py: the env, the agent, the budget, what the map changes), training

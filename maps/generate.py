@@ -211,7 +211,8 @@ def traffic(text, n_lanes, rng, tries=500, n_streams=0):
                                  f"{rng.integers(every)}")  # fmt: skip
         if len(lanes) < len(kinds):
             continue
-        what = " and ".join(w for n, w in ((n_lanes, "ferries"), (n_streams, "one-way streams")) if n)
+        kinds_drawn = ((n_lanes, "ferries"), (n_streams, "one-way streams"))
+        what = " and ".join(words for n, words in kinds_drawn if n)
         sea_text = text + f"# {what} across the static shortest route\n" + "\n".join(lanes) + "\n"
         try:
             sea = Sea(sea_text)

@@ -180,9 +180,9 @@ def sea_report(m, moves):
     start phase, and the verdict with the bar it was judged by."""
     rollouts = "" if not m["stochastic"] else f" ({m['phases']} phases x 50 rollouts)"
     phase, t_star = m["start_phases"][0], m["t_star"][0]
-    best = f"T* {t_star} from this phase" if t_star is not None else "no certain route: chance decides"
-    line = (f"from S at {plural(m['phases'], 'start phase')}{rollouts}: success {m['success']:.0%}, "
-            f"vessel collisions {m['vessel_collision']:.0%}, land collisions "
+    best = f"T* {t_star} from this phase" if t_star is not None else "chance decides: no T*"
+    line = (f"from S at {plural(m['phases'], 'start phase')}{rollouts}: success "
+            f"{m['success']:.0%}, vessel collisions {m['vessel_collision']:.0%}, land collisions "
             f"{m['land_collision']:.0%}, timeouts {m['timeout']:.0%}")  # fmt: skip
     if m["time_spl"] is not None:
         line += f"; T = T* at {m['optimal_share']:.0%} of phases, time-SPL {m['time_spl']:.3f}"

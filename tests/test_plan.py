@@ -44,7 +44,8 @@ WAITING = {
     # a one-way stream down column 1, a vessel entering every second step
     "stream": "S.#\n...\n#.G\nlane 0,1 2,1 oneway every 2\n",
     # two opposing streams the USV must cross (a separation scheme)
-    "scheme": "S...\n....\n....\n...G\nlane 1,0 1,3 oneway every 3\nlane 2,3 2,0 oneway every 3 at 1\n",
+    "scheme": "S...\n....\n....\n...G\n"
+              "lane 1,0 1,3 oneway every 3\nlane 2,3 2,0 oneway every 3 at 1\n",
     # a current that sets the USV onto the ferry's track: a swap on the drift's leg
     "drift legs": "S..\n...\n..G\nlane 0,1 2,1 back\ncurrent 0,1 0,1 down\n",
     # a current of p = 0.5 beside a ferry: chance decides
@@ -84,7 +85,8 @@ def test_the_planner_and_the_step_follow_the_rules(name, settings):
     if sea is None:
         return
     ref = sea.reference()
-    assert sea.period == world.P and [set(o) for o in sea.occupied] == [set(v) for v in world.vessels]
+    assert sea.period == world.P
+    assert [set(o) for o in sea.occupied] == [set(v) for v in world.vessels], f"{name}: vessels"
     for (cell, phase), a in itertools.product(world.states(), world.actions):
         expected = world.outcomes(cell, phase, a)
         got = sea_outcomes(sea, cell, phase, a)
@@ -110,7 +112,8 @@ def test_the_planner_and_the_step_follow_the_rules(name, settings):
     gamma = Config().gamma
     V, _ = ref.value_iteration(gamma)
     for s, v in world.values(gamma).items():
-        assert abs(V[ref.index(*s[0], s[1])] - v) < 1e-6, f"{name} {settings}: V*{s} {V[ref.index(*s[0], s[1])]}, the rules {v}"
+        got = V[ref.index(*s[0], s[1])]
+        assert abs(got - v) < 1e-6, f"{name} {settings}: V*{s} {got}, the rules {v}"
 
 
 def test_the_tiny_seas_need_waiting_and_differ_by_phase():
@@ -128,7 +131,9 @@ def test_the_tiny_seas_need_waiting_and_differ_by_phase():
         static = Sea(text.split("lane")[0].split("current")[0]).shortest_path_length()
         longest = max(t for s in ALL_SETTINGS for w in [World(text, **s)]
                       for t in [w.t_star(w.S, k) for k in range(w.P)] if t is not None)  # fmt: skip
-        assert any(spreads) and longest > static, f"{name}: T* {spreads}, longest {longest}, static {static}"
+        assert any(spreads) and longest > static, (
+            f"{name}: T* differs by phase {spreads}, longest {longest}, static route {static}"
+        )
 
 
 def test_a_start_phase_that_needs_a_bump_is_not_viable():
@@ -153,7 +158,8 @@ def test_a_bump_then_a_drift_onto_g_is_no_arrival():
     q = np.zeros((sea.reference().n_states, 4))
     q[:, 0] = 1.0
     m = plan.judge(sea, Oracle(sea, q))
-    assert (m["success"], m["land_collision"], m["time_spl"], m["reached"]) == (0.0, 1.0, 0.0, False), m
+    got = (m["success"], m["land_collision"], m["time_spl"], m["reached"])
+    assert got == (0.0, 1.0, 0.0, False), m
 
 
 def test_land_and_edge_collisions_have_their_own_rate():
@@ -162,7 +168,8 @@ def test_land_and_edge_collisions_have_their_own_rate():
     q = np.zeros((sea.reference().n_states, 4))
     q[:, 2] = 1.0
     m = plan.judge(sea, Oracle(sea, q))
-    assert (m["success"], m["vessel_collision"], m["land_collision"], m["timeout"]) == (0.0, 0.0, 1.0, 0.0), m
+    got = (m["success"], m["vessel_collision"], m["land_collision"], m["timeout"])
+    assert got == (0.0, 0.0, 1.0, 0.0), m
 
 
 CHANCE = "S..G\n....\nlane 1,0 1,3 back\ncurrent 0,1 0,2 down 0.3\n"  # the optimum succeeds 91%
@@ -296,15 +303,16 @@ def test_judge_counts_an_always_right_policy_as_land_collisions():
 
 
 def test_judge_counts_a_loop_without_a_bump_as_a_timeout():
-    """UP in row 1 and DOWN in row 0 of the lane sea, from S: down and up for ever, never
-    bumping: every phase is a timeout."""
+    """DOWN in row 0 and UP below it on the lane sea: from S down to (1,0), left of the
+    ferry's track, and up again for ever, never bumping: every phase is a timeout."""
     sea = Sea(TINY["lane"])
     q = np.zeros((sea.reference().n_states, 4))
     for s in range(sea.reference().n_states):
         row = s // sea.period // sea.width
         q[s, 1 if row == 0 else 0] = 1.0
     m = plan.judge(sea, Oracle(sea, q))
-    assert m["timeout"] + m["vessel_collision"] == 1.0 and m["timeout"] > 0 and m["land_collision"] == 0.0, m
+    got = (m["success"], m["vessel_collision"], m["land_collision"], m["timeout"])
+    assert got == (0.0, 0.0, 0.0, 1.0), m
 
 
 def test_judge_counts_vessel_collisions():

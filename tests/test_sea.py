@@ -262,7 +262,7 @@ def test_static_rules_still_apply():
          "lines 5 and 6: two vessels pass through each other between"),
         # off the map, although its period (2 * 29 = 58) is also too long
         ("S....\n.....\n....G\nlane 1,0 1,30 back\n", "off the 3x5 map"),
-        ("S....\n.....\n....G\nlane 1,0 1,3 back at 6\n", "'at 6' is at or beyond the lane's period 6"),
+        ("S....\n.....\n....G\nlane 1,0 1,3 back at 6\n", "'at 6' is at or beyond the lane's period"),
         ("S....\n.....\n....G\nlane 1,0 1,3 oneway\n", "a one-way lane is"),
         ("S....\n.....\n....G\nlane 1,0 1,3 oneway every 0\n", "K must be 1-24"),
         ("S....\n.....\n....G\nlane 1,0 1,3 oneway every 25\n", "K must be 1-24"),
@@ -334,9 +334,12 @@ def test_train_py_on_a_sea_reports_the_metrics_and_draws_the_gif(tmp_path):
                     "--quiet", "--animate", "--out", out)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "from S at 4 start phases: success" in proc.stdout, proc.stdout
-    assert "greedy route from S in start phase 0: " in proc.stdout and "(T* 6 from this phase)" in proc.stdout, proc.stdout
-    verdict = [line for line in proc.stdout.splitlines() if line.startswith(("solved (", "not solved ("))]
-    assert len(verdict) == 1 and "the bar: success from every start phase, time-SPL >= 0.95" in verdict[0], proc.stdout
+    assert "greedy route from S in start phase 0: " in proc.stdout, proc.stdout
+    assert "(T* 6 from this phase)" in proc.stdout, proc.stdout
+    lines = proc.stdout.splitlines()
+    verdict = [line for line in lines if line.startswith(("solved (", "not solved ("))]
+    bar = "the bar: success from every start phase, time-SPL >= 0.95"
+    assert len(verdict) == 1 and bar in verdict[0], proc.stdout
     summary = json.loads((out / "summary.json").read_text())
     assert (summary["phase"], summary["stay"]) == ("radar", "yes")
     sea = summary["sea"]
