@@ -214,8 +214,8 @@ class GridWorld:
     """
 
     Settings = EnvConfig  # the dataclass of this kind of env's settings
-    kind = "static"
-    episode_gif = "episode.gif"  # --animate's file of the final greedy episode, step by step  # what a checkpoint records of the env it was trained on
+    kind = "static"  # what a checkpoint records of the env it was trained on
+    episode_gif = "episode.gif"  # --animate's file of the final greedy episode, step by step
 
     def __init__(self, layout=2, *, source=None, **settings):
         if isinstance(layout, (int, np.integer)) and not isinstance(layout, bool):

@@ -123,6 +123,7 @@ def test_the_long_route_suite_spans_16_to_32_cells_and_60_to_130_moves():
         assert 60 <= env.shortest_path_length() <= 130, f"{path.name}: {env.shortest_path_length()}"
 
 
+@pytest.mark.slow  # many subprocess runs: the second tier
 def test_the_generator_aims_at_a_route_length():
     """--route N puts S and G N moves apart (within 5%), on a serpentine and on a maze; a map
     with no such pair is drawn again, and a length no map of that size has is refused."""

@@ -179,6 +179,7 @@ def bad_inputs(tmp_path):
     ]
 
 
+@pytest.mark.slow  # many subprocess runs: the second tier
 def test_bad_inputs_give_one_line_and_status_2(tmp_path):
     for args, message in bad_inputs(tmp_path):
         out = [] if "--out" in args else ["--out", tmp_path / "o"]
