@@ -44,10 +44,11 @@ REWARD_STEP = 0.0  # section III-B: no collision, no arrival
 
 COLLISION_MODES = ("stay", "end")
 EDGE_MODES = ("stay", "collide")  # a move off the map: stay with reward 0, or a collision
-OBS_ENCODINGS = ("xy", "onehot", "rowcol")  # how the location is given to the network
+OBS_ENCODINGS = ("xy", "onehot", "rowcol", "local")  # what the network is given of the state
 START_MODES = ("fixed", "random")  # where a training episode begins: at S, or anywhere open
 MAP_CHARS = set("SG#.")
 MAX_SIDE = 64  # largest supported map side: a 64 x 64 one-hot input is already 4096 wide
+GOAL_SCALE = 32  # obs="local": the goal's offset in cells over this, clipped to [-1, 1]
 
 # Four 10 x 10 maps with distinct target points. Each needs detours: its BFS route is longer than
 # the Manhattan distance from S to G, so heading straight for the target fails. Map 3 has the
@@ -195,6 +196,10 @@ class EnvConfig:
         None, "episode length in moves; none: 4 * H * W, time for a random walk to cross the map",
         AT_LEAST_1,
     )  # fmt: skip
+    window: int = setting(
+        4, "obs=local: the radius R of the (2R + 1) x (2R + 1) window of the chart the USV sees",
+        AT_LEAST_1,
+    )  # fmt: skip
 
     def __post_init__(self):
         check_fields(self)
@@ -244,6 +249,7 @@ class GridWorld:
             "xy": 2,
             "onehot": self.height * self.width,
             "rowcol": self.height + self.width,
+            "local": (2 * cfg.window + 1) ** 2 + 3,  # the window, the goal's offset, G in sight
         }[self.obs]
         # encode() of every cell, computed once, so that step() looks its observation up
         self._cell_obs = self.encode(*np.indices(self.grid.shape))  # (H, W, obs_dim)
@@ -274,7 +280,10 @@ class GridWorld:
             the plane with its ReLU kinks.
         onehot: 1 at input row * W + col, H * W inputs: each cell gets its own first-layer weights.
         rowcol: a one-hot row followed by a one-hot column, H + W inputs.
+        local: what the USV senses, not where it is (`sense`): the same size on every map.
         """
+        if self.obs == "local":
+            return self.sense(row, col)
         if self.obs == "xy":
             row = np.asarray(row, dtype=np.float64)
             col = np.asarray(col, dtype=np.float64)
@@ -285,6 +294,31 @@ class GridWorld:
         if self.obs == "onehot":
             return np.eye(self.height * self.width)[row * self.width + col]  # (..., H * W)
         return np.concatenate([np.eye(self.height)[row], np.eye(self.width)[col]], axis=-1)
+
+    def window(self, row, col):
+        """The chart around cells (row, col) as the USV sees it: (..., 2R + 1, 2R + 1), R the
+        `window` setting, 1 on land and beyond the map's edge, 0 on open water; the USV's own
+        cell in the middle, rows down and columns across as on the map."""
+        # EXERCISE 11: the USV's window on the chart, padded beyond the edge (local sensing)
+        R = self.settings.window
+        side = 2 * R + 1
+        padded = np.pad(self.grid, R, constant_values=True)  # (H + 2R, W + 2R): the edge is land
+        views = np.lib.stride_tricks.sliding_window_view(padded, (side, side))  # (H, W, side, side)
+        return views[np.asarray(row), np.asarray(col)].astype(np.float64)  # (..., side, side)
+        # END EXERCISE
+
+    def sense(self, row, col):
+        """obs="local" at cells (row, col): (..., (2R + 1)^2 + 3), the window flattened row by
+        row, the goal's offset (rows, columns) over GOAL_SCALE clipped to [-1, 1] (the same
+        meaning on every map size), and 1 if G lies inside the window. No absolute location:
+        one network fits every chart, as PRIMAL's field of view and POGEMA's window."""
+        row, col = np.asarray(row, dtype=np.int64), np.asarray(col, dtype=np.int64)
+        R = self.settings.window
+        rows, cols = self.goal[0] - row, self.goal[1] - col
+        view = self.window(row, col).reshape(*row.shape, -1)
+        offset = np.clip(np.stack([rows, cols], axis=-1) / GOAL_SCALE, -1.0, 1.0)
+        in_sight = ((np.abs(rows) <= R) & (np.abs(cols) <= R)).astype(np.float64)[..., None]
+        return np.concatenate([view, offset, in_sight], axis=-1)
 
     def move(self, position, action):
         """The dynamics without state: (next_position, reward, terminated) for one move."""

@@ -26,10 +26,11 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from agent import Config  # noqa: E402
+from charts import CHARTS_SETTINGS, ChartsConfig  # noqa: E402
 from env import EnvConfig  # noqa: E402
 from loop import EVAL_EVERY, PATIENCE, Progress, train  # noqa: E402
 from sea import SEA_SETTINGS, SeaConfig  # noqa: E402
-from study import checkpoint, recipe, runs  # noqa: E402
+from study import checkpoint, navigate, recipe, runs  # noqa: E402
 from study.cli import Parser, add_setting_flags, count, given_dests, refuse, seed  # noqa: E402
 
 # --preset NAME: settings under the flags given beside it (the table of docs/deviations.md).
@@ -41,7 +42,8 @@ PRESETS = {
     ),  # fmt: skip
     "standard": dict(loss="huber", rms_rho=0.99),  # a standard-strength DQN (Stable-Baselines3)
 }
-COMPARE_ONLY = {"seeds", "maps", "jobs", "ablation"}
+COMPARE_ONLY = {"seeds", "jobs", "ablation"}
+EVALUATE_ONLY = {"pairs"}
 KEPT_BY_LOAD = set(recipe.CONFIG_KEYS) | {"algo", "per", "double", "preset", "seed"}
 SETTING_KEYS = set(recipe.CONFIG_KEYS) | set(recipe.ENV_KEYS)
 
@@ -74,11 +76,21 @@ def build_parser():
     rules = "; a map's rule, study/recipe.py, may change a default that is not given"
     add_setting_flags(p, EnvConfig, f"env settings (env.EnvConfig{rules})")
     add_setting_flags(p, SeaConfig, "dynamic sea (sea.SeaConfig)", SEA_SETTINGS)
+    g = p.add_argument_group("many charts, one agent (charts.py, study/navigate.py)")
+    g.add_argument("--train-maps", metavar="SPEC", help="train over many charts: a glob of map "
+                   "files or KIND:SIDES[:density=LOW-HIGH], e.g. islands:12-24:density=0.10-0.25 "
+                   "(the USV senses a window of the chart: --obs local)")  # fmt: skip
+    add_setting_flags(p, ChartsConfig, "over many charts (charts.ChartsConfig)", CHARTS_SETTINGS)
+    g.add_argument("--evaluate", action="store_true", help="no training: the --load checkpoint's "
+                   "greedy policy on --map, or on every chart of --maps, from seeded (S, G) pairs")  # fmt: skip
+    g.add_argument("--pairs", type=count, default=navigate.PAIRS,
+                   help=f"--evaluate: (S, G) pairs per chart (default {navigate.PAIRS})")  # fmt: skip
     add_setting_flags(p, Config, f"hyperparameters (agent.Config{rules})")
     g = p.add_argument_group("comparison (study/compare.py)")
     g.add_argument("--compare", action="store_true", help="DQN vs the paper's method over seeds")
     g.add_argument("--seeds", type=count, default=10, help="seeds 0..K-1 (default 10)")
-    g.add_argument("--maps", nargs="+", default=["1", "2", "3", "4"], help="maps (default 1-4)")
+    g.add_argument("--maps", nargs="+", default=["1", "2", "3", "4"],
+                   help="maps (default 1-4); with --evaluate, the charts (globs allowed)")  # fmt: skip
     g.add_argument("--jobs", type=count, default=os.cpu_count() or 1, help="worker processes")
     g.add_argument("--ablation", action="store_true", help="add dqn+per, dueling+uniform, +double")
     return p
@@ -89,7 +101,7 @@ def settings(args, base=None):
     the flags (a value the map's rules never change); ValueError (one line) if one is bad."""
     values = {**(base or {}), **PRESETS.get(args.preset, {}), **vars(args)}
     values = {k: v for k, v in values.items() if k in SETTING_KEYS}
-    for settings_class in (Config, SeaConfig):
+    for settings_class in (Config, SeaConfig, ChartsConfig):
         setting_fields.check_values(settings_class, values)
     if args.double is not None:
         values["double"] = args.double
@@ -102,12 +114,19 @@ def build(args, given):
     --load) and its output directory; ValueError if bad. With --load the budget is --steps more
     (none unless given)."""
     refuse(given & COMPARE_ONLY, "applies only with --compare")
+    refuse(given & ({"maps"} | EVALUATE_ONLY), "applies only with --compare or --evaluate")
+    spec = args.map
+    if args.train_maps is not None:
+        refuse(given & {"map"}, "with --train-maps the charts come from SPEC (to plan on one "
+               "chart afterwards: --load with --evaluate)")  # fmt: skip
+        spec = runs.TRAIN_MAPS + args.train_maps
     if args.load:
         refuse(given & KEPT_BY_LOAD, "a loaded checkpoint keeps its algorithm, settings and seed")
+        runs.check_window({k: getattr(args, k) for k in given if k in ("window", "obs")})
         agent, record = checkpoint.load(args.load)
-        checkpoint.check_kind(record, runs.map_kind(args.map), args.load, args.map)
+        checkpoint.check_kind(record, runs.map_kind(spec), args.load, args.map)
         values = settings(args, {k: v for k, v in record.items() if k in SETTING_KEYS})
-        env, changes = recipe.map_env(args.map, values)
+        env, changes = recipe.map_env(spec, values)
         checkpoint.check_fits(record, agent, env, args.load)
         if args.steps and agent.learning_rate == 0:  # a decaying rate has reached its end of 0
             raise ValueError(f"{args.load}: its learning rate has decayed to 0 "
@@ -116,16 +135,45 @@ def build(args, given):
         print(checkpoint.describe(args.load, agent, record, env))
         run = recipe.Run(env, agent, args.steps or 0, changes, values, env.settings.as_dict())
     else:
-        run = recipe.build_run(args.map, settings(args), args.algo, args.seed, args.steps,
+        run = recipe.build_run(spec, settings(args), args.algo, args.seed, args.steps,
                                per=args.per)  # fmt: skip
     agent = run.agent
     name = runs.algo_name(agent.dueling, agent.prioritized, agent.double)
     name += f"-{args.preset}" if args.preset else ""  # a preset's run never overwrites another's
-    out = Path(args.out or f"results/map{runs.map_label(args.map)}-{name}-seed{agent.seed}")
+    out = Path(args.out or f"results/map{runs.map_label(spec)}-{name}-seed{agent.seed}")
     runs.make_output_dir(out)
     if args.save:
         checkpoint.check_writable(args.save)
     return run, out
+
+
+# ------------------------------------------------------------------------- evaluation
+def evaluate(args, given):
+    """--evaluate: the loaded agent's greedy policy on --map or every chart of --maps, from
+    --pairs seeded (S, G) pairs each, beside BFS: a table, summary.json and evaluation.csv."""
+    if not args.load:
+        raise ValueError("--evaluate: needs --load FILE.npz (the agent to evaluate)")
+    training = {"train_maps", "steps", "save", "animate", "plot_values", "eval_every", "patience",
+                "no_early_stop"}
+    refuse(given & (training | KEPT_BY_LOAD),
+           "applies to training, not with --evaluate")  # fmt: skip
+    runs.check_window({k: getattr(args, k) for k in given if k in ("window", "obs")})
+    agent, record = checkpoint.load(args.load)
+    paths = navigate.expand(args.maps if "maps" in given else [args.map])
+    values = settings(args, {k: v for k, v in record.items() if k in SETTING_KEYS})
+    env_settings = {k: v for k, v in values.items() if k in EnvConfig.__dataclass_fields__}
+    for path in paths:  # every chart must fit the agent before any is planned on
+        checkpoint.check_kind(record, runs.map_kind(path), args.load, path)
+        checkpoint.check_fits(record, agent, runs.load_env(path, **env_settings), args.load)
+    rows = navigate.evaluate(paths, {"agent": navigate.greedy(agent)}, {"agent": env_settings},
+                             k=args.pairs, seed=args.seed)  # fmt: skip
+    out = Path(args.out or f"results/evaluate-{Path(args.load).stem}")
+    runs.make_output_dir(out)
+    written = navigate.write(rows, out, {"checkpoint": args.load, "pairs": args.pairs,
+                                         "seed": args.seed, "env": env_settings})  # fmt: skip
+    print(navigate.report(rows))
+    print("wrote " + ", ".join(str(p) for p in written))
+    return 0
 
 
 def main(argv=None):
@@ -137,6 +185,8 @@ def main(argv=None):
             from study import compare  # the comparison machinery, only when asked for
 
             plan = compare.check_args(args, given, settings(args))
+        elif args.evaluate:
+            return evaluate(args, given)
         else:
             run, out = build(args, given)
     except (ValueError, OSError) as e:

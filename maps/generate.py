@@ -11,7 +11,10 @@ dropped until `density` of the cells are obstacles; S and G are then two open ce
 `size` moves apart along the shortest route. maze: a random depth-first maze of corridors one cell
 wide, with a fraction `loops` of its inner walls knocked out so that there are several routes;
 S and G in opposite corners. serpentine: breakwaters across the map from alternating sides, 3-5
-rows apart, with a few islands (density 0.05) between them: one long lane back and forth. --route
+rows apart, with a few islands (density 0.05) between them: one long lane back and forth.
+archipelago: irregular islands grown cell by cell (bays and capes; default density 0.2).
+harbour: a coast with piers, a breakwater with one or two entrances, islands outside it
+(density 0.1 of the outer water); S and G as for islands. --route
 N then moves S and G to two open cells N moves apart (within 5%), on any kind. --traffic K adds K ferry lanes (sea.py's format) that cross the
 static shortest route, each at right angles to the route where it crosses, so that following the
 static plan collides in some start phases; --streams K adds K one-way streams the same way
@@ -30,6 +33,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # sea.py, for --traffic
 
 MOVES = ((-1, 0), (1, 0), (0, -1), (0, 1))
+KINDS = ("islands", "maze", "serpentine", "archipelago", "harbour")
 
 
 def distances(grid, start):
@@ -138,6 +142,55 @@ def serpentine(size, density, rng, tries=1000):
     raise ValueError(f"no solvable {size}x{size} serpentine in {tries} draws")
 
 
+def place(grid, size, rng, tries=1000):
+    """The map as text with S on a random open cell and G at least `size` moves from it, or None."""
+    open_cells = np.argwhere(~grid)
+    for _ in range(tries):
+        start = tuple(open_cells[rng.integers(len(open_cells))])
+        far = np.argwhere(distances(grid, start) >= size)
+        if len(far):
+            return render(grid, start, tuple(far[rng.integers(len(far))]))
+    return None
+
+
+def archipelago(size, density, rng, tries=100):
+    """Irregular islands grown cell by cell from random seeds (4-24 cells each, so bays and
+    capes: the concave shapes a straight-for-the-goal rule runs into), until `density`."""
+    for _ in range(tries):
+        grid = np.zeros((size, size), dtype=bool)
+        while grid.mean() < density:
+            cell = rng.integers(0, size, 2)
+            for _ in range(int(rng.integers(4, 25))):  # a random walk that leaves land behind
+                grid[cell[0], cell[1]] = True
+                cell = np.clip(cell + np.array(MOVES[rng.integers(4)]), 0, size - 1)
+        text = place(grid, size, rng)
+        if text:
+            return text
+    raise ValueError(f"no solvable {size}x{size} archipelago at density {density} in {tries} draws")
+
+
+def harbour(size, density, rng, tries=100):
+    """A harbour: a coast along the bottom with piers into the water, a breakwater across the
+    basin with one or two entrances, islands outside it (`density` of the outer water)."""
+    for _ in range(tries):
+        grid = np.zeros((size, size), dtype=bool)
+        coast = int(rng.integers(1, 3))
+        grid[size - coast :] = True
+        for c in range(int(rng.integers(1, 4)), size - 1, int(rng.integers(3, 6))):  # piers
+            grid[size - coast - int(rng.integers(2, max(3, size // 3))) : size - coast, c] = True
+        wall = int(rng.integers(size // 3, size // 2))  # the breakwater's row
+        grid[wall, 1 : size - 1] = True
+        for _ in range(int(rng.integers(1, 3))):  # its entrances, 1-3 cells wide
+            c, w = int(rng.integers(1, size - 4)), int(rng.integers(1, 4))
+            grid[wall, c : c + w] = False
+        outer = np.zeros((wall, size), dtype=bool)
+        grid[:wall] = drop_islands(outer, density, rng)
+        text = place(grid, size, rng)
+        if text:
+            return text
+    raise ValueError(f"no solvable {size}x{size} harbour in {tries} draws")
+
+
 def grid_of(text):
     """The obstacle grid of a map's text ((H, W) bool, True = obstacle) and its rows."""
     rows = text.split()
@@ -226,9 +279,10 @@ def traffic(text, n_lanes, rng, tries=500, n_streams=0):
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--size", type=int, default=16, help="cells per side (default 16)")
-    p.add_argument("--kind", choices=["islands", "maze", "serpentine"], default="islands")
+    p.add_argument("--kind", choices=KINDS, default="islands")
     p.add_argument(
-        "--density", type=float, help="islands: obstacle fraction (default 0.25; serpentine 0.05)"
+        "--density", type=float,
+        help="obstacle fraction (default 0.25; serpentine 0.05, harbour 0.1, archipelago 0.2)"
     )
     p.add_argument("--route", type=int, help="move S and G to cells this many moves apart (+-5%%)")
     p.add_argument("--loops", type=float, default=0.1, help="maze: fraction of walls removed")
@@ -245,7 +299,7 @@ def main(argv=None):
         p.exit(2, f"{p.prog}: error: --streams must be 0-{6 - args.traffic} with --traffic "
                   f"{args.traffic} (at most 6 lanes in all), got {args.streams}\n")  # fmt: skip
     if args.density is None:
-        args.density = 0.05 if args.kind == "serpentine" else 0.25
+        args.density = {"serpentine": 0.05, "harbour": 0.1, "archipelago": 0.2}.get(args.kind, 0.25)
     if not 0 <= args.density < 0.6 or not 0 <= args.loops <= 1:
         p.exit(2, f"{p.prog}: error: --density must be in [0, 0.6) and --loops in [0, 1]\n")
     if args.route is not None and not 1 <= args.route <= args.size**2:
@@ -253,12 +307,11 @@ def main(argv=None):
     rng = np.random.default_rng(args.seed)
     try:
         for draw in range(50):  # a map without two cells --route apart is drawn again
-            if args.kind == "islands":
-                text = islands(args.size, args.density, rng)
-            elif args.kind == "maze":
+            if args.kind == "maze":
                 text = maze(args.size, args.loops, rng)
             else:
-                text = serpentine(args.size, args.density, rng)
+                text = {"islands": islands, "serpentine": serpentine, "archipelago": archipelago,
+                        "harbour": harbour}[args.kind](args.size, args.density, rng)  # fmt: skip
             try:
                 text = aim(text, args.route, rng) if args.route is not None else text
                 break

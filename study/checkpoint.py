@@ -123,8 +123,9 @@ def recorded_kind(record):
 def check_kind(record, kind, path, spec):
     """ValueError (one line) if the map `spec`, of `kind`, is not the kind the checkpoint was
     trained on: checked before the env is built with the checkpoint's settings."""
-    kinds = {"static": "a static map", "sea": "a dynamic sea"}
-    if recorded_kind(record) != kind:
+    kinds = {"static": "a static map", "sea": "a dynamic sea", "charts": "many static charts"}
+    world = {"charts": "static"}  # an agent of many charts plans on any one of them
+    if world.get(recorded_kind(record), recorded_kind(record)) != world.get(kind, kind):
         raise ValueError(f"{path}: the checkpoint was trained on {kinds[recorded_kind(record)]}; "
                          f"{spec} is {kinds[kind]}")  # fmt: skip
 
@@ -140,7 +141,7 @@ def check_fits(record, agent, env, path):
                 f"not {'none' if value is None else value}"
             )
     shape = (record.get("height"), record.get("width"))
-    if env.obs != "xy" and shape != (env.height, env.width):
+    if env.obs in ("onehot", "rowcol") and shape != (env.height, env.width):
         raise ValueError(
             f"{path}: checkpoint is for a {shape[0]}x{shape[1]} map, this map is "
             f"{env.height}x{env.width} (the {env.obs} encoding has one input per row/cell)"

@@ -66,6 +66,10 @@ REFUSED = {
     "load": "a comparison trains every run from scratch",
     "plot_values": "a comparison draws Figs. 6-9, not one run's values",
     "animate": "a comparison draws Figs. 6-9, not one run's GIF",
+    "train_maps": "the comparison trains one agent per map (--maps)",
+    "shaping": "the comparison trains on the paper's maps and rewards",
+    "evaluate": "a comparison trains its runs; --evaluate plans with a --load checkpoint",
+    "pairs": "a comparison judges each run from S; --pairs is --evaluate's",
 }
 
 

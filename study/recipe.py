@@ -15,10 +15,11 @@ every run with `build_run`.
 from dataclasses import dataclass, field
 
 from agent import Config, DQNAgent
+from charts import CHARTS_SETTINGS
 from loop import DEFAULT_STEPS
 from sea import SeaConfig
 from settings import names
-from study.runs import load_env
+from study.runs import TRAIN_MAPS, check_window, load_env
 
 LONG_ROUTE = 44  # beyond this many moves from S to G: gamma, episodes and the rate change
 VERY_LONG_ROUTE = 88  # ... beyond this many: twice the budget, rate from 1e-3, double target
@@ -26,10 +27,11 @@ SMALL_MAP_CELLS = 200  # up to this many cells (14 x 14) epsilon decays over the
 EPSILON_STEPS_PER_CELL = 100  # ... on a larger map over this many env steps per cell
 STEPS_PER_CELL = 200  # the budget of a static map over 20 x 20: this many env steps per cell
 SEA_STEPS_PER_CELL = 375  # ... of a sea over 14 x 14, whose states are its cells times phases
+CHARTS_STEPS = 300_000  # the budget of one agent over many charts (charts.py)
 MEASURED_ROUTE = 128  # every measured map of up to this many moves is planned (README, Limits)
 MEASURED_SIDE = 32  # ... and the longest side of a map they were measured on
 
-ENV_KEYS = names(SeaConfig)  # EnvConfig's fields and the sea's two
+ENV_KEYS = names(SeaConfig) + CHARTS_SETTINGS  # EnvConfig's fields, the sea's two, Charts' one
 CONFIG_KEYS = names(Config)
 RUN_KEYS = ("double",)  # a DQNAgent argument that is a setting too
 
@@ -47,6 +49,8 @@ class Change:
 def map_changes(env, given=(), steps=None):
     """The settings the map of `env` changes from the plain defaults, in the order they are
     shown; a name in `given` is left alone. steps: the run's budget if given (not a change)."""
+    if env.kind == "charts":
+        return charts_changes(given)
     route, cells, sea = env.shortest_path_length(), env.height * env.width, env.kind == "sea"
     long_route, very_long = route > LONG_ROUTE, route > VERY_LONG_ROUTE
     changes = []
@@ -88,6 +92,20 @@ def map_changes(env, given=(), steps=None):
     return changes
 
 
+def charts_changes(given=()):
+    """What training over many charts (charts.py) changes, each measured (docs/results.md)."""
+    rules = [
+        Change("steps", CHARTS_STEPS, f"a budget of {CHARTS_STEPS:,} env steps", "one agent "
+               "for every chart: many tasks, each seen once"),
+        Change("epsilon_decay_steps", CHARTS_STEPS // 2, f"epsilon decaying over "
+               f"{CHARTS_STEPS // 2:,} env steps", "half the budget, as on one map"),
+        Change("lr", 1e-3, "a rate of 1e-3", "the measured rate over many charts"),
+        Change("hidden", (256, 256), "256 x 256 hidden units", "the measured width over many "
+               "charts"),
+    ]  # fmt: skip
+    return [c for c in rules if c.name not in given]
+
+
 @dataclass
 class Run:
     """A run ready to train: its env and agent, its budget, and what its map changed.
@@ -108,10 +126,12 @@ class Run:
         env = self.env
         where = (f"a {'sea' if env.kind == 'sea' else 'map'} of {env.height} x {env.width}, "
                  f"a route of {env.shortest_path_length()} moves")  # fmt: skip
+        if env.kind == "charts":
+            where = env.spec
         changed = ", ".join(c.words for c in self.changes) or "the plain defaults"
         kept = sorted(set(self.given) & _ruled(env))
         kept_words = f"; given, so kept: {', '.join(kept)}" if kept else ""
-        return f"this map ({where}): {changed}{kept_words}"
+        return f"{'these charts' if env.kind == 'charts' else 'this map'} ({where}): {changed}{kept_words}"
 
     def record(self):
         """What summary.json records of the map's changes: [{setting, value, reason}]."""
@@ -149,6 +169,8 @@ def build_run(spec, settings, algo="dueling", seed=0, steps=None, per=None):
     if unknown:
         raise ValueError(f"unknown setting(s) {', '.join(unknown)}")
     env_given = {k: v for k, v in settings.items() if k in ENV_KEYS}
+    if not str(spec).startswith(TRAIN_MAPS):  # over many charts obs is local unless refused
+        check_window(env_given)
     env = load_env(str(spec), **env_given)
     given = set(settings) | ({"steps"} if steps is not None else set())
     changes = map_changes(env, given, steps)
@@ -160,6 +182,8 @@ def build_run(spec, settings, algo="dueling", seed=0, steps=None, per=None):
     if values.get("lr_end") is not None and values.get("lr_decay_steps") is None:
         values["lr_decay_steps"] = steps  # a decaying rate falls over the whole run
     dueling = algo == "dueling"
+    if env.kind == "charts":
+        env.gamma = Config(**values).gamma  # the shaping is exact for the agent's discount
     agent = DQNAgent(env.obs_dim, env.n_actions, Config(**values), dueling=dueling,
                      prioritized=dueling if per is None else bool(per),
                      double=bool(settings.get("double", ruled.get("double", False))),
@@ -170,7 +194,9 @@ def build_run(spec, settings, algo="dueling", seed=0, steps=None, per=None):
 
 def beyond_measured(env):
     """A one-line warning if env's shortest route is longer, or its map larger, than the
-    defaults were shown to plan, else None."""
+    defaults were shown to plan, else None (over many charts: none)."""
+    if env.kind == "charts":
+        return None
     length, side = env.shortest_path_length(), max(env.height, env.width)
     if length <= MEASURED_ROUTE and side <= MEASURED_SIDE:
         return None

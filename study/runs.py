@@ -18,6 +18,7 @@ import numpy as np
 
 from env import MAPS, GridWorld
 from loop import converged_at
+from charts import CHARTS_SETTINGS, Charts
 from sea import SEA_SETTINGS, Sea, is_sea_text
 from study.cli import flag
 
@@ -36,13 +37,31 @@ HISTORY_FIELDS = [
 ]
 
 
+TRAIN_MAPS = "train-maps:"  # a spec of many charts (charts.py), as train.py --train-maps gives it
+
+
+def check_window(given):
+    """ValueError (one line) if the settings `given` set a window without local sensing."""
+    if "window" in given and given.get("obs", "local" if "train_maps" in given else None) != "local":
+        raise ValueError("--window: applies only with --obs local (the window the USV senses)")
+
+
 def load_env(spec, **settings):
-    """A GridWorld from a map number ('1'-'4') or a map file path, or a Sea (sea.py) from a file
-    with lane or current lines; settings: env.EnvConfig's (and on a sea, sea.SeaConfig's) as
-    keywords. ValueError naming the problem."""
+    """A GridWorld from a map number ('1'-'4') or a map file path, a Sea (sea.py) from a file
+    with lane or current lines, or Charts (charts.py) from TRAIN_MAPS + a SPEC; settings:
+    env.EnvConfig's (on a sea also sea.SeaConfig's, over many charts charts.ChartsConfig's)
+    as keywords. ValueError naming the problem."""
+    sea_given = sorted(set(settings) & set(SEA_SETTINGS))
+    charts_given = sorted(set(settings) & set(CHARTS_SETTINGS))
+    if str(spec).startswith(TRAIN_MAPS):
+        if sea_given:
+            raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea, not with "
+                             "--train-maps")  # fmt: skip
+        return Charts(str(spec)[len(TRAIN_MAPS) :], **settings)
+    if charts_given:
+        raise ValueError(f"{flag(charts_given[0])}: applies only with --train-maps")
     if is_sea_file(spec):
         return Sea.from_file(spec, **settings)
-    sea_given = sorted(set(settings) & set(SEA_SETTINGS))
     if sea_given:
         raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea (a map file with "
                          f"lane or current lines); {spec} is a static map")  # fmt: skip
@@ -68,13 +87,19 @@ def is_sea_file(spec):
 
 
 def map_kind(spec):
-    """"sea" if `spec` names a file with lane or current lines, else "static" (env.kind)."""
+    """"sea" if `spec` names a file with lane or current lines, "charts" for TRAIN_MAPS + a
+    SPEC, else "static" (env.kind)."""
+    if str(spec).startswith(TRAIN_MAPS):
+        return "charts"
     return "sea" if is_sea_file(spec) else "static"
 
 
 def map_label(spec):
-    """'3' -> '3'; 'maps/heldout_a.txt' -> 'heldout_a' (for file and directory names)."""
+    """'3' -> '3'; 'maps/heldout_a.txt' -> 'heldout_a'; many charts -> 'charts' (for file and
+    directory names)."""
     spec = str(spec)
+    if spec.startswith(TRAIN_MAPS):
+        return "charts"
     return spec if spec.isdigit() else Path(spec).stem
 
 
@@ -169,7 +194,8 @@ def report(env, summary, route, written):
             env.render(route),
             result,
             converged,
-            f"{steps} env steps, {summary['episodes']} episodes, {summary['wall_seconds']:.1f} s",
+            f"{steps} env steps, {plural(summary['episodes'], 'episode')}, "
+            f"{summary['wall_seconds']:.1f} s",
             "wrote " + ", ".join(str(p) for p in written),
         ]
     )

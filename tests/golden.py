@@ -697,6 +697,41 @@ def describe_ex10(case):
     )
 
 
+# ------------------------------------------------------------------ exercise 11: the window
+def make_ex11(rng):
+    """Maps of 1-9 rows and columns (rarely square), radii 1-4 (windows larger than the map
+    too), every cell: all four corners and edges, land next to the edge."""
+    cases = []
+    while len(cases) < 22:
+        h, w = int(rng.integers(1, 10)), int(rng.integers(1, 10))
+        if h * w < 2 or (h == w and rng.random() < 0.8):
+            continue
+        grid = np.where(rng.random((h, w)) < 0.3, "#", ".")
+        s, g = rng.choice(h * w, size=2, replace=False)
+        grid.flat[s], grid.flat[g] = "S", "G"
+        text = "\n".join("".join(row) for row in grid)
+        try:
+            GridWorld(text)
+        except ValueError:  # G unreachable: draw again
+            continue
+        cases.append({"map": np.array(text), "window": np.array(int(rng.integers(1, 5)))})
+    return cases
+
+
+def run_ex11(case):
+    env = GridWorld(str(case["map"]), obs="local", window=int(case["window"]))
+    rows, cols = np.indices(env.grid.shape)
+    return {"windows": env.window(rows, cols)}  # (H, W, 2R + 1, 2R + 1)
+
+
+def describe_ex11(case):
+    return (
+        f"GridWorld(obs='local', window={int(case['window'])}).window(rows, cols) for every cell "
+        f"of the map '{' / '.join(str(case['map']).splitlines())}' (rows from the top); "
+        "windows[r, c] is the window around cell (r, c)"
+    )
+
+
 # ------------------------------------------------------------------ storing and comparing
 def save(n, cases, outputs):
     """tests/golden/exN.npz: case i's inputs as 'i:in:name', its outputs as 'i:out:name'."""
@@ -777,7 +812,7 @@ def first_mismatch(n):
     return ""
 
 
-EXERCISES = tuple(range(1, 11))
+EXERCISES = tuple(range(1, 12))
 
 
 def main(argv=None):

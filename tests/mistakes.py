@@ -556,6 +556,43 @@ MISTAKES = [
         "if u1 == next(iter(self.occupied[nxt])) or swapped:",
         "only one vessel's cell checked: the sea has one vessel",
     ),
+    # ------------------------------------------------------------ 11: the window
+    (
+        11,
+        "env.py",
+        "np.pad(self.grid, R, constant_values=True)",
+        "np.pad(self.grid, R, constant_values=False)",
+        "the padding beyond the map's edge read as open water",
+    ),
+    (
+        11,
+        "env.py",
+        "side = 2 * R + 1",
+        "side = 2 * R",
+        "an off-by-one window: 2R cells a side, the USV off its middle",
+    ),
+    (
+        11,
+        "env.py",
+        "views[np.asarray(row), np.asarray(col)]",
+        "views[np.asarray(col), np.asarray(row)]",
+        "rows and columns swapped",
+    ),
+    (
+        11,
+        "env.py",
+        "np.pad(self.grid, R, constant_values=True)",
+        "np.pad(self.grid, R - 1, constant_values=True)",
+        "the map padded by R - 1: the window shifted one cell up and left",
+    ),
+    # golden:
+    (
+        11,
+        "env.py",
+        "return views[np.asarray(row), np.asarray(col)].astype(np.float64)",
+        "return views[np.asarray(row), np.asarray(col)].swapaxes(-1, -2).astype(np.float64)",
+        "the window transposed: its rows are the map's columns",
+    ),
 ]
 
 # Wrong planners and wrong rules of the sea that the sea's and the planner's own tests must

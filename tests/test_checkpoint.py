@@ -70,6 +70,7 @@ def test_the_record_holds_every_env_setting(tmp_path):
         "edge": "stay",
         "collision": "end",
         "max_steps": 77,
+        "window": 4,
         "height": 10,
         "width": 10,
     }

@@ -54,7 +54,7 @@ def exercise_of(test_name):
 
 def test_every_exercise_is_listed_in_order_with_its_place():
     table = exercises.all_exercises()
-    assert ALL == list(range(1, 11)), f"exercises are numbered 1..10 in order, got {ALL}"
+    assert ALL == list(range(1, 12)), f"exercises are numbered 1..11 in order, got {ALL}"
     places = {n: {f"{f}:{fn}" for f, fn, _, _ in v} for n, v in table.items()}
     assert places[1] == {"sumtree.py:SumTree._set"}
     assert places[4] == {"network.py:affine_backward", "network.py:relu_backward"}
@@ -134,20 +134,20 @@ def test_make_refuses_a_non_empty_or_inner_directory(tmp_path):
 @pytest.mark.slow
 def test_check_grades_a_copy_one_line_per_exercise(tmp_path):
     """`exercises.py check` in a copy with exercise 3 cut out: exercise 3 fails with its stub's
-    message, the other nine pass, exit status 1; with nothing cut out, all pass, status 0."""
+    message, the other ten pass, exit status 1; with nothing cut out, all pass, status 0."""
     copy = exercises.make(tmp_path / "lab", only=[3])
     proc = subprocess.run(
         [sys.executable, "exercises.py", "check"], cwd=copy, capture_output=True, text=True
     )
     lines = proc.stdout.strip().splitlines()
-    assert proc.returncode == 1 and lines[-1] == "9/10 exercises pass", proc.stdout
+    assert proc.returncode == 1 and lines[-1] == "10/11 exercises pass", proc.stdout
     assert lines[2].startswith("exercise 3: FAILED  NotImplementedError: Exercise 3:"), lines[2]
-    assert all(line.endswith("passed") for i, line in enumerate(lines[:10]) if i != 2), lines
+    assert all(line.endswith("passed") for i, line in enumerate(lines[:11]) if i != 2), lines
     full = exercises.make(tmp_path / "full", only=[])
     proc = subprocess.run(
         [sys.executable, "exercises.py", "check"], cwd=full, capture_output=True, text=True
     )
-    assert proc.returncode == 0 and proc.stdout.strip().endswith("10/10 exercises pass"), proc.stdout
+    assert proc.returncode == 0 and proc.stdout.strip().endswith("11/11 exercises pass"), proc.stdout
 
 
 @pytest.mark.slow

@@ -535,6 +535,62 @@ def test_ex10_an_earlier_collision_keeps_its_penalty():
     assert got == ((2, 4), -10, True, False), f"a bump then G: -10 and the end; got {got}"
 
 
+# ------------------------------------------------------------------ exercise 11: GridWorld.window
+# A 3 x 4 map: land at (0,1) and (2,3); S at (0,0), G at (1,3).
+WINDOWED = "S#..\n...G\n...#"
+
+
+@pytest.mark.ex11
+def test_ex11_the_window_at_a_corner_reads_the_edge_as_land():
+    """R = 1 at the top-left corner (0,0): the row above and the column to the left are beyond
+    the map, so they read 1 (land); the rest is the map: (0,1) is land, (1,0), (1,1) water."""
+    env = GridWorld(WINDOWED, obs="local", window=1)
+    got = env.window(0, 0)
+    expected = np.array([[1, 1, 1], [1, 0, 1], [1, 0, 0]], dtype=float)
+    assert np.array_equal(got, expected), (
+        f"window(0, 0) with R = 1 should be {expected.tolist()} (rows down, columns across; "
+        f"beyond the edge reads 1), got {np.asarray(got).tolist()}"
+    )
+
+
+@pytest.mark.ex11
+def test_ex11_the_window_is_centred_rows_down_and_columns_across():
+    """R = 1 at (1,2), in the middle of the 3 x 4 map: the nine cells around it as on the map,
+    with the land at (0,1) top-left and at (2,3) bottom-right."""
+    env = GridWorld(WINDOWED, obs="local", window=1)
+    got = env.window(1, 2)
+    expected = np.array([[1, 0, 0], [0, 0, 0], [0, 0, 1]], dtype=float)
+    assert np.array_equal(got, expected), (
+        f"window(1, 2) with R = 1 should be {expected.tolist()}: row 0 of the window is the "
+        f"map's row above, column 0 the column to the left; got {np.asarray(got).tolist()}"
+    )
+
+
+@pytest.mark.ex11
+def test_ex11_a_window_larger_than_the_map():
+    """R = 2 at the bottom-right corner (2,3): a 5 x 5 window, the USV in its middle, the map
+    above and to the left of it, land (1) below and to the right."""
+    env = GridWorld(WINDOWED, obs="local", window=2)
+    got = np.asarray(env.window(2, 3))
+    expected = np.array([[1, 0, 0, 1, 1], [0, 0, 0, 1, 1], [0, 0, 1, 1, 1], [1, 1, 1, 1, 1],
+                         [1, 1, 1, 1, 1]], dtype=float)  # fmt: skip
+    assert got.shape == (5, 5), f"a window of radius 2 is 5 x 5, got shape {got.shape}"
+    assert np.array_equal(got, expected), (
+        f"window(2, 3) with R = 2 should be {expected.tolist()}, got {got.tolist()}"
+    )
+
+
+@pytest.mark.ex11
+def test_ex11_arrays_of_cells_give_one_window_each():
+    """window(rows, cols) for arrays gives (..., 2R + 1, 2R + 1): each cell's own window."""
+    env = GridWorld(WINDOWED, obs="local", window=1)
+    rows, cols = np.indices((3, 4))
+    got = np.asarray(env.window(rows, cols))
+    assert got.shape == (3, 4, 3, 3), f"expected shape (3, 4, 3, 3), got {got.shape}"
+    for r, c in [(0, 0), (1, 2), (2, 3), (0, 3)]:
+        assert np.array_equal(got[r, c], env.window(r, c)), f"the window of cell {(r, c)} differs"
+
+
 # ------------------------------------------------------------------ every exercise: golden cases
 @pytest.mark.parametrize(
     "n",

@@ -15,6 +15,7 @@ import pytest
 
 import train
 from agent import Config
+from charts import CHARTS_SETTINGS, ChartsConfig
 from env import EnvConfig
 from study import checkpoint, compare
 from sea import SEA_SETTINGS, SeaConfig
@@ -24,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 SEA = str(ROOT / "maps" / "seas" / "harbour_12.txt")
 PARSER = train.build_parser()
 OPTIONS = [a for a in PARSER._actions if a.option_strings and a.dest != "help"]
-RUN_OWN = {"map", "algo", "per", "double", "preset", "steps", "seed", "out", "save", "quiet",
+RUN_OWN = {"train_maps", "evaluate", "map", "algo", "per", "double", "preset", "steps", "seed", "out", "save", "quiet",
            "plot_values", "animate", "no_early_stop", "eval_every", "patience"}  # fmt: skip
 
 
@@ -44,6 +45,9 @@ def other_value(action, tmp_path):
         "hidden": ["50", "20"],
         "gamma": ["0.9"],
         "lr_decay_steps": ["1000", "--lr-end", "1e-4"],  # a decay's length needs its end
+        "window": ["3", "--obs", "local"],  # the window is what local sensing sees
+        "train_maps": ["islands:10-12"],
+        "shaping": ["none", "--train-maps", "islands:10-12"],  # a setting of many charts
     }
     if action.dest in special:
         return [name, *special[action.dest]]
@@ -147,7 +151,7 @@ def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
     argv = [*words, "--out", str(tmp_path / "run")] if action.dest != "out" else words
     args = PARSER.parse_args(argv)
     given = given_dests(PARSER, argv)
-    if action.dest in train.COMPARE_ONLY:
+    if action.dest in train.COMPARE_ONLY | train.EVALUATE_ONLY | {"maps"}:
         with pytest.raises(ValueError, match=f"{action.option_strings[0]}: applies only"):
             train.build(args, given)
         return
@@ -164,8 +168,8 @@ def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
     env_names = {f.name for f in dataclasses.fields(EnvConfig)}
     if action.dest in config_names:
         assert getattr(agent.config, action.dest) != getattr(Config(), action.dest)
-    elif action.dest in env_names:
-        assert getattr(env.settings, action.dest) != getattr(EnvConfig(), action.dest)
+    elif action.dest in env_names or action.dest in CHARTS_SETTINGS:
+        assert getattr(env.settings, action.dest) != getattr(ChartsConfig(), action.dest)
     else:  # read by train.main (or build) itself; a flag added to the parser must be placed
         assert action.dest in RUN_OWN, f"{words}: neither refused nor read by a single run"
 

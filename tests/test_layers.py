@@ -30,24 +30,27 @@ LAYERS = {
     "env": 1,
     "agent": 2,
     "sea": 2,
+    "charts": 2,  # many charts, one agent: builds on env and the map generator
     "loop": 3,  # asks the env to judge: it never imports a kind of env
     "plots": 3,  # draws what the env says it holds (env.marks, env.episode_frames)
     "study.stats": 4,
     "study.figures": 4,
     "study.runs": 4,
     "study.checkpoint": 4,
+    "study.navigate": 4,  # K (S, G) pairs per chart, a policy followed, against BFS
     "study.tables": 5,
     "study.recipe": 5,
     "study.compare": 6,
     "train": 7,
 }
 # The paper's floor: one module per concept, the lab's entry and the one script. A new concept
-# module joins this list with its layer above. sea and plan are the paper's section V.
+# module joins this list with its layer above. sea and plan are the paper's section V; charts
+# its next step beyond one map.
 PAPER_FLOOR = {"settings", "env", "sumtree", "network", "agent", "loop", "plots", "exercises",
-               "train", "sea", "plan"}  # fmt: skip
+               "train", "sea", "plan", "charts"}  # fmt: skip
 # The paper's own modules: they know nothing of the sea, the study or what measures.
 PAPER_MODULES = ("env", "sumtree", "network", "agent", "loop")
-NOT_THE_PAPER = ("sea", "plan", "study", "experiments", "benchmarks")
+NOT_THE_PAPER = ("sea", "plan", "charts", "study", "experiments", "benchmarks")
 
 
 def project_imports(path):

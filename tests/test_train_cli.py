@@ -24,6 +24,7 @@ SUMMARY_KEYS = {
     "edge",
     "collision",
     "max_steps",
+    "window",
     "episode_length",
     "config",
     "env_steps",

@@ -1,0 +1,177 @@
+"""Navigation judged on charts: K seeded (S, G) pairs per chart, each followed by a policy.
+
+A policy is followed from S until it reaches G, bumps (its action from a cell hits land or the
+edge: with collision="stay" it would bump there for ever), loops (a reactive policy that comes
+back to a cell it has left never gets out) or runs out of moves (max_steps). Each pair's SPL
+is success * BFS length / max(route length, BFS length) (Anderson et al. 2018, "On Evaluation
+of Embodied Navigation Agents"). The policies:
+- an agent's greedy policy (train.py --evaluate, a checkpoint);
+- the hand-written rule: step to the free neighbour closest to G in a straight line, never back
+  to a cell visited this episode while another neighbour is free (it needs the window of
+  radius 1 and the goal's offset, so it senses no more than the agent);
+- BFS on the whole chart: the optimum, SPL 1.
+
+    rows = evaluate(["maps/charts/heldout/islands_16_seed1.txt"], {"agent": greedy(agent)})
+"""
+
+import csv
+import glob
+import json
+import zlib
+
+import numpy as np
+
+from env import MOVES, GridWorld
+from maps import generate
+
+PAIRS = 20  # (S, G) pairs per chart
+OUTCOMES = ("reached", "collision", "loop", "timeout")
+
+
+def pairs(grid, k, rng):
+    """k (S, G) pairs on `grid`: S on a random open cell, G on a random other cell reachable
+    from it."""
+    found, open_cells = [], np.argwhere(~grid)
+    while len(found) < k:
+        start = tuple(int(x) for x in open_cells[rng.integers(len(open_cells))])
+        reach = np.argwhere(generate.distances(grid, start) > 0)
+        if len(reach):
+            found.append((start, tuple(int(x) for x in reach[rng.integers(len(reach))])))
+    return found
+
+
+def world(grid, start, goal, settings):
+    """The task as a GridWorld with S and G, in `settings` (env.EnvConfig's)."""
+    text = generate.render(grid, start, goal)
+    return GridWorld(text, source="chart", **{**settings, "start": "fixed"})
+
+
+def greedy(agent):
+    """The agent's greedy policy as a follower: (world) -> (route, outcome)."""
+
+    def follow(task):
+        route, reached = task.greedy_route(agent)
+        if reached:
+            return route, "reached"
+        rows, cols = np.array([route[-1][0]]), np.array([route[-1][1]])
+        action = int(np.argmax(agent.q_values(task.encode(rows, cols)), axis=1)[0])
+        _, reward, _ = task.move(route[-1], action)
+        return route, ("collision" if reward < 0 else "loop")
+
+    return follow
+
+
+def rule(task):
+    """The hand-written rule (module docstring): (route, outcome)."""
+    cell, route, visited = task.start, [task.start], {task.start}
+    goal = np.array(task.goal)
+    for _ in range(task.max_steps):
+        free = [
+            (int(cell[0] + dr), int(cell[1] + dc))
+            for dr, dc in MOVES
+            if 0 <= cell[0] + dr < task.height and 0 <= cell[1] + dc < task.width
+            and not task.grid[cell[0] + dr, cell[1] + dc]
+        ]  # fmt: skip
+        fresh = [n for n in free if n not in visited] or free
+        cell = min(fresh, key=lambda n: float(np.hypot(*(goal - n))))
+        route.append(cell)
+        visited.add(cell)
+        if cell == task.goal:
+            return route, "reached"
+    return route, "timeout"
+
+
+def bfs(task):
+    """The optimum: the BFS route."""
+    return task.shortest_path(), "reached"
+
+
+def evaluate(paths, policies, settings=None, k=PAIRS, seed=0):
+    """One row per chart and policy: {"chart", "size", "policy", "pairs", "success", "spl",
+    "collision", "loop", "timeout"} (shares of the k pairs; SPL averaged over all k, 0 where
+    G was not reached). policies: {name: follower}; settings: per policy name, the env
+    settings its tasks are built in (default: the plain defaults). The pairs depend on the
+    chart's cells and the seed only, so every policy gets the same ones."""
+    settings = settings or {}
+    rows = []
+    for path in paths:
+        grid = (GridWorld(int(path)) if str(path).isdigit() else GridWorld.from_file(path)).grid
+        tasks = pairs(grid, k, np.random.default_rng([seed, zlib.crc32(grid.tobytes())]))
+        for name, follow in policies.items():
+            got = {o: 0 for o in OUTCOMES}
+            spl = []
+            for start, goal in tasks:
+                task = world(grid, start, goal, settings.get(name, {}))
+                route, outcome = follow(task)
+                got[outcome] += 1
+                best = task.shortest_path_length()
+                spl.append(best / max(len(route) - 1, best) if outcome == "reached" else 0.0)
+            rows.append({"chart": str(path), "size": f"{grid.shape[0]}x{grid.shape[1]}",
+                         "policy": name, "pairs": k, "success": got["reached"] / k,
+                         "spl": float(np.mean(spl)), "collision": got["collision"] / k,
+                         "loop": got["loop"] / k, "timeout": got["timeout"] / k})  # fmt: skip
+    return rows
+
+
+def table(rows):
+    """A markdown table of evaluate's rows: one line per chart, a column group per policy."""
+    names = list(dict.fromkeys(r["policy"] for r in rows))
+    charts = list(dict.fromkeys(r["chart"] for r in rows))
+    head = " | ".join(f"{n}: reached, SPL" for n in names)
+    lines = [f"| chart | size | {head} |", "|---|---|" + "---|" * len(names)]
+    for chart in charts:
+        cells = []
+        for n in names:
+            row = next(r for r in rows if r["chart"] == chart and r["policy"] == n)
+            cells.append(f"{row['success']:.0%}, {row['spl']:.2f}")
+        size = next(r["size"] for r in rows if r["chart"] == chart)
+        lines.append(f"| {chart} | {size} | {' | '.join(cells)} |")
+    return "\n".join(lines)
+
+
+def expand(specs):
+    """The chart files of `specs` (paths or globs, in order, each once); ValueError (one line)
+    for one that matches no file."""
+    paths = []
+    for spec in specs:
+        found = sorted(glob.glob(spec)) or ([spec] if spec.isdigit() else [])
+        if not found:
+            raise ValueError(f"--maps {spec}: no map file matches")
+        paths += [p for p in found if p not in paths]
+    return paths
+
+
+def summary(rows):
+    """Per policy, the means over its rows (charts): success, SPL, collisions, loops, timeouts."""
+    names = list(dict.fromkeys(r["policy"] for r in rows))
+    keys = ("success", "spl", "collision", "loop", "timeout")
+    return {n: {k: float(np.mean([r[k] for r in rows if r["policy"] == n])) for k in keys}
+            for n in names}  # fmt: skip
+
+
+def report(rows):
+    """evaluate's rows as lines: per chart the share of pairs reached, SPL, collisions, loops."""
+    lines = ["chart | size | policy | reached | SPL | collisions | loops | timeouts"]
+    for r in rows:
+        lines.append(f"{r['chart']} | {r['size']} | {r['policy']} | {r['success']:.0%} | "
+                     f"{r['spl']:.2f} | {r['collision']:.0%} | {r['loop']:.0%} | "
+                     f"{r['timeout']:.0%}")  # fmt: skip
+    for name, m in summary(rows).items():
+        n = len(rows) // len(summary(rows))
+        lines.append(f"mean over {n} chart{'s' * (n != 1)} | | {name} | "
+                     f"{m['success']:.0%} | {m['spl']:.2f} | {m['collision']:.0%} | "
+                     f"{m['loop']:.0%} | {m['timeout']:.0%}")  # fmt: skip
+    return "\n".join(lines)
+
+
+def write(rows, out, about):
+    """summary.json ({about..., "charts": rows, "mean": summary(rows)}) and evaluation.csv
+    (one row per chart and policy) in `out`; returns their paths."""
+    paths = [out / "summary.json", out / "evaluation.csv"]
+    paths[0].write_text(json.dumps({**about, "charts": rows, "mean": summary(rows)}, indent=2,
+                                   allow_nan=False) + "\n")  # fmt: skip
+    with open(paths[1], "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    return paths

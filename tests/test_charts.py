@@ -1,0 +1,197 @@
+"""Local sensing (env.GridWorld.sense), many charts (charts.py) and the navigation judge
+(study/navigate.py), each on cases small enough to check by hand."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from charts import Charts, parse_spec
+from env import GOAL_SCALE, GridWorld
+from study import navigate
+
+ROOT = Path(__file__).resolve().parent.parent
+# S at (0,0), G at (1,3); land at (0,1) and (2,3)
+SMALL = "S#..\n...G\n...#"
+
+
+# ------------------------------------------------------------------ what the USV senses
+def test_local_sensing_is_the_window_the_goals_offset_and_g_in_sight():
+    """obs=local, R = 1, at S (0,0): the 3 x 3 window row by row, then (G - USV) / GOAL_SCALE
+    = (1, 3) / 32, then 0 (G is 3 columns away, outside a window of radius 1)."""
+    env = GridWorld(SMALL, obs="local", window=1)
+    obs = env.encode(0, 0)
+    assert env.obs_dim == 9 + 3 and obs.shape == (12,)
+    np.testing.assert_array_equal(obs[:9], [1, 1, 1, 1, 0, 1, 1, 0, 0])
+    np.testing.assert_allclose(obs[9:11], [1 / GOAL_SCALE, 3 / GOAL_SCALE])
+    assert obs[11] == 0.0
+    near = env.encode(1, 2)  # G one column to the right: in sight
+    np.testing.assert_allclose(near[9:], [0, 1 / GOAL_SCALE, 1.0])
+
+
+def test_the_goals_offset_is_clipped_and_the_input_size_is_the_same_on_every_map():
+    """On a 40-column map G is 39 columns away: the offset reads 1 (clipped), and the input is
+    as wide as on a 3 x 4 map: one network fits both."""
+    wide = GridWorld("S" + "." * 38 + "G", obs="local", window=2)
+    assert wide.obs_dim == GridWorld(SMALL, obs="local", window=2).obs_dim == 25 + 3
+    np.testing.assert_allclose(wide.encode(0, 0)[25:27], [0.0, 1.0])
+
+
+def test_the_observation_of_every_cell_is_looked_up_from_sense():
+    env = GridWorld(SMALL, obs="local", window=2, start="fixed")
+    env.reset()
+    obs, *_ = env.step(1)  # DOWN from S to (1,0)
+    np.testing.assert_array_equal(obs, env.sense(1, 0))
+
+
+# ------------------------------------------------------------------ many charts
+def test_a_spec_is_a_glob_or_a_generator(tmp_path):
+    (tmp_path / "a.txt").write_text(SMALL)
+    assert parse_spec(str(tmp_path / "*.txt")) == ("files", [str(tmp_path / "a.txt")])
+    assert parse_spec("islands:12-24:density=0.10-0.25") == (
+        "generate", "islands", (12, 24), (0.10, 0.25))  # fmt: skip
+    assert parse_spec("harbour:16") == ("generate", "harbour", (16, 16), (0.1, 0.1))
+    for bad, named in [("islandz:12", "expected KIND:SIDES"), (str(tmp_path / "*.map"), "no map"),
+                       ("islands:30-12", "sides must be"), ("islands:12:density=0.7", "densities")]:  # fmt: skip
+        with pytest.raises(ValueError, match=named):
+            parse_spec(bad)
+
+
+def test_every_episode_is_a_new_task_with_g_reachable_and_seeded(tmp_path):
+    """reset() draws a chart, S and G reachable from S; the same seed, the same tasks."""
+    env = Charts("islands:12-16:density=0.1-0.25")
+    tasks = []
+    for seed in (3, 3):
+        env.reset(seed=seed)
+        seen = [(env.world.height, env.world.start, env.world.goal)]
+        for _ in range(4):
+            env.reset()
+            world = env.world
+            assert world.distance[world.start] > 0, "G must be reachable from S, and not S"
+            assert world.max_steps == 4 * world.distance[world.start]
+            seen.append((world.height, world.start, world.goal))
+        tasks.append(seen)
+    assert tasks[0] == tasks[1]
+    assert len({t[0] for t in tasks[0]}) > 1 or len(set(tasks[0])) > 1
+
+
+def test_the_shaping_adds_gamma_phi_after_minus_phi_before():
+    """On SMALL, with S (0,0) and G (1,3): BFS distances 4 at S, 3 at (1,0). DOWN: reward
+    0 + 0.95 * (-3) - (-4) = 1.15; a bump into (0,1): -10 + 0.95 * (-4) + 4 = -9.8."""
+    env = Charts(str(ROOT / "maps" / "heldout_a.txt"))
+    env.world = navigate.world(GridWorld(SMALL).grid, (0, 0), (1, 3), {"obs": "local"})
+    env.world.distance = np.array([[4, -1, 2, 1], [3, 2, 1, 0], [4, 3, 2, -1]])
+    env.world.reset()
+    assert env.step(1)[1] == pytest.approx(0.95 * -3 + 4)
+    env.world.reset()
+    assert env.step(3)[1] == pytest.approx(-10 + 0.95 * -4 + 4)
+    plain = Charts(str(ROOT / "maps" / "heldout_a.txt"), shaping="none")
+    plain.world = env.world
+    env.world.reset()
+    assert plain.step(1)[1] == 0.0
+
+
+def test_charts_need_local_sensing_and_draw_their_own_starts():
+    with pytest.raises(ValueError, match="needs --obs local"):
+        Charts("islands:12", obs="rowcol")
+    with pytest.raises(ValueError, match="--start"):
+        Charts("islands:12", start="fixed")
+
+
+# ------------------------------------------------------------------ the navigation judge
+class Table:
+    """An agent whose greedy action is one fixed action everywhere."""
+
+    def __init__(self, action):
+        self.action = action
+
+    def q_values(self, obs):
+        q = np.zeros((len(obs), 4))
+        q[:, self.action] = 1.0
+        return q
+
+
+def test_the_judge_tells_reaching_bumping_and_looping_apart():
+    """S (1,0), G (1,3) on an open 3 x 4 map: always RIGHT reaches G in 3 moves (SPL 1);
+    always UP bumps the edge; the rule reaches G on the straight route."""
+    task = navigate.world(np.zeros((3, 4), dtype=bool), (1, 0), (1, 3), {})
+    assert navigate.greedy(Table(3))(task) == ([(1, 0), (1, 1), (1, 2), (1, 3)], "reached")
+    assert navigate.greedy(Table(0))(task)[1] == "collision"
+    assert navigate.rule(task) == ([(1, 0), (1, 1), (1, 2), (1, 3)], "reached")
+    assert navigate.bfs(task)[1] == "reached"
+
+
+def test_the_rule_goes_round_an_island_without_coming_back():
+    """A wall between S and G: the rule steps round it, never back to a cell it has left
+    while another neighbour is free, and reaches G."""
+    grid = GridWorld("S.#..\n..#..\n....G").grid
+    task = navigate.world(grid, (0, 0), (2, 4), {})
+    route, outcome = navigate.rule(task)
+    assert outcome == "reached" and len(route) == len(set(route))
+
+
+def test_evaluate_scores_every_policy_on_the_same_pairs(tmp_path):
+    path = tmp_path / "c.txt"
+    path.write_text("S....\n.##..\n....G\n")
+    rows = navigate.evaluate([str(path)], {"rule": navigate.rule, "bfs": navigate.bfs}, k=8)
+    by = {r["policy"]: r for r in rows}
+    assert by["bfs"]["success"] == 1.0 and by["bfs"]["spl"] == 1.0
+    assert 0 < by["rule"]["spl"] <= by["rule"]["success"] <= 1.0
+    assert abs(sum(by["rule"][k] for k in navigate.OUTCOMES[1:]) + by["rule"]["success"] - 1) < 1e-12
+    again = navigate.evaluate([str(path)], {"bfs": navigate.bfs}, k=8)
+    assert again[0] == by["bfs"], "the same chart and seed: the same pairs"
+
+
+# ------------------------------------------------------------------ the command line
+def train_py(*args):
+    return subprocess.run([sys.executable, "train.py", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=240)  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (["--evaluate", "--map", "maps/heldout_a.txt"], "--evaluate: needs --load"),
+        (["--train-maps", "islandz:12"], "expected KIND:SIDES"),
+        (["--train-maps", "maps/nothing_*.txt"], "no map file matches"),
+        (["--train-maps", "islands:12", "--obs", "rowcol"], "needs --obs local"),
+        (["--train-maps", "islands:12", "--map", "3"], "--map: with --train-maps"),
+        (["--map", "2", "--shaping", "none"], "--shaping: applies only with --train-maps"),
+        (["--map", "2", "--window", "3"], "--window: applies only with --obs local"),
+        (["--map", "2", "--pairs", "3"], "--pairs: applies only with --compare or --evaluate"),
+    ],
+)
+def test_bad_chart_input_is_one_line_and_status_2(args, named):
+    proc = train_py(*args)
+    assert proc.returncode == 2 and named in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
+@pytest.mark.slow
+def test_train_over_charts_then_evaluate_on_held_out_ones(tmp_path):
+    """A short run over generated charts with --save, then --evaluate on two chart files: the
+    table, summary.json and evaluation.csv; a location-encoded checkpoint on a chart of
+    another size is refused in one line."""
+    agent = tmp_path / "a.npz"
+    proc = train_py("--train-maps", "islands:10-12:density=0.1-0.2", "--steps", 1500,
+                    "--learn-start", 200, "--quiet", "--save", agent, "--out", tmp_path / "t")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith("these charts (islands:10-12:density=0.1-0.2): "), proc.stdout
+    record = json.loads(np.load(agent)["meta"].item())["env"]
+    assert (record["kind"], record["obs"], record["window"]) == ("charts", "local", 4)
+    proc = train_py("--load", agent, "--evaluate", "--maps", "maps/heldout_a.txt",
+                    "maps/heldout_b.txt", "--pairs", 5, "--out", tmp_path / "e")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "e" / "summary.json").read_text())
+    assert [r["chart"] for r in summary["charts"]] == ["maps/heldout_a.txt", "maps/heldout_b.txt"]
+    assert all(r["pairs"] == 5 for r in summary["charts"]) and "agent" in summary["mean"]
+    assert (tmp_path / "e" / "evaluation.csv").read_text().startswith("chart,size,policy,pairs")
+    one = tmp_path / "m.npz"
+    assert train_py("--map", 2, "--steps", 300, "--quiet", "--save", one, "--out",
+                    tmp_path / "m").returncode == 0  # fmt: skip
+    proc = train_py("--load", one, "--evaluate", "--map", "maps/harbour_12.txt", "--out",
+                    tmp_path / "refused")  # fmt: skip
+    assert proc.returncode == 2 and "checkpoint is for a 10x10 map" in proc.stderr, proc.stderr
