@@ -93,15 +93,17 @@ def map_changes(env, given=(), steps=None):
 
 
 def charts_changes(given=()):
-    """What training over many charts (charts.py) changes, each measured (docs/results.md)."""
+    """What training over many charts (charts.py) changes (docs/results.md has what they give)."""
     rules = [
         Change("steps", CHARTS_STEPS, f"a budget of {CHARTS_STEPS:,} env steps", "one agent "
-               "for every chart: many tasks, each seen once"),
+               "for every chart: a new task every episode, about 15 minutes here"),
         Change("epsilon_decay_steps", CHARTS_STEPS // 2, f"epsilon decaying over "
-               f"{CHARTS_STEPS // 2:,} env steps", "half the budget, as on one map"),
-        Change("lr", 1e-3, "a rate of 1e-3", "the measured rate over many charts"),
-        Change("hidden", (256, 256), "256 x 256 hidden units", "the measured width over many "
-               "charts"),
+               f"{CHARTS_STEPS // 2:,} env steps", "half the budget, as 20,000 of the plain "
+               "80,000 explore a little longer on one map"),
+        Change("lr", 1e-3, "a rate of 1e-3", "as on a sea, where one input stands for many "
+               "states' values"),
+        Change("hidden", (256, 256), "256 x 256 hidden units", "as on a sea: one network for "
+               "every chart"),
     ]  # fmt: skip
     return [c for c in rules if c.name not in given]
 

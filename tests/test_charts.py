@@ -145,6 +145,44 @@ def test_evaluate_scores_every_policy_on_the_same_pairs(tmp_path):
     assert again[0] == by["bfs"], "the same chart and seed: the same pairs"
 
 
+# ------------------------------------------------------------------ the held-out charts
+# maps/charts/heldout: never used for a choice; each is what its command draws (seeds 700+)
+HELD_OUT = {
+    "islands_12_d10_seed701": "--size 12 --density 0.10 --seed 701",
+    "islands_16_d15_seed702": "--size 16 --density 0.15 --seed 702",
+    "islands_20_d20_seed703": "--size 20 --density 0.20 --seed 703",
+    "islands_24_d25_seed704": "--size 24 --density 0.25 --seed 704",
+    "islands_28_d20_seed705": "--size 28 --density 0.20 --seed 705",
+    "islands_32_d15_seed706": "--size 32 --density 0.15 --seed 706",
+    "archipelago_14_seed711": "--size 14 --kind archipelago --seed 711",
+    "archipelago_20_seed712": "--size 20 --kind archipelago --seed 712",
+    "archipelago_26_seed713": "--size 26 --kind archipelago --seed 713",
+    "archipelago_32_seed714": "--size 32 --kind archipelago --seed 714",
+    "harbour_16_seed721": "--size 16 --kind harbour --seed 721",
+    "harbour_20_seed722": "--size 20 --kind harbour --seed 722",
+    "harbour_26_seed723": "--size 26 --kind harbour --seed 723",
+    "harbour_32_seed724": "--size 32 --kind harbour --seed 724",
+}
+
+
+@pytest.mark.parametrize("name, args", HELD_OUT.items(), ids=list(HELD_OUT))
+def test_held_out_charts_are_what_their_command_draws(name, args):
+    from maps import generate
+
+    path = ROOT / "maps" / "charts" / "heldout" / f"{name}.txt"
+    proc = subprocess.run([sys.executable, str(ROOT / "maps" / "generate.py"), *args.split()],
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout == path.read_text(), f"{name}: python maps/generate.py {args} differs"
+    grid, _ = generate.grid_of(proc.stdout)
+    assert 12 <= grid.shape[0] <= 32
+
+
+def test_the_held_out_set_has_every_family():
+    assert {n.split("_")[0] for n in HELD_OUT} == {"islands", "archipelago", "harbour"}
+    assert sorted(p.stem for p in (ROOT / "maps" / "charts" / "heldout").glob("*.txt")) == sorted(HELD_OUT)
+
+
 # ------------------------------------------------------------------ the command line
 def train_py(*args):
     return subprocess.run([sys.executable, "train.py", *map(str, args)], cwd=ROOT,

@@ -1,0 +1,84 @@
+"""Side by side on held-out charts: one agent for every chart, the paper's per-map agent, the
+hand-written rule and BFS, from the same seeded (S, G) pairs (study/navigate.py).
+
+    python train.py --train-maps islands:12-24:density=0.10-0.25 --save charts.npz --out results/charts
+    python train.py --map maps/charts/heldout/islands_16_d15_seed702.txt --save one.npz
+    python experiments/navigate.py --agent charts.npz --per-map one.npz --csv navigate.csv
+
+The per-map agent knows its one chart by its location encoding, so it is judged only on the
+charts of its chart's size (elsewhere its input does not fit: "-"). Prints one markdown table
+(per chart: reached and SPL of each policy) and the means per family of charts.
+"""
+
+import argparse
+import csv
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
+
+from env import GridWorld  # noqa: E402
+from study import checkpoint, navigate  # noqa: E402
+
+FAMILIES = ("islands", "archipelago", "harbour")
+
+
+def settings_of(record):
+    """The env settings a checkpoint's tasks are built in (EnvConfig's fields of its record)."""
+    return {k: record[k] for k in ("obs", "edge", "collision", "window") if k in record}
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--agent", required=True, help="a checkpoint trained with --train-maps")
+    p.add_argument("--per-map", help="a checkpoint of the paper's method trained on one chart")
+    p.add_argument("--maps", default="maps/charts/heldout/*.txt", help="charts (a glob)")
+    p.add_argument("--pairs", type=int, default=navigate.PAIRS)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--csv", help="also write every row here")
+    args = p.parse_args()
+    paths = navigate.expand([args.maps])
+    agent, record = checkpoint.load(args.agent)
+    policies = {"agent": navigate.greedy(agent)}
+    settings = {"agent": settings_of(record)}
+    rows = navigate.evaluate(paths, policies, settings, args.pairs, args.seed)
+    if args.per_map:
+        one, one_record = checkpoint.load(args.per_map)
+        size = (one_record["height"], one_record["width"])
+        fits = [path for path in paths if GridWorld.from_file(path).grid.shape == size]
+        rows += navigate.evaluate(fits, {"per-map": navigate.greedy(one)},
+                                  {"per-map": settings_of(one_record)}, args.pairs, args.seed)  # fmt: skip
+    rows += navigate.evaluate(paths, {"rule": navigate.rule, "BFS": navigate.bfs}, None,
+                              args.pairs, args.seed)  # fmt: skip
+    names = ["agent"] + (["per-map"] if args.per_map else []) + ["rule", "BFS"]
+    print(f"| chart | size | {' | '.join(f'{n}: reached, SPL' for n in names)} |")
+    print("|---|---|" + "---|" * len(names))
+    for path in paths:
+        cells = []
+        for n in names:
+            row = next((r for r in rows if r["chart"] == path and r["policy"] == n), None)
+            cells.append("-" if row is None else f"{row['success']:.0%}, {row['spl']:.2f}")
+        size = next(r["size"] for r in rows if r["chart"] == path)
+        print(f"| {Path(path).stem} | {size} | {' | '.join(cells)} |")
+    print()
+    print(f"| family | charts | {' | '.join(f'{n}: reached, SPL' for n in names)} |")
+    print("|---|---|" + "---|" * len(names))
+    for family in FAMILIES:
+        cells, count = [], 0
+        for n in names:
+            got = [r for r in rows if Path(r["chart"]).stem.startswith(family) and r["policy"] == n]
+            count = max(count, len(got))
+            cells.append("-" if not got else f"{np.mean([r['success'] for r in got]):.0%}, "
+                         f"{np.mean([r['spl'] for r in got]):.2f}")  # fmt: skip
+        print(f"| {family} | {count} | {' | '.join(cells)} |")
+    if args.csv:
+        with open(args.csv, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+
+
+if __name__ == "__main__":
+    main()
