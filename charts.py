@@ -53,7 +53,8 @@ def parse_spec(spec):
     m = _SPEC.fullmatch(spec)
     if m and m["kind"] in GENERATED:
         low, high = int(m["low"]), int(m["high"] or m["low"])
-        d_low = float(m["d"]) if m["d"] else {"archipelago": 0.2, "harbour": 0.1}.get(m["kind"], 0.2)
+        plain = {"archipelago": 0.2, "harbour": 0.1}.get(m["kind"], 0.2)  # maps/generate.py's
+        d_low = float(m["d"]) if m["d"] else plain
         d_high = float(m["d_high"]) if m["d_high"] else d_low
         if not 8 <= low <= high <= 64:
             raise ValueError(f"--train-maps {spec}: sides must be 8-64, low to high")

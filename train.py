@@ -81,16 +81,17 @@ def build_parser():
                    "files or KIND:SIDES[:density=LOW-HIGH], e.g. islands:12-24:density=0.10-0.25 "
                    "(the USV senses a window of the chart: --obs local)")  # fmt: skip
     add_setting_flags(p, ChartsConfig, "over many charts (charts.ChartsConfig)", CHARTS_SETTINGS)
-    g.add_argument("--evaluate", action="store_true", help="no training: the --load checkpoint's "
-                   "greedy policy on --map, or on every chart of --maps, from seeded (S, G) pairs")  # fmt: skip
+    g.add_argument("--evaluate", action="store_true", help="no training: the --load "
+                   "checkpoint's greedy policy on --map, or on every chart of --maps, from "
+                   "seeded (S, G) pairs")  # fmt: skip
     g.add_argument("--pairs", type=count, default=navigate.PAIRS,
-                   help=f"--evaluate: (S, G) pairs per chart (default {navigate.PAIRS})")  # fmt: skip
+                   help=f"--evaluate: (S, G) pairs per chart (default {navigate.PAIRS})")
     add_setting_flags(p, Config, f"hyperparameters (agent.Config{rules})")
     g = p.add_argument_group("comparison (study/compare.py)")
     g.add_argument("--compare", action="store_true", help="DQN vs the paper's method over seeds")
     g.add_argument("--seeds", type=count, default=10, help="seeds 0..K-1 (default 10)")
     g.add_argument("--maps", nargs="+", default=["1", "2", "3", "4"],
-                   help="maps (default 1-4); with --evaluate, the charts (globs allowed)")  # fmt: skip
+                   help="maps (default 1-4); --evaluate: the charts (globs allowed)")
     g.add_argument("--jobs", type=count, default=os.cpu_count() or 1, help="worker processes")
     g.add_argument("--ablation", action="store_true", help="add dqn+per, dueling+uniform, +double")
     return p

@@ -133,7 +133,8 @@ class Run:
         changed = ", ".join(c.words for c in self.changes) or "the plain defaults"
         kept = sorted(set(self.given) & _ruled(env))
         kept_words = f"; given, so kept: {', '.join(kept)}" if kept else ""
-        return f"{'these charts' if env.kind == 'charts' else 'this map'} ({where}): {changed}{kept_words}"
+        what = "these charts" if env.kind == "charts" else "this map"
+        return f"{what} ({where}): {changed}{kept_words}"
 
     def record(self):
         """What summary.json records of the map's changes: [{setting, value, reason}]."""

@@ -42,7 +42,7 @@ TRAIN_MAPS = "train-maps:"  # a spec of many charts (charts.py), as train.py --t
 
 def check_window(given):
     """ValueError (one line) if the settings `given` set a window without local sensing."""
-    if "window" in given and given.get("obs", "local" if "train_maps" in given else None) != "local":
+    if "window" in given and given.get("obs") != "local":
         raise ValueError("--window: applies only with --obs local (the window the USV senses)")
 
 
