@@ -28,7 +28,7 @@ from settings import names, setting
 
 GENERATED = ("islands", "archipelago", "harbour")  # the kinds a SPEC may draw from
 VALIDATION = 20  # the tasks (chart, S, G) judge follows the greedy policy on, drawn once
-SHAPING = ("none", "distance")  # training rewards: the paper's, or with a potential on top
+SHAPING = ("none", "straight", "distance")  # training rewards: the paper's, or a potential on top
 SHAPING_GAMMA = 0.95  # the discount the shaping is exact for, until the run sets the agent's
 EPISODE_PER_MOVE = 4  # an episode's length: this many moves per move of the task's BFS route
 _SPEC = re.compile(r"(?P<kind>\w+):(?P<low>\d+)(?:-(?P<high>\d+))?(?::density=(?P<d>[\d.]+)"
@@ -39,9 +39,9 @@ _SPEC = re.compile(r"(?P<kind>\w+):(?P<low>\d+)(?:-(?P<high>\d+))?(?::density=(?
 class ChartsConfig(EnvConfig):
     """Charts' settings: env.EnvConfig's (obs must be "local") and the training rewards'."""
 
-    shaping: str = setting("distance", "over many charts: the paper's rewards (none), or with "
-                           "potential-based shaping by the BFS distance to G on top (distance)",
-                           choices=SHAPING)  # fmt: skip
+    shaping: str = setting("straight", "over many charts: the paper's rewards (none), or with "
+                           "potential-based shaping on top, by the straight-line distance to G "
+                           "(straight) or the BFS distance (distance)", choices=SHAPING)  # fmt: skip
 
 
 CHARTS_SETTINGS = tuple(n for n in names(ChartsConfig) if n not in names(EnvConfig))  # shaping
@@ -149,17 +149,22 @@ class Charts:
         return self.world.reset()
 
     def step(self, action):
-        """The task's step; with shaping="distance" the reward has F = gamma Phi(s') - Phi(s)
-        added, Phi = -(BFS distance to G), gamma the agent's discount: potential-based shaping
+        """The task's step; with shaping the reward has F = gamma Phi(s') - Phi(s) added
+        (`potential`), gamma the agent's discount: potential-based shaping
         (Ng, Harada and Russell 1999), which leaves the optimal policy of the paper's rewards
         unchanged; G's Phi is 0. Success and SPL, what is reported, do not see it."""
         before = self.world.position
         obs, reward, terminated, truncated, info = self.world.step(action)
-        if self.settings.shaping == "distance":
-            after = self.world.position
-            phi = -float(self.world.distance[after]) if after != self.world.goal else 0.0
-            reward += self.gamma * phi + float(self.world.distance[before])
+        if self.settings.shaping != "none":
+            reward += self.gamma * self.potential(self.world.position) - self.potential(before)
         return obs, reward, terminated, truncated, info
+
+    def potential(self, cell):
+        """Phi(cell) = -(distance to G): the straight line (what the USV senses: the goal's
+        offset) or the BFS route (what only the chart knows); 0 at G."""
+        if self.settings.shaping == "distance":
+            return -float(self.world.distance[cell])
+        return -float(np.hypot(cell[0] - self.world.goal[0], cell[1] - self.world.goal[1]))
 
     @property
     def steps(self):

@@ -48,7 +48,7 @@ OBS_ENCODINGS = ("xy", "onehot", "rowcol", "local")  # what the network is given
 START_MODES = ("fixed", "random")  # where a training episode begins: at S, or anywhere open
 MAP_CHARS = set("SG#.")
 MAX_SIDE = 64  # largest supported map side: a 64 x 64 one-hot input is already 4096 wide
-GOAL_SCALE = 8  # obs="local": the goal's offset in cells over this, clipped to [-1, 1]
+GOAL_SCALE = 32  # obs="local": the goal's offset in cells over this, clipped to [-1, 1]
 
 # Four 10 x 10 maps with distinct target points. Each needs detours: its BFS route is longer than
 # the Manhattan distance from S to G, so heading straight for the target fails. Map 3 has the

@@ -37,7 +37,7 @@ def test_the_goals_offset_is_clipped_and_the_input_size_is_the_same_on_every_map
     as wide as on a 3 x 4 map: one network fits both."""
     wide = GridWorld("S" + "." * 38 + "G", obs="local", window=2)
     assert wide.obs_dim == GridWorld(SMALL, obs="local", window=2).obs_dim == 25 + 3
-    np.testing.assert_allclose(wide.encode(0, 0)[25:27], [0.0, 1.0])
+    np.testing.assert_allclose(wide.encode(0, 0)[25:27], [0.0, 1.0])  # 39 / 32, clipped
 
 
 def test_the_observation_of_every_cell_is_looked_up_from_sense():
@@ -80,8 +80,13 @@ def test_every_episode_is_a_new_task_with_g_reachable_and_seeded(tmp_path):
 
 def test_the_shaping_adds_gamma_phi_after_minus_phi_before():
     """On SMALL, with S (0,0) and G (1,3): BFS distances 4 at S, 3 at (1,0). DOWN: reward
-    0 + 0.95 * (-3) - (-4) = 1.15; a bump into (0,1): -10 + 0.95 * (-4) + 4 = -9.8."""
-    env = Charts(str(ROOT / "maps" / "heldout_a.txt"))
+    0 + 0.95 * (-3) - (-4) = 1.15; a bump into (0,1): -10 + 0.95 * (-4) + 4 = -9.8. With the
+    straight line: DOWN from (0,0) to (1,0), 0 + 0.95 * (-3) + sqrt(10)."""
+    straight = Charts(str(ROOT / "maps" / "heldout_a.txt"))
+    straight.world = navigate.world(GridWorld(SMALL).grid, (0, 0), (1, 3), {"obs": "local"})
+    straight.world.reset()
+    assert straight.step(1)[1] == pytest.approx(0.95 * -3 + np.sqrt(10))
+    env = Charts(str(ROOT / "maps" / "heldout_a.txt"), shaping="distance")
     env.world = navigate.world(GridWorld(SMALL).grid, (0, 0), (1, 3), {"obs": "local"})
     env.world.distance = np.array([[4, -1, 2, 1], [3, 2, 1, 0], [4, 3, 2, -1]])
     env.world.reset()
@@ -165,11 +170,16 @@ HELD_OUT = {
 }
 
 
-@pytest.mark.parametrize("name, args", HELD_OUT.items(), ids=list(HELD_OUT))
+# the one chart the paper's per-map agent of experiments/navigate.py learns by heart
+CHARTS = {**{f"heldout/{name}": args for name, args in HELD_OUT.items()},
+          "one_16_seed750": "--size 16 --density 0.15 --seed 750"}  # fmt: skip
+
+
+@pytest.mark.parametrize("name, args", CHARTS.items(), ids=list(CHARTS))
 def test_held_out_charts_are_what_their_command_draws(name, args):
     from maps import generate
 
-    path = ROOT / "maps" / "charts" / "heldout" / f"{name}.txt"
+    path = ROOT / "maps" / "charts" / f"{name}.txt"
     proc = subprocess.run([sys.executable, str(ROOT / "maps" / "generate.py"), *args.split()],
                           capture_output=True, text=True, timeout=60)  # fmt: skip
     assert proc.returncode == 0, proc.stderr
