@@ -30,6 +30,37 @@ def settings_of(record):
     return {k: record[k] for k in ("obs", "edge", "collision", "window") if k in record}
 
 
+def figure(paths, agent, settings, out, seed):
+    """The first (S, G) pair of one chart of each family and one more: the agent's greedy route,
+    the rule's route and BFS, side by side."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from plots import draw_map
+
+    picked = [next(p for p in paths if Path(p).stem.startswith(f)) for f in FAMILIES]
+    picked.append(next(p for p in paths if p not in picked))
+    fig, axes = plt.subplots(2, 4, figsize=(16, 8.6))
+    for i, path in enumerate(picked):
+        grid = GridWorld.from_file(path).grid
+        start, goal = navigate.pairs(grid, 1, np.random.default_rng([seed, i]))[0]
+        for row, (name, follow) in enumerate((("agent", navigate.greedy(agent)),
+                                              ("rule", navigate.rule))):  # fmt: skip
+            task = navigate.world(grid, start, goal, settings if name == "agent" else {})
+            route, outcome = follow(task)
+            ax = axes[row, i]
+            draw_map(ax, task, route, task.shortest_path(), outcome == "reached")
+            ax.set_title(f"{Path(path).stem}: {name}, {outcome}", fontsize=9)
+            ax.legend(loc="lower left", fontsize=6)
+    fig.suptitle("Held-out charts: the agent of many charts (top) and the hand-written rule "
+                 "(bottom), one (S, G) pair each; green: BFS")  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(out, dpi=80)
+    print(f"wrote {out}")
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--agent", required=True, help="a checkpoint trained with --train-maps")
@@ -38,6 +69,7 @@ def main():
     p.add_argument("--pairs", type=int, default=navigate.PAIRS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--csv", help="also write every row here")
+    p.add_argument("--figure", help="also draw the agent's and the rule's routes on four charts")
     args = p.parse_args()
     paths = navigate.expand([args.maps])
     agent, record = checkpoint.load(args.agent)
@@ -73,6 +105,8 @@ def main():
             cells.append("-" if not got else f"{np.mean([r['success'] for r in got]):.0%}, "
                          f"{np.mean([r['spl'] for r in got]):.2f}")  # fmt: skip
         print(f"| {family} | {count} | {' | '.join(cells)} |")
+    if args.figure:
+        figure(paths, agent, settings["agent"], args.figure, args.seed)
     if args.csv:
         with open(args.csv, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))

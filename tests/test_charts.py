@@ -243,3 +243,27 @@ def test_train_over_charts_then_evaluate_on_held_out_ones(tmp_path):
     proc = train_py("--load", one, "--evaluate", "--map", "maps/harbour_12.txt", "--out",
                     tmp_path / "refused")  # fmt: skip
     assert proc.returncode == 2 and "checkpoint is for a 10x10 map" in proc.stderr, proc.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.research
+def test_the_side_by_side_table_and_figure(tmp_path):
+    """experiments/navigate.py: a row per chart with the agent, the per-map agent where its
+    chart's size fits (elsewhere "-"), the rule and BFS, the families' means, the figure."""
+    agent, one = tmp_path / "a.npz", tmp_path / "one.npz"
+    assert train_py("--train-maps", "islands:12:density=0.1", "--steps", 600, "--quiet",
+                    "--save", agent, "--out", tmp_path / "t").returncode == 0  # fmt: skip
+    assert train_py("--map", "maps/charts/one_16_seed750.txt", "--steps", 300, "--quiet",
+                    "--save", one, "--out", tmp_path / "o").returncode == 0  # fmt: skip
+    proc = subprocess.run([sys.executable, "experiments/navigate.py", "--agent", str(agent),
+                           "--per-map", str(one), "--pairs", "3", "--figure",
+                           str(tmp_path / "f.png")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=240)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    row = next(line for line in lines if line.startswith("| islands_16_d15_seed702 | 16x16 |"))
+    assert row.count("|") == 7 and " - " not in row, row  # the per-map agent fits 16 x 16
+    other = next(line for line in lines if line.startswith("| islands_12_d10_seed701 |"))
+    assert "| - |" in other, other
+    assert any(line.startswith("| harbour | 4 |") for line in lines), proc.stdout
+    assert (tmp_path / "f.png").stat().st_size > 0
