@@ -100,8 +100,8 @@ def charts_changes(given=()):
         Change("epsilon_decay_steps", CHARTS_STEPS // 2, f"epsilon decaying over "
                f"{CHARTS_STEPS // 2:,} env steps", "half the budget, as 20,000 of the plain "
                "80,000 explore a little longer on one map"),
-        Change("lr", 1e-3, "a rate of 1e-3", "as on a sea, where one input stands for many "
-               "states' values"),
+        Change("loss", "huber", "the Huber loss", "the shaped values reach tens: the one run "
+               "with the squared loss (and a rate of 1e-3) diverged, the Huber runs did not"),
         Change("hidden", (256, 256), "256 x 256 hidden units", "as on a sea: one network for "
                "every chart"),
     ]  # fmt: skip

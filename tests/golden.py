@@ -533,6 +533,20 @@ def describe_ex8(case):
     )
 
 
+def random_map(rng, h, w, land):
+    """An h x w map's text with `land` of its cells land and S and G on two cells, or None if
+    G cannot be reached from S."""
+    grid = np.where(rng.random((h, w)) < land, "#", ".")
+    s, g = rng.choice(h * w, size=2, replace=False)
+    grid.flat[s], grid.flat[g] = "S", "G"
+    text = "\n".join("".join(row) for row in grid)
+    try:
+        GridWorld(text)
+    except ValueError:
+        return None
+    return text
+
+
 # ------------------------------------------------------------------ exercise 9: env step
 def make_ex9(rng):
     """Maps of 2-7 rows and columns (rarely square), every setting of collision and edge, every
@@ -543,13 +557,8 @@ def make_ex9(rng):
         h, w = int(rng.integers(2, 8)), int(rng.integers(2, 8))
         if h == w and rng.random() < 0.8:
             continue
-        grid = np.where(rng.random((h, w)) < 0.25, "#", ".")
-        s, g = rng.choice(h * w, size=2, replace=False)
-        grid.flat[s], grid.flat[g] = "S", "G"
-        text = "\n".join("".join(row) for row in grid)
-        try:
-            GridWorld(text)
-        except ValueError:  # G unreachable: draw again
+        text = random_map(rng, h, w, 0.25)
+        if text is None:  # G unreachable: draw again
             continue
         collision, edge = settings[len(cases) % 4]
         cases.append(
@@ -706,13 +715,8 @@ def make_ex11(rng):
         h, w = int(rng.integers(1, 10)), int(rng.integers(1, 10))
         if h * w < 2 or (h == w and rng.random() < 0.8):
             continue
-        grid = np.where(rng.random((h, w)) < 0.3, "#", ".")
-        s, g = rng.choice(h * w, size=2, replace=False)
-        grid.flat[s], grid.flat[g] = "S", "G"
-        text = "\n".join("".join(row) for row in grid)
-        try:
-            GridWorld(text)
-        except ValueError:  # G unreachable: draw again
+        text = random_map(rng, h, w, 0.3)
+        if text is None:  # G unreachable: draw again
             continue
         cases.append({"map": np.array(text), "window": np.array(int(rng.integers(1, 5)))})
     return cases

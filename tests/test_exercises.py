@@ -541,28 +541,21 @@ WINDOWED = "S#..\n...G\n...#"
 
 
 @pytest.mark.ex11
-def test_ex11_the_window_at_a_corner_reads_the_edge_as_land():
-    """R = 1 at the top-left corner (0,0): the row above and the column to the left are beyond
-    the map, so they read 1 (land); the rest is the map: (0,1) is land, (1,0), (1,1) water."""
-    env = GridWorld(WINDOWED, obs="local", window=1)
-    got = env.window(0, 0)
-    expected = np.array([[1, 1, 1], [1, 0, 1], [1, 0, 0]], dtype=float)
-    assert np.array_equal(got, expected), (
-        f"window(0, 0) with R = 1 should be {expected.tolist()} (rows down, columns across; "
-        f"beyond the edge reads 1), got {np.asarray(got).tolist()}"
-    )
-
-
-@pytest.mark.ex11
-def test_ex11_the_window_is_centred_rows_down_and_columns_across():
-    """R = 1 at (1,2), in the middle of the 3 x 4 map: the nine cells around it as on the map,
-    with the land at (0,1) top-left and at (2,3) bottom-right."""
-    env = GridWorld(WINDOWED, obs="local", window=1)
-    got = env.window(1, 2)
-    expected = np.array([[1, 0, 0], [0, 0, 0], [0, 0, 1]], dtype=float)
-    assert np.array_equal(got, expected), (
-        f"window(1, 2) with R = 1 should be {expected.tolist()}: row 0 of the window is the "
-        f"map's row above, column 0 the column to the left; got {np.asarray(got).tolist()}"
+@pytest.mark.parametrize(
+    "cell, expected, why",
+    [
+        ((0, 0), [[1, 1, 1], [1, 0, 1], [1, 0, 0]], "at the top-left corner the row above and "
+         "the column to the left are beyond the map and read 1 (land); (0,1) is land"),
+        ((1, 2), [[1, 0, 0], [0, 0, 0], [0, 0, 1]], "in the middle: row 0 of the window is the "
+         "map's row above, column 0 the column to the left; land at (0,1) and (2,3)"),
+    ],
+)  # fmt: skip
+def test_ex11_the_window_reads_the_map_and_the_edge_as_land(cell, expected, why):
+    """R = 1 on the 3 x 4 map WINDOWED: the nine cells around `cell`, rows down and columns
+    across as on the map."""
+    got = GridWorld(WINDOWED, obs="local", window=1).window(*cell)
+    assert np.array_equal(got, np.array(expected, dtype=float)), (
+        f"{why}: window{cell} with R = 1 should be {expected}, got {np.asarray(got).tolist()}"
     )
 
 
