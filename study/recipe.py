@@ -102,8 +102,6 @@ def charts_changes(given=()):
                "80,000 explore a little longer on one map"),
         Change("loss", "huber", "the Huber loss", "the shaped values reach tens: the one run "
                "with the squared loss (and a rate of 1e-3) diverged, the Huber runs did not"),
-        Change("hidden", (256, 256), "256 x 256 hidden units", "as on a sea: one network for "
-               "every chart"),
     ]  # fmt: skip
     return [c for c in rules if c.name not in given]
 
