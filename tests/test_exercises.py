@@ -540,6 +540,16 @@ def test_ex10_an_earlier_collision_keeps_its_penalty():
 WINDOWED = "S#..\n...G\n...#"
 
 
+def window_or_error(radius, row, col):
+    """GridWorld(WINDOWED, obs="local", window=radius).window(row, col), or the words of the
+    IndexError a window off the padded map raises (the env asks for every cell's window when
+    it is built), so that the assertion, not the error, tells the student what was expected."""
+    try:
+        return GridWorld(WINDOWED, obs="local", window=radius).window(row, col)
+    except IndexError as e:
+        return f"IndexError ({e})"
+
+
 @pytest.mark.ex11
 @pytest.mark.parametrize(
     "cell, expected, why",
@@ -553,7 +563,7 @@ WINDOWED = "S#..\n...G\n...#"
 def test_ex11_the_window_reads_the_map_and_the_edge_as_land(cell, expected, why):
     """R = 1 on the 3 x 4 map WINDOWED: the nine cells around `cell`, rows down and columns
     across as on the map."""
-    got = GridWorld(WINDOWED, obs="local", window=1).window(*cell)
+    got = window_or_error(1, *cell)
     assert np.array_equal(got, np.array(expected, dtype=float)), (
         f"{why}: window{cell} with R = 1 should be {expected}, got {np.asarray(got).tolist()}"
     )
@@ -563,11 +573,10 @@ def test_ex11_the_window_reads_the_map_and_the_edge_as_land(cell, expected, why)
 def test_ex11_a_window_larger_than_the_map():
     """R = 2 at the bottom-right corner (2,3): a 5 x 5 window, the USV in its middle, the map
     above and to the left of it, land (1) below and to the right."""
-    env = GridWorld(WINDOWED, obs="local", window=2)
-    got = np.asarray(env.window(2, 3))
+    got = np.asarray(window_or_error(2, 2, 3))
     expected = np.array([[1, 0, 0, 1, 1], [0, 0, 0, 1, 1], [0, 0, 1, 1, 1], [1, 1, 1, 1, 1],
                          [1, 1, 1, 1, 1]], dtype=float)  # fmt: skip
-    assert got.shape == (5, 5), f"a window of radius 2 is 5 x 5, got shape {got.shape}"
+    assert got.shape == (5, 5), f"a window of radius 2 is 5 x 5, got {str(got)[:300]}"
     assert np.array_equal(got, expected), (
         f"window(2, 3) with R = 2 should be {expected.tolist()}, got {got.tolist()}"
     )
@@ -576,12 +585,12 @@ def test_ex11_a_window_larger_than_the_map():
 @pytest.mark.ex11
 def test_ex11_arrays_of_cells_give_one_window_each():
     """window(rows, cols) for arrays gives (..., 2R + 1, 2R + 1): each cell's own window."""
-    env = GridWorld(WINDOWED, obs="local", window=1)
     rows, cols = np.indices((3, 4))
-    got = np.asarray(env.window(rows, cols))
-    assert got.shape == (3, 4, 3, 3), f"expected shape (3, 4, 3, 3), got {got.shape}"
+    got = np.asarray(window_or_error(1, rows, cols))
+    assert got.shape == (3, 4, 3, 3), f"expected shape (3, 4, 3, 3), got {str(got)[:300]}"
     for r, c in [(0, 0), (1, 2), (2, 3), (0, 3)]:
-        assert np.array_equal(got[r, c], env.window(r, c)), f"the window of cell {(r, c)} differs"
+        alone = window_or_error(1, r, c)
+        assert np.array_equal(got[r, c], alone), f"the window of cell {(r, c)} differs: {alone}"
 
 
 # ------------------------------------------------------------------ every exercise: golden cases
