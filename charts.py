@@ -47,14 +47,31 @@ class ChartsConfig(EnvConfig):
 CHARTS_SETTINGS = tuple(n for n in names(ChartsConfig) if n not in names(EnvConfig))  # shaping
 
 
+def draw_pair(grid, rng):
+    """(S, G) on `grid`: S on a random open cell, G on a random other cell reachable from it;
+    None if no cell is reachable from the S drawn."""
+    open_cells = np.argwhere(~grid)
+    start = tuple(int(x) for x in open_cells[rng.integers(len(open_cells))])
+    reach = np.argwhere(generate.distances(grid, start) > 0)
+    if not len(reach):
+        return None
+    return start, tuple(int(x) for x in reach[rng.integers(len(reach))])
+
+
+def task(grid, start, goal, settings, source="chart"):
+    """The GridWorld of one task: `grid` with S and G, every episode from S, in `settings` (a
+    dict of env.EnvConfig's; its "start" is overruled)."""
+    return GridWorld(generate.render(grid, start, goal), source=source,
+                     **{**settings, "start": "fixed"})  # fmt: skip
+
+
 def parse_spec(spec):
     """("files", [paths]) or ("generate", kind, (side low, high), (density low, high)) of a
     SPEC; ValueError (one line) if it matches no file or does not parse."""
     m = _SPEC.fullmatch(spec)
     if m and m["kind"] in GENERATED:
         low, high = int(m["low"]), int(m["high"] or m["low"])
-        plain = {"archipelago": 0.2, "harbour": 0.1}.get(m["kind"], 0.2)  # maps/generate.py's
-        d_low = float(m["d"]) if m["d"] else plain
+        d_low = float(m["d"]) if m["d"] else generate.DENSITY[m["kind"]]
         d_high = float(m["d_high"]) if m["d_high"] else d_low
         if not 8 <= low <= high <= 64:
             raise ValueError(f"--train-maps {spec}: sides must be 8-64, low to high")
@@ -92,9 +109,9 @@ class Charts:
             raise ValueError("--start: with --train-maps every episode starts at a drawn S")
         self.settings = ChartsConfig(**settings)
         self.spec, self.source = spec, parse_spec(spec)
-        # the tasks' settings: EnvConfig's, each episode from its own S
+        # the tasks' settings: EnvConfig's (task() starts each episode at its own S)
         self.chart_settings = {k: v for k, v in self.settings.as_dict().items()
-                               if k in names(EnvConfig)} | {"start": "fixed"}  # fmt: skip
+                               if k in names(EnvConfig) and k != "start"}  # fmt: skip
         self.gamma = SHAPING_GAMMA  # the agent's discount: recipe.build_run sets it
         self.rng = np.random.default_rng()
         self._charts = {}  # path -> its grid, read once
@@ -128,17 +145,15 @@ class Charts:
         (unless max_steps is given), its `distance` is every cell's BFS distance to G."""
         while True:
             grid = self.chart(rng)
-            open_cells = np.argwhere(~grid)
-            start = tuple(open_cells[rng.integers(len(open_cells))])
-            reach = np.argwhere(generate.distances(grid, start) > 0)
-            if len(reach):
-                goal = tuple(reach[rng.integers(len(reach))])
+            pair = draw_pair(grid, rng)
+            if pair is not None:
+                start, goal = pair
                 distance = generate.distances(grid, goal)  # (H, W), -1 where G is out of reach
                 limit = self.chart_settings.get("max_steps") or EPISODE_PER_MOVE * distance[start]
-                task = GridWorld(generate.render(grid, start, goal), source=self.spec,
-                                 **{**self.chart_settings, "max_steps": int(limit)})  # fmt: skip
-                task.distance = distance
-                return task
+                drawn = task(grid, start, goal, {**self.chart_settings, "max_steps": int(limit)},
+                             self.spec)  # fmt: skip
+                drawn.distance = distance
+                return drawn
 
     # --------------------------------------------------------------------- the env's API
     def reset(self, seed=None, options=None):

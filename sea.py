@@ -279,8 +279,7 @@ class Sea(GridWorld):
         self.vessels = np.array(slots, dtype=np.int64).reshape(-1, P, 2)  # (n, P, 2)
         for t in range(P):  # two vessels must not pass through each other either
             for cell, before in self.came_from[t].items():
-                other = self.came_from[t].get(before, "none") if before is not None else "none"
-                if other == cell:
+                if before is not None and self.came_from[t].get(before) == cell:
                     raise ValueError(
                         f"{_lines(source, line_of[t][before], line_of[t][cell])}: two vessels "
                         f"pass through each other between {before[0]},{before[1]} and "

@@ -115,7 +115,8 @@ def build(args, given):
     --load) and its output directory; ValueError if bad. With --load the budget is --steps more
     (none unless given)."""
     refuse(given & COMPARE_ONLY, "applies only with --compare")
-    refuse(given & ({"maps"} | EVALUATE_ONLY), "applies only with --compare or --evaluate")
+    refuse(given & {"maps"}, "applies only with --compare or --evaluate")
+    refuse(given & EVALUATE_ONLY, "applies only with --evaluate")
     spec = args.map
     if args.train_maps is not None:
         refuse(given & {"map"}, "with --train-maps the charts come from SPEC (to plan on one "
@@ -123,7 +124,7 @@ def build(args, given):
         spec = runs.TRAIN_MAPS + args.train_maps
     if args.load:
         refuse(given & KEPT_BY_LOAD, "a loaded checkpoint keeps its algorithm, settings and seed")
-        runs.check_window({k: getattr(args, k) for k in given if k in ("window", "obs")})
+        runs.check_window(spec, {k: getattr(args, k) for k in given & SETTING_KEYS})
         agent, record = checkpoint.load(args.load)
         checkpoint.check_kind(record, runs.map_kind(spec), args.load, args.map)
         values = settings(args, {k: v for k, v in record.items() if k in SETTING_KEYS})
@@ -158,11 +159,11 @@ def evaluate(args, given):
                 "no_early_stop"}
     refuse(given & (training | KEPT_BY_LOAD),
            "applies to training, not with --evaluate")  # fmt: skip
-    runs.check_window({k: getattr(args, k) for k in given if k in ("window", "obs")})
+    runs.check_window(args.map, {k: getattr(args, k) for k in given & SETTING_KEYS})
     agent, record = checkpoint.load(args.load)
     paths = navigate.expand(args.maps if "maps" in given else [args.map])
     values = settings(args, {k: v for k, v in record.items() if k in SETTING_KEYS})
-    env_settings = {k: v for k, v in values.items() if k in EnvConfig.__dataclass_fields__}
+    env_settings = {k: v for k, v in values.items() if k in setting_fields.names(EnvConfig)}
     for path in paths:  # every chart must fit the agent before any is planned on
         checkpoint.check_kind(record, runs.map_kind(path), args.load, path)
         checkpoint.check_fits(record, agent, runs.load_env(path, **env_settings), args.load)

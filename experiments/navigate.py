@@ -25,11 +25,6 @@ from study import checkpoint, navigate  # noqa: E402
 FAMILIES = ("islands", "archipelago", "harbour")
 
 
-def settings_of(record):
-    """The env settings a checkpoint's tasks are built in (EnvConfig's fields of its record)."""
-    return {k: record[k] for k in ("obs", "edge", "collision", "window") if k in record}
-
-
 def figure(paths, agent, settings, out, seed):
     """The first (S, G) pair of one chart of each family and one more: the agent's greedy route,
     the rule's route and BFS, side by side."""
@@ -74,14 +69,14 @@ def main():
     paths = navigate.expand([args.maps])
     agent, record = checkpoint.load(args.agent)
     policies = {"agent": navigate.greedy(agent)}
-    settings = {"agent": settings_of(record)}
+    settings = {"agent": navigate.task_settings(record)}
     rows = navigate.evaluate(paths, policies, settings, args.pairs, args.seed)
     if args.per_map:
         one, one_record = checkpoint.load(args.per_map)
         size = (one_record["height"], one_record["width"])
         fits = [path for path in paths if GridWorld.from_file(path).grid.shape == size]
         rows += navigate.evaluate(fits, {"per-map": navigate.greedy(one)},
-                                  {"per-map": settings_of(one_record)}, args.pairs, args.seed)  # fmt: skip
+                                  {"per-map": navigate.task_settings(one_record)}, args.pairs, args.seed)  # fmt: skip
     rows += navigate.evaluate(paths, {"rule": navigate.rule, "BFS": navigate.bfs}, None,
                               args.pairs, args.seed)  # fmt: skip
     names = ["agent"] + (["per-map"] if args.per_map else []) + ["rule", "BFS"]

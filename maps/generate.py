@@ -34,6 +34,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # sea.py, for -
 
 MOVES = ((-1, 0), (1, 0), (0, -1), (0, 1))
 KINDS = ("islands", "maze", "serpentine", "archipelago", "harbour")
+DENSITY = {"islands": 0.25, "serpentine": 0.05, "archipelago": 0.2, "harbour": 0.1}  # defaults
 
 
 def distances(grid, start):
@@ -299,7 +300,7 @@ def main(argv=None):
         p.exit(2, f"{p.prog}: error: --streams must be 0-{6 - args.traffic} with --traffic "
                   f"{args.traffic} (at most 6 lanes in all), got {args.streams}\n")  # fmt: skip
     if args.density is None:
-        args.density = {"serpentine": 0.05, "harbour": 0.1, "archipelago": 0.2}.get(args.kind, 0.25)
+        args.density = DENSITY.get(args.kind, DENSITY["islands"])
     if not 0 <= args.density < 0.6 or not 0 <= args.loops <= 1:
         p.exit(2, f"{p.prog}: error: --density must be in [0, 0.6) and --loops in [0, 1]\n")
     if args.route is not None and not 1 <= args.route <= args.size**2:

@@ -21,29 +21,32 @@ import zlib
 
 import numpy as np
 
-from env import MOVES, GridWorld
-from maps import generate
+from charts import draw_pair, task
+from env import MOVES, EnvConfig, GridWorld
+from settings import names
 
 PAIRS = 20  # (S, G) pairs per chart
 OUTCOMES = ("reached", "collision", "loop", "timeout")
 
 
 def pairs(grid, k, rng):
-    """k (S, G) pairs on `grid`: S on a random open cell, G on a random other cell reachable
-    from it."""
-    found, open_cells = [], np.argwhere(~grid)
+    """k (S, G) pairs on `grid`, each drawn as Charts draws a task's (charts.draw_pair)."""
+    found = []
     while len(found) < k:
-        start = tuple(int(x) for x in open_cells[rng.integers(len(open_cells))])
-        reach = np.argwhere(generate.distances(grid, start) > 0)
-        if len(reach):
-            found.append((start, tuple(int(x) for x in reach[rng.integers(len(reach))])))
+        pair = draw_pair(grid, rng)
+        if pair is not None:
+            found.append(pair)
     return found
 
 
 def world(grid, start, goal, settings):
     """The task as a GridWorld with S and G, in `settings` (env.EnvConfig's)."""
-    text = generate.render(grid, start, goal)
-    return GridWorld(text, source="chart", **{**settings, "start": "fixed"})
+    return task(grid, start, goal, settings)
+
+
+def task_settings(record):
+    """The env settings a checkpoint's tasks are built in: the EnvConfig fields it records."""
+    return {k: record[k] for k in names(EnvConfig) if k in record}
 
 
 def greedy(agent):

@@ -19,7 +19,7 @@ from charts import CHARTS_SETTINGS
 from loop import DEFAULT_STEPS
 from sea import SeaConfig
 from settings import names
-from study.runs import TRAIN_MAPS, check_window, load_env
+from study.runs import check_window, load_env
 
 LONG_ROUTE = 44  # beyond this many moves from S to G: gamma, episodes and the rate change
 VERY_LONG_ROUTE = 88  # ... beyond this many: twice the budget, rate from 1e-3, double target
@@ -170,8 +170,7 @@ def build_run(spec, settings, algo="dueling", seed=0, steps=None, per=None):
     if unknown:
         raise ValueError(f"unknown setting(s) {', '.join(unknown)}")
     env_given = {k: v for k, v in settings.items() if k in ENV_KEYS}
-    if not str(spec).startswith(TRAIN_MAPS):  # over many charts obs is local unless refused
-        check_window(env_given)
+    check_window(spec, env_given)
     env = load_env(str(spec), **env_given)
     given = set(settings) | ({"steps"} if steps is not None else set())
     changes = map_changes(env, given, steps)

@@ -40,8 +40,11 @@ HISTORY_FIELDS = [
 TRAIN_MAPS = "train-maps:"  # a spec of many charts (charts.py), as train.py --train-maps gives it
 
 
-def check_window(given):
-    """ValueError (one line) if the settings `given` set a window without local sensing."""
+def check_window(spec, given):
+    """ValueError (one line) if the settings `given` (a dict) set a window without local
+    sensing; over many charts (TRAIN_MAPS + a SPEC) local sensing is the default."""
+    if str(spec).startswith(TRAIN_MAPS):
+        return
     if "window" in given and given.get("obs") != "local":
         raise ValueError("--window: applies only with --obs local (the window the USV senses)")
 

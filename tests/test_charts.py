@@ -209,7 +209,8 @@ def train_py(*args):
         (["--train-maps", "islands:12", "--map", "3"], "--map: with --train-maps"),
         (["--map", "2", "--shaping", "none"], "--shaping: applies only with --train-maps"),
         (["--map", "2", "--window", "3"], "--window: applies only with --obs local"),
-        (["--map", "2", "--pairs", "3"], "--pairs: applies only with --compare or --evaluate"),
+        (["--map", "2", "--pairs", "3"], "--pairs: applies only with --evaluate"),
+        (["--map", "2", "--maps", "3"], "--maps: applies only with --compare or --evaluate"),
     ],
 )
 def test_bad_chart_input_is_one_line_and_status_2(args, named):
