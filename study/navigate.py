@@ -116,22 +116,6 @@ def evaluate(paths, policies, settings=None, k=PAIRS, seed=0):
     return rows
 
 
-def table(rows):
-    """A markdown table of evaluate's rows: one line per chart, a column group per policy."""
-    names = list(dict.fromkeys(r["policy"] for r in rows))
-    charts = list(dict.fromkeys(r["chart"] for r in rows))
-    head = " | ".join(f"{n}: reached, SPL" for n in names)
-    lines = [f"| chart | size | {head} |", "|---|---|" + "---|" * len(names)]
-    for chart in charts:
-        cells = []
-        for n in names:
-            row = next(r for r in rows if r["chart"] == chart and r["policy"] == n)
-            cells.append(f"{row['success']:.0%}, {row['spl']:.2f}")
-        size = next(r["size"] for r in rows if r["chart"] == chart)
-        lines.append(f"| {chart} | {size} | {' | '.join(cells)} |")
-    return "\n".join(lines)
-
-
 def expand(specs):
     """The chart files of `specs` (paths or globs, in order, each once); ValueError (one line)
     for one that matches no file."""
@@ -153,17 +137,19 @@ def summary(rows):
 
 
 def report(rows):
-    """evaluate's rows as lines: per chart the share of pairs reached, SPL, collisions, loops."""
+    """evaluate's rows as lines: per chart the share of pairs reached, SPL, collisions, loops,
+    then the mean per policy."""
+
+    def cells(m):
+        return (f"{m['success']:.0%} | {m['spl']:.2f} | {m['collision']:.0%} | {m['loop']:.0%} "
+                f"| {m['timeout']:.0%}")  # fmt: skip
+
     lines = ["chart | size | policy | reached | SPL | collisions | loops | timeouts"]
-    for r in rows:
-        lines.append(f"{r['chart']} | {r['size']} | {r['policy']} | {r['success']:.0%} | "
-                     f"{r['spl']:.2f} | {r['collision']:.0%} | {r['loop']:.0%} | "
-                     f"{r['timeout']:.0%}")  # fmt: skip
-    for name, m in summary(rows).items():
-        n = len(rows) // len(summary(rows))
-        lines.append(f"mean over {n} chart{'s' * (n != 1)} | | {name} | "
-                     f"{m['success']:.0%} | {m['spl']:.2f} | {m['collision']:.0%} | "
-                     f"{m['loop']:.0%} | {m['timeout']:.0%}")  # fmt: skip
+    lines += [f"{r['chart']} | {r['size']} | {r['policy']} | {cells(r)}" for r in rows]
+    means = summary(rows)
+    n = len(rows) // len(means)
+    lines += [f"mean over {n} chart{'s' * (n != 1)} | | {name} | {cells(m)}"
+              for name, m in means.items()]  # fmt: skip
     return "\n".join(lines)
 
 
