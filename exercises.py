@@ -27,7 +27,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-SOURCES = ["env.py", "sumtree.py", "network.py", "agent.py", "sea.py"]  # where the fences are
+SOURCES = ["env.py", "sumtree.py", "network.py", "agent.py", "beyond/sea.py"]  # where the fences are
 START = re.compile(r"^(?P<indent>\s*)# EXERCISE (?P<n>\d+): (?P<what>.*?)(?: \((?P<ref>.*)\))?$")
 END = re.compile(r"^\s*# END EXERCISE\s*$")
 DEF = re.compile(r"^\s*(?:def|class) (\w+)")

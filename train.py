@@ -3,7 +3,7 @@
     python train.py --map 2 --algo dueling      # the paper's method: dueling network + PER
     python train.py --map 2 --preset paper      # ... with section III-C's settings as written
     python train.py --compare                   # the paper's comparison over seeds
-    python train.py --map maps/seas/separation_14.txt --animate  # a dynamic sea (sea.py)
+    python train.py --map maps/seas/separation_14.txt --animate  # a dynamic sea (beyond/sea.py)
 
 Reads top to bottom: the flags (one per field of agent.Config, env.EnvConfig, sea.SeaConfig),
 the run (study/recipe.py: the env, the agent, the budget, what the map changes), training
@@ -26,11 +26,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from agent import Config  # noqa: E402
-from charts import CHARTS_SETTINGS, ChartsConfig  # noqa: E402
 from env import EnvConfig  # noqa: E402
 from loop import EVAL_EVERY, PATIENCE, Progress, train  # noqa: E402
-from sea import SEA_SETTINGS, SeaConfig  # noqa: E402
-from study import checkpoint, navigate, recipe, runs  # noqa: E402
+from study import checkpoint, recipe, runs  # noqa: E402
 from study.cli import Parser, add_setting_flags, count, given_dests, refuse, seed  # noqa: E402
 
 # --preset NAME: settings under the flags given beside it (the table of docs/deviations.md).
@@ -75,17 +73,13 @@ def build_parser():
     add("--patience", type=count, default=PATIENCE, help="stop after this many optimal ones")
     rules = "; a map's rule, study/recipe.py, may change a default that is not given"
     add_setting_flags(p, EnvConfig, f"env settings (env.EnvConfig{rules})")
-    add_setting_flags(p, SeaConfig, "dynamic sea (sea.SeaConfig)", SEA_SETTINGS)
-    g = p.add_argument_group("many charts, one agent (charts.py, study/navigate.py)")
-    g.add_argument("--train-maps", metavar="SPEC", help="train over many charts: a glob of map "
-                   "files or KIND:SIDES[:density=LOW-HIGH], e.g. islands:12-24:density=0.10-0.25 "
-                   "(the USV senses a window of the chart: --obs local)")  # fmt: skip
-    add_setting_flags(p, ChartsConfig, "over many charts (charts.ChartsConfig)", CHARTS_SETTINGS)
-    g.add_argument("--evaluate", action="store_true", help="no training: the --load "
-                   "checkpoint's greedy policy on --map, or on every chart of --maps, from "
-                   "seeded (S, G) pairs")  # fmt: skip
-    g.add_argument("--pairs", type=count, default=navigate.PAIRS,
-                   help=f"--evaluate: (S, G) pairs per chart (default {navigate.PAIRS})")
+    if runs.sea:  # beyond the paper: a student copy has it only with its exercise
+        add_setting_flags(p, runs.sea.SeaConfig, "dynamic sea (beyond/sea.py: SeaConfig)",
+                          runs.SEA_SETTINGS)  # fmt: skip
+    if runs.charts:
+        add_charts_flags(p)
+    else:
+        p.set_defaults(train_maps=None, evaluate=False)
     add_setting_flags(p, Config, f"hyperparameters (agent.Config{rules})")
     g = p.add_argument_group("comparison (study/compare.py)")
     g.add_argument("--compare", action="store_true", help="DQN vs the paper's method over seeds")
@@ -97,12 +91,29 @@ def build_parser():
     return p
 
 
+def add_charts_flags(p):
+    """The flags of one agent over many charts (beyond/charts.py) and of --evaluate."""
+    from beyond import navigate
+
+    g = p.add_argument_group("many charts, one agent (beyond/charts.py, beyond/navigate.py)")
+    g.add_argument("--train-maps", metavar="SPEC", help="train over many charts: a glob of map "
+                   "files or KIND:SIDES[:density=LOW-HIGH], e.g. islands:12-24:density=0.10-0.25 "
+                   "(the USV senses a window of the chart: --obs local)")  # fmt: skip
+    add_setting_flags(p, runs.charts.ChartsConfig, "over many charts (ChartsConfig)",
+                      runs.CHARTS_SETTINGS)  # fmt: skip
+    g.add_argument("--evaluate", action="store_true", help="no training: the --load "
+                   "checkpoint's greedy policy on --map, or on every chart of --maps, from "
+                   "seeded (S, G) pairs")  # fmt: skip
+    g.add_argument("--pairs", type=count, default=navigate.PAIRS,
+                   help=f"--evaluate: (S, G) pairs per chart (default {navigate.PAIRS})")
+
+
 def settings(args, base=None):
     """{name: value} of every setting given: `base` (a checkpoint's env record), the preset, then
     the flags (a value the map's rules never change); ValueError (one line) if one is bad."""
     values = {**(base or {}), **PRESETS.get(args.preset, {}), **vars(args)}
     values = {k: v for k, v in values.items() if k in SETTING_KEYS}
-    for settings_class in (Config, SeaConfig, ChartsConfig):
+    for settings_class in (Config, *runs.SETTINGS_CLASSES):
         setting_fields.check_values(settings_class, values)
     if args.double is not None:
         values["double"] = args.double
@@ -153,6 +164,8 @@ def build(args, given):
 def evaluate(args, given):
     """--evaluate: the loaded agent's greedy policy on --map or every chart of --maps, from
     --pairs seeded (S, G) pairs each, beside BFS: a table, summary.json and evaluation.csv."""
+    from beyond import navigate
+
     if not args.load:
         raise ValueError("--evaluate: needs --load FILE.npz (the agent to evaluate)")
     training = {"train_maps", "steps", "save", "animate", "plot_values", "eval_every", "patience",

@@ -9,7 +9,7 @@
 3. agent.learn() against the bare network work inside it (forward of the batch through the
    online and target networks, one backward, one RMSprop step, timed alone).
 4. Environment steps per second, alone and inside the training loop, and the wall time of
-   `python train.py --map 2 --algo dueling` to convergence; a dynamic sea's step (sea.py, vessels
+   `python train.py --map 2 --algo dueling` to convergence; a dynamic sea's step (beyond/sea.py, vessels
    and a random current) against a static step on the same map (target <= 1.5x).
 5. Peak memory (VmHWM of /proc/self/status) of a short training run, for growing replay memories.
 
@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT))
 
 from agent import Config, DQNAgent  # noqa: E402
 from env import GridWorld  # noqa: E402
-from sea import Sea, parse_sea  # noqa: E402
+from beyond.sea import Sea, parse_sea  # noqa: E402
 from loop import train  # noqa: E402
 from study.recipe import build_run  # noqa: E402
 from reference import ReferencePrioritizedBuffer, ReferenceSumTree  # noqa: E402

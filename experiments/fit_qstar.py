@@ -4,7 +4,7 @@ Value iteration gives the exact Q*(s, a) of a map (the paper's rewards, gamma). 
 then trained by plain regression on it (random batches of (cell, action) pairs, RMSprop), with no
 reinforcement learning in the way. If the greedy route of the fitted network is not the BFS
 optimum, no RL setting can make it so: the network is too small for the map. This decided the
-hidden sizes (docs/deviations.md). On a dynamic sea (sea.py) the targets are plan.Reference's
+hidden sizes (docs/deviations.md). On a dynamic sea (beyond/sea.py) the targets are plan.Reference's
 exact Q* over every viable (cell, phase) state, and the check is plan.judge's verdict.
 
     python experiments/fit_qstar.py --hidden 50 20 --maps 1 2 3 4 --seeds 3
@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-import plan  # noqa: E402
+from beyond import plan  # noqa: E402
 from network import QNetwork, RMSprop  # noqa: E402
 from study.runs import load_env  # noqa: E402
 

@@ -1,5 +1,5 @@
 """Side by side on held-out charts: one agent for every chart, the paper's per-map agent, the
-hand-written rule and BFS, from the same seeded (S, G) pairs (study/navigate.py).
+hand-written rule and BFS, from the same seeded (S, G) pairs (beyond/navigate.py).
 
     python train.py --train-maps islands:12-24:density=0.10-0.25 --save charts.npz --out results/charts
     python train.py --map maps/charts/heldout/islands_16_d15_seed702.txt --save one.npz
@@ -20,7 +20,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from env import GridWorld  # noqa: E402
-from study import checkpoint, navigate  # noqa: E402
+from beyond import navigate  # noqa: E402
+from study import checkpoint  # noqa: E402
 
 FAMILIES = ("islands", "archipelago", "harbour")
 

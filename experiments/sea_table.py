@@ -2,7 +2,7 @@
 
     python experiments/sea_table.py results/seas_dueling.csv results/seas_phase_none.csv
 
-For each sea: its size, period and T* from S (plan.py), then per file: the runs whose final
+For each sea: its size, period and T* from S (beyond/plan.py), then per file: the runs whose final
 greedy policy is solved (plan.judge: on a deterministic sea every start phase succeeds, time-SPL
 >= 0.95 and T = T* on >= 80% of the phases; with random currents success >= 98% and return >=
 0.95 V*), the runs that converged (solved 8 evaluations in a row), the median env step of

@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-import plan  # noqa: E402
+from beyond import plan  # noqa: E402
 from loop import train  # noqa: E402
 from sweep import build, parse_setting  # noqa: E402  (experiments/ is on the path)
 

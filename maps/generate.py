@@ -2,7 +2,7 @@
 
     python maps/generate.py --size 16 --density 0.25 --seed 3 > m.txt     # islands and piers
     python maps/generate.py --size 15 --kind maze --loops 0.1 --seed 1     # channels, several routes
-    python maps/generate.py --size 12 --traffic 2 --seed 5 > sea.txt         # + ferries (sea.py)
+    python maps/generate.py --size 12 --traffic 2 --seed 5 > sea.txt         # + ferries (beyond/sea.py)
     python maps/generate.py --size 14 --streams 2 --seed 7 > tss.txt         # + one-way streams
     python maps/generate.py --size 24 --kind serpentine --route 100 --seed 2  # a long route
 
@@ -15,7 +15,7 @@ rows apart, with a few islands (density 0.05) between them: one long lane back a
 archipelago: irregular islands grown cell by cell (bays and capes; default density 0.2).
 harbour: a coast with piers, a breakwater with one or two entrances, islands outside it
 (density 0.1 of the outer water); S and G as for islands. --route
-N then moves S and G to two open cells N moves apart (within 5%), on any kind. --traffic K adds K ferry lanes (sea.py's format) that cross the
+N then moves S and G to two open cells N moves apart (within 5%), on any kind. --traffic K adds K ferry lanes (beyond/sea.py's format) that cross the
 static shortest route, each at right angles to the route where it crosses, so that following the
 static plan collides in some start phases; --streams K adds K one-way streams the same way
 (3-8 cells, running either way, a vessel entering every 3, 4 or 6 steps). A draw that does not fit (no route, too short, a
@@ -233,7 +233,7 @@ def route_of(grid, start, goal):
 def traffic(text, n_lanes, rng, tries=500, n_streams=0):
     """`text` (a map) with n_lanes ferry lanes and n_streams one-way streams across its static
     shortest route (see above)."""
-    from sea import Sea
+    from beyond.sea import Sea
 
     grid, rows = grid_of(text)
     find = lambda ch: next(
@@ -287,9 +287,9 @@ def main(argv=None):
     )
     p.add_argument("--route", type=int, help="move S and G to cells this many moves apart (+-5%%)")
     p.add_argument("--loops", type=float, default=0.1, help="maze: fraction of walls removed")
-    p.add_argument("--traffic", type=int, default=0, help="ferry lanes across the route (sea.py)")
+    p.add_argument("--traffic", type=int, default=0, help="ferry lanes across the route (beyond/sea.py)")
     p.add_argument("--streams", type=int, default=0,
-                   help="one-way streams across the route (sea.py's 'oneway every K')")  # fmt: skip
+                   help="one-way streams across the route (beyond/sea.py's 'oneway every K')")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
     if not 4 <= args.size <= 100:

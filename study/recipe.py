@@ -15,11 +15,10 @@ every run with `build_run`.
 from dataclasses import dataclass, field
 
 from agent import Config, DQNAgent
-from charts import CHARTS_SETTINGS
 from loop import DEFAULT_STEPS
-from sea import SeaConfig
+from env import EnvConfig
 from settings import names
-from study.runs import check_window, load_env
+from study.runs import CHARTS_SETTINGS, SEA_SETTINGS, check_window, load_env
 
 LONG_ROUTE = 44  # beyond this many moves from S to G: gamma, episodes and the rate change
 VERY_LONG_ROUTE = 88  # ... beyond this many: twice the budget, rate from 1e-3, double target
@@ -27,11 +26,12 @@ SMALL_MAP_CELLS = 200  # up to this many cells (14 x 14) epsilon decays over the
 EPSILON_STEPS_PER_CELL = 100  # ... on a larger map over this many env steps per cell
 STEPS_PER_CELL = 200  # the budget of a static map over 20 x 20: this many env steps per cell
 SEA_STEPS_PER_CELL = 375  # ... of a sea over 14 x 14, whose states are its cells times phases
-CHARTS_STEPS = 300_000  # the budget of one agent over many charts (charts.py)
+CHARTS_STEPS = 300_000  # the budget of one agent over many charts (beyond/charts.py)
 MEASURED_ROUTE = 128  # every measured map of up to this many moves is planned (README, Limits)
 MEASURED_SIDE = 32  # ... and the longest side of a map they were measured on
 
-ENV_KEYS = names(SeaConfig) + CHARTS_SETTINGS  # EnvConfig's fields, the sea's two, Charts' one
+ENV_KEYS = names(EnvConfig) + SEA_SETTINGS + CHARTS_SETTINGS  # the env's, the sea's, Charts'
+
 CONFIG_KEYS = names(Config)
 RUN_KEYS = ("double",)  # a DQNAgent argument that is a setting too
 
@@ -93,7 +93,7 @@ def map_changes(env, given=(), steps=None):
 
 
 def charts_changes(given=()):
-    """What training over many charts (charts.py) changes (docs/results.md has what they give)."""
+    """What training over many charts (beyond/charts.py) changes (docs/results.md has what they give)."""
     rules = [
         Change("steps", CHARTS_STEPS, f"a budget of {CHARTS_STEPS:,} env steps", "one agent "
                "for every chart: a new task every episode, about 15 minutes here"),

@@ -9,6 +9,7 @@ temporary name and then renamed, so an interrupted run never leaves half a file 
 
 import csv
 import dataclasses
+import importlib
 import json
 import math
 import os
@@ -16,11 +17,27 @@ from pathlib import Path
 
 import numpy as np
 
-from env import MAPS, GridWorld
+from env import MAPS, EnvConfig, GridWorld
 from loop import converged_at
-from charts import CHARTS_SETTINGS, Charts
-from sea import SEA_SETTINGS, Sea, is_sea_text
 from study.cli import flag
+
+
+def beyond(name):
+    """The module beyond/<name>.py, or None in a student copy made without the exercise that
+    brings it (exercises.py make: the sea with exercise 10, many charts with exercise 11)."""
+    try:
+        return importlib.import_module(f"beyond.{name}")
+    except ModuleNotFoundError as e:
+        if e.name not in ("beyond", f"beyond.{name}"):
+            raise  # the module is there but imports something missing: that is a bug to see
+        return None
+
+
+sea, charts = beyond("sea"), beyond("charts")
+SEA_SETTINGS = sea.SEA_SETTINGS if sea else ()  # the settings a sea adds to env.EnvConfig's
+CHARTS_SETTINGS = charts.CHARTS_SETTINGS if charts else ()  # ... and many charts add
+SETTINGS_CLASSES = [c for c in (EnvConfig, sea and sea.SeaConfig, charts and charts.ChartsConfig)
+                    if c]  # fmt: skip
 
 # The columns of history.csv, one row per episode (loop.train's history dicts).
 HISTORY_FIELDS = [
@@ -37,7 +54,7 @@ HISTORY_FIELDS = [
 ]
 
 
-TRAIN_MAPS = "train-maps:"  # a spec of many charts (charts.py), as train.py --train-maps gives it
+TRAIN_MAPS = "train-maps:"  # a spec of many charts (beyond/charts.py), as train.py --train-maps gives it
 
 
 def check_window(spec, given):
@@ -50,21 +67,25 @@ def check_window(spec, given):
 
 
 def load_env(spec, **settings):
-    """A GridWorld from a map number ('1'-'4') or a map file path, a Sea (sea.py) from a file
-    with lane or current lines, or Charts (charts.py) from TRAIN_MAPS + a SPEC; settings:
-    env.EnvConfig's (on a sea also sea.SeaConfig's, over many charts charts.ChartsConfig's)
-    as keywords. ValueError naming the problem."""
+    """A GridWorld from a map number ('1'-'4') or a map file path, a Sea (beyond/sea.py) from a
+    file with lane or current lines, or Charts (beyond/charts.py) from TRAIN_MAPS + a SPEC;
+    settings: env.EnvConfig's (on a sea also SeaConfig's, over many charts ChartsConfig's) as
+    keywords. ValueError naming the problem."""
     sea_given = sorted(set(settings) & set(SEA_SETTINGS))
     charts_given = sorted(set(settings) & set(CHARTS_SETTINGS))
     if str(spec).startswith(TRAIN_MAPS):
         if sea_given:
             raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea, not with "
                              "--train-maps")  # fmt: skip
-        return Charts(str(spec)[len(TRAIN_MAPS) :], **settings)
+        if charts is None:
+            raise ValueError(_not_in_copy("many charts", "beyond/charts.py", 11))
+        return charts.Charts(str(spec)[len(TRAIN_MAPS) :], **settings)
     if charts_given:
         raise ValueError(f"{flag(charts_given[0])}: applies only with --train-maps")
     if is_sea_file(spec):
-        return Sea.from_file(spec, **settings)
+        if sea is None:
+            raise ValueError(f"{spec}: " + _not_in_copy("a dynamic sea", "beyond/sea.py", 10))
+        return sea.Sea.from_file(spec, **settings)
     if sea_given:
         raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea (a map file with "
                          f"lane or current lines); {spec} is a static map")  # fmt: skip
@@ -80,13 +101,21 @@ def load_env(spec, **settings):
     return GridWorld.from_file(spec, **settings)
 
 
+def _not_in_copy(what, module, exercise):
+    return (f"{what} needs {module}, which is not in this student copy (exercises.py make "
+            f"brings it with exercise {exercise})")  # fmt: skip
+
+
 def is_sea_file(spec):
     """Whether `spec` names a file with lane or current lines (a dynamic sea)."""
     try:
         with open(spec, encoding="utf-8") as f:
-            return is_sea_text(f.read())
+            text = f.read()
     except (OSError, UnicodeDecodeError):
         return False  # a map number, or a file load_env reports on
+    if sea is None:  # a copy without the sea still tells a sea's file from a static map
+        return any(line.split()[:1] in (["lane"], ["current"]) for line in text.splitlines())
+    return sea.is_sea_text(text)
 
 
 def map_kind(spec):

@@ -486,28 +486,28 @@ MISTAKES = [
     # ------------------------------------------------------------ 10: vessels in the step
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "u1 in self.occupied[nxt]",
         "u1 in self.occupied[phase]",
         "the USV's new cell checked against where the vessels were, not where they move to",
     ),
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "swapped = came_from.get(u0) == via or came_from.get(via) == u1",
         "swapped = False",
         "no swap check: USV and vessel pass through each other unharmed",
     ),
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "came_from.get(u0) == via or came_from.get(via) == u1",
         "came_from.get(via) == u0 or came_from.get(u1) == via",
         "the swap rule turned round: following a vessel into the cell it left is a collision",
     ),
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "came_from.get(u0) == via or came_from.get(via) == u1",
         "came_from.get(u0) == u1",
         "the swap checked only between the end points: a vessel passing through the USV on the "
@@ -515,28 +515,28 @@ MISTAKES = [
     ),
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "        via = u1 if via is None else via\n",
         "        via = u1\n",
         "the cell between the own move and the drift ignored (via taken as u1)",
     ),
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "if u1 in self.occupied[nxt] or swapped:",
         "if (u1 in self.occupied[nxt] or swapped) and u1 != self.goal:",
         "G checked before the vessels: a collision on arrival counts as reaching G",
     ),
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "nxt = (phase + 1) % self.period",
         "nxt = phase + 1",
         "the phase does not wrap round the period",
     ),
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "(REWARD_GOAL if reward != REWARD_COLLISION else reward)",
         "REWARD_GOAL",
         "a bump earlier in the step is forgotten when the current then sets the USV onto G",
@@ -544,14 +544,14 @@ MISTAKES = [
     # golden:
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "swapped = came_from.get(u0) == via or came_from.get(via) == u1",
         "swapped = u0 in self.occupied[nxt] and via in self.occupied[phase]",
         "a swap told from the sets of cells, not from one vessel's own move",
     ),
     (
         10,
-        "sea.py",
+        "beyond/sea.py",
         "if u1 in self.occupied[nxt] or swapped:",
         "if u1 == next(iter(self.occupied[nxt])) or swapped:",
         "only one vessel's cell checked: the sea has one vessel",
@@ -601,32 +601,32 @@ MISTAKES = [
 # its file.
 PLANNER_MUTANTS = [
     (
-        "plan.py",
+        "beyond/plan.py",
         "                        outcomes = sea.outcomes((r, c), phase, a)\n",
         "                        outcomes = [(p, u, 0.0 if hit else w, d and not hit, False)\n"
         "                                    for p, u, w, d, hit in sea.outcomes((r, c), phase, a)]\n",
         "a planner that sails through vessels (a vessel's cell is open water to it)",
     ),
     (
-        "plan.py",
+        "beyond/plan.py",
         "usable = (self.prob >= 1.0 if certain else self.prob > 0.0) & (self.reward >= 0)",
         "usable = self.prob >= 1.0 if certain else self.prob > 0.0",
         "a planner that counts bumps (-10) as waits",
     ),
     (
-        "sea.py",
+        "beyond/sea.py",
         " or came_from.get(via) == u1  # a swap on either leg",
         "  # a swap on the own move's leg only",
         "no swap on the drift's leg: a current carries the USV through a vessel unharmed",
     ),
     (
-        "plan.py",
+        "beyond/plan.py",
         "self.arrive[s, a, k] = done and rew > 0",
         "self.arrive[s, a, k] = done and not hit and cell == sea.goal",
         "arrival told from the cell, not the reward: a bump and then a drift onto G is a success",
     ),
     (
-        "plan.py",
+        "beyond/plan.py",
         "self.viable = np.isfinite(self.time_expanded_bfs(certain=False)) & self.open",
         "self.viable = self.open",
         "every open state counted viable",

@@ -67,7 +67,7 @@ class Traffic:
         self.came_from = [{c[k]: c[k - 1] for c in cells} for k in range(self.period)]
 
     def settle(self, u0, u1, phase, reward=0.0, via=None):
-        from sea import Sea
+        from beyond.sea import Sea
 
         return tuple(Sea.settle(self, u0, u1, phase, reward, via))
 

@@ -1,5 +1,5 @@
-"""Local sensing (env.GridWorld.sense), many charts (charts.py) and the navigation judge
-(study/navigate.py), each on cases small enough to check by hand."""
+"""Local sensing (env.GridWorld.sense), many charts (beyond/charts.py) and the navigation judge
+(beyond/navigate.py), each on cases small enough to check by hand."""
 
 import json
 import subprocess
@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from charts import Charts, parse_spec
+from beyond.charts import Charts, parse_spec
 from env import GOAL_SCALE, GridWorld
-from study import navigate
+from beyond import navigate
 
 ROOT = Path(__file__).resolve().parent.parent
 # S at (0,0), G at (1,3); land at (0,1) and (2,3)

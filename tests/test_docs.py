@@ -81,7 +81,9 @@ def test_readme_file_table_lists_every_module():
     text = (ROOT / "README.md").read_text()
     listed = set(re.findall(r"^\| `([\w/.]+\.py)`", text, re.M))
     modules = [p.name for p in ROOT.glob("*.py")]
-    modules += [f"study/{p.name}" for p in (ROOT / "study").glob("*.py") if p.name != "__init__.py"]
+    for package in ("study", "beyond"):
+        modules += [f"{package}/{p.name}" for p in (ROOT / package).glob("*.py")
+                    if p.name != "__init__.py"]  # fmt: skip
     unlisted = sorted(m for m in modules if m not in listed)
     assert not unlisted, f"modules missing from the README's file table: {unlisted}"
     gone = sorted(m for m in listed if not (ROOT / m).exists())

@@ -59,7 +59,7 @@ def test_every_exercise_is_listed_in_order_with_its_place():
     assert places[1] == {"sumtree.py:SumTree._set"}
     assert places[4] == {"network.py:affine_backward", "network.py:relu_backward"}
     assert places[9] == {"env.py:GridWorld.move"}
-    assert places[10] == {"sea.py:Sea.settle"}
+    assert places[10] == {"beyond/sea.py:Sea.settle"}
     proc = subprocess.run(
         [sys.executable, str(ROOT / "exercises.py"), "list"], capture_output=True, text=True
     )

@@ -15,10 +15,10 @@ import pytest
 
 import train
 from agent import Config
-from charts import CHARTS_SETTINGS, ChartsConfig
+from beyond.charts import CHARTS_SETTINGS, ChartsConfig
 from env import EnvConfig
 from study import checkpoint, compare
-from sea import SEA_SETTINGS, SeaConfig
+from beyond.sea import SEA_SETTINGS, SeaConfig
 from study.cli import flag, given_dests
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -1,7 +1,7 @@
-"""The two floors and their layers, read from the source.
+"""The floors and their layers, read from the source.
 
-The top level holds the paper's concepts and the one script; the study package beneath them
-holds what measures. Imports point one way: down the layers, and from the study to the paper,
+The top level holds the paper's concepts and the one script; beyond/ what goes beyond the paper
+(the sea, its planner, many charts); the study package beneath them holds what measures. Imports point one way: down the layers, and from the study to the paper,
 never from a paper module to the study (train.py, the script on top, is the one exception).
 Every `import` and `from ... import` of a project module counts, also one inside a function:
 a cycle hidden in a function is still a cycle for a reader following the code.
@@ -16,7 +16,9 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 TOP = sorted(p.stem for p in ROOT.glob("*.py"))
 STUDY = sorted(f"study.{p.stem}" for p in (ROOT / "study").glob("*.py") if p.stem != "__init__")
-MODULES = TOP + STUDY
+BEYOND = sorted(f"beyond.{p.stem}" for p in (ROOT / "beyond").glob("*.py") if p.stem != "__init__")
+MODULES = TOP + STUDY + BEYOND
+PACKAGES = ("study", "beyond")
 
 # Each module may import only modules of a lower layer. The paper's core imports nothing of the
 # project; the sea builds on env; the study builds on the paper; train.py is the top.
@@ -24,54 +26,53 @@ LAYERS = {
     "settings": 0,  # how a setting is declared: the standard library only
     "sumtree": 0,
     "network": 0,
-    "plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
+    "beyond.plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
     "exercises": 1,  # the lab: it imports settings first, for its one-line version check
     "study.cli": 1,  # flags made from settings fields: a helper the study's modules share
     "env": 1,
     "agent": 2,
-    "sea": 2,
-    "charts": 2,  # many charts, one agent: builds on env and the map generator
+    "beyond.sea": 2,
+    "beyond.charts": 2,  # many charts, one agent: builds on env and the map generator
     "loop": 3,  # asks the env to judge: it never imports a kind of env
     "plots": 3,  # draws what the env says it holds (env.marks, env.episode_frames)
     "study.stats": 4,
     "study.figures": 4,
     "study.runs": 4,
     "study.checkpoint": 4,
-    "study.navigate": 4,  # K (S, G) pairs per chart, a policy followed, against BFS
+    "beyond.navigate": 3,  # K (S, G) pairs per chart, a policy followed, against BFS
     "study.tables": 5,
     "study.recipe": 5,
     "study.compare": 6,
     "train": 7,
 }
 # The paper's floor: one module per concept, the lab's entry and the one script. A new concept
-# module joins this list with its layer above. sea and plan are the paper's section V; charts
-# its next step beyond one map.
+# module joins this list with its layer above; what goes beyond the paper joins beyond/.
 PAPER_FLOOR = {"settings", "env", "sumtree", "network", "agent", "loop", "plots", "exercises",
-               "train", "sea", "plan", "charts"}  # fmt: skip
+               "train"}  # fmt: skip
 # The paper's own modules: they know nothing of the sea, the study or what measures.
-PAPER_MODULES = ("env", "sumtree", "network", "agent", "loop")
-NOT_THE_PAPER = ("sea", "plan", "charts", "study", "experiments", "benchmarks")
+PAPER_MODULES = ("env", "sumtree", "network", "agent", "loop", "plots")
+NOT_THE_PAPER = ("beyond", "study", "experiments", "benchmarks")
 
 
 def project_imports(path):
     """The project modules that the file at `path` imports, anywhere in it ('study.x' for the
     package's modules, whether written `import study.x`, `from study import x` or
-    `from study.x import y`)."""
+    `from study.x import y`; likewise 'beyond.x')."""
     found = set()
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
         if isinstance(node, ast.Import):
             names = [alias.name for alias in node.names]
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
-            if node.module == "study":
-                names = [f"study.{alias.name}" for alias in node.names]
+            if node.module in PACKAGES:
+                names = [f"{node.module}.{alias.name}" for alias in node.names]
             else:
                 names = [node.module]
         else:
             continue
         for name in names:
             parts = name.split(".")
-            key = ".".join(parts[:2]) if parts[0] == "study" else parts[0]
-            if key in MODULES or key == "study":
+            key = ".".join(parts[:2]) if parts[0] in PACKAGES else parts[0]
+            if key in MODULES or key in PACKAGES:
                 found.add(key)
     return found
 
@@ -123,25 +124,36 @@ def test_project_imports_reads_every_form(tmp_path):
     f.write_text(
         "import numpy as np\nfrom agent import DQNAgent\nfrom study import runs\n"
         "import study.stats\ndef g():\n    import plots\n    from study.compare import main\n"
+        "    from beyond import sea\n"
     )
-    assert project_imports(f) == {"agent", "plots", "study.runs", "study.stats", "study.compare"}
+    assert project_imports(f) == {"agent", "plots", "study.runs", "study.stats", "study.compare",
+                                  "beyond.sea"}  # fmt: skip
 
 
 def test_the_top_level_is_the_papers_floor():
     """At most the paper's concepts, the lab and the script at the top: what measures is below."""
     extra = sorted(set(TOP) - PAPER_FLOOR)
-    assert not extra, f"top-level modules {extra} belong in study/ (or are a new concept: list it)"
+    assert not extra, (f"top-level modules {extra} belong in study/ or beyond/ (or are a new "
+                       "concept of the paper: list it)")  # fmt: skip
 
 
-def test_no_paper_module_imports_the_study():
-    """Only train.py, the script, reaches down into the study; a paper module never does."""
+def test_no_paper_module_imports_the_study_or_beyond():
+    """Only train.py, the script, reaches into the study and beyond/; a paper module never
+    does."""
     graph = import_graph()
     offenders = {
-        m: sorted(n for n in graph[m] if n.startswith("study"))
+        m: sorted(n for n in graph[m] if n.startswith(PACKAGES))
         for m in TOP
-        if m != "train" and any(n.startswith("study") for n in graph[m])
+        if m != "train" and any(n.startswith(PACKAGES) for n in graph[m])
     }
-    assert not offenders, f"paper modules that import the study package: {offenders}"
+    assert not offenders, f"paper modules that import study/ or beyond/: {offenders}"
+
+
+def test_beyond_never_imports_the_study():
+    """beyond/ builds on the paper; the study measures both: never the other way."""
+    graph = import_graph()
+    offenders = {m: sorted(n for n in graph[m] if n.startswith("study")) for m in BEYOND}
+    assert not any(offenders.values()), f"beyond/ modules that import the study: {offenders}"
 
 
 def test_a_single_run_does_not_load_the_comparison():
@@ -176,7 +188,7 @@ def test_core_modules_import_nothing_of_the_project():
     """The bottom modules import nothing of the project but settings.py, how a setting is
     declared."""
     graph = import_graph()
-    for module in ("env", "sumtree", "network", "plan"):
+    for module in ("env", "sumtree", "network", "beyond.plan"):
         assert graph[module] <= {"settings"}, f"{module}.py imports {sorted(graph[module])}"
 
 
@@ -218,7 +230,7 @@ def test_research_log_pattern_catches_what_it_should():
         assert not RESEARCH_LOG.search(text), text
 
 
-@pytest.mark.parametrize("module", TOP + STUDY)
+@pytest.mark.parametrize("module", MODULES)
 def test_no_research_log_in_the_code(module):
     """Comments, docstrings and help strings say why in words: no item numbers, no 'deviations
     N', no commit hashes (those belong in docs/research/)."""

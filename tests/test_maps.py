@@ -292,7 +292,7 @@ def test_q_star_check_of_a_sea_calls_the_exact_q_solved_and_its_negative_not():
     sys.path.insert(0, str(ROOT / "experiments"))
     from fit_qstar import sea_targets
 
-    from sea import Sea
+    from beyond.sea import Sea
 
     sea = Sea(FERRY_SEA)
     ref = sea.reference()
@@ -322,7 +322,7 @@ def test_sea_trace_measures_no_error_for_q_star_and_finds_a_wrong_action():
     sys.path.insert(0, str(ROOT / "experiments"))
     from sea_trace import q_error
 
-    from sea import Sea
+    from beyond.sea import Sea
 
     sea = Sea(FERRY_SEA)
     ref = sea.reference()
@@ -351,7 +351,7 @@ def test_sea_trace_measures_no_error_for_q_star_and_finds_a_wrong_action():
 def test_traffic_generator_crosses_the_static_route_and_is_seeded():
     """--traffic K: K ferry lanes that sea.Sea accepts, the same sea for the same seed, and the
     static shortest route meets a vessel in at least one start phase (the point of the sea)."""
-    from sea import Sea
+    from beyond.sea import Sea
 
     text = generate.islands(12, 0.2, np.random.default_rng(7))
     sea_text = generate.traffic(text, 2, np.random.default_rng(7))
@@ -366,7 +366,7 @@ def test_stream_generator_draws_one_way_streams_across_the_route():
     """--streams K: K one-way lanes ('oneway every K at J', K in 3, 4, 6) that sea.Sea accepts,
     seeded, the static route meeting a vessel in some start phase; --traffic 0 keeps the
     ferries' draws as they were (the held-out seas' commands are unchanged)."""
-    from sea import Sea
+    from beyond.sea import Sea
 
     text = generate.islands(14, 0.2, np.random.default_rng(3))
     sea_text = generate.traffic(text, 0, np.random.default_rng(3), n_streams=2)

@@ -1,4 +1,4 @@
-"""The exact reference of a dynamic sea (plan.py) and the judge, checked against the rules.
+"""The exact reference of a dynamic sea (beyond/plan.py) and the judge, checked against the rules.
 
 tests/rules.py writes the sea's rules out again from their words, with none of sea.py's or
 plan.py's helpers: Sea.step and Sea.outcomes are compared with its outcomes state by state,
@@ -14,10 +14,10 @@ import json
 import numpy as np
 import pytest
 
-import plan
+from beyond import plan
 from agent import Config
 from rules import World
-from sea import Sea
+from beyond.sea import Sea
 
 TINY = {
     "lane": "S....\n.....\n....G\nlane 1,1 1,3 back\n",

@@ -16,7 +16,7 @@ import pytest
 from agent import Config, DQNAgent
 from env import GridWorld
 from loop import DEFAULT_STEPS
-from sea import Sea, parse_sea
+from beyond.sea import Sea, parse_sea
 from study.recipe import (
     MEASURED_ROUTE, MEASURED_SIDE, beyond_measured, build_run, map_changes,
 )  # fmt: skip

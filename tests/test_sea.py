@@ -1,4 +1,4 @@
-"""The dynamic sea (sea.py): its text format, the order of a step, and its errors.
+"""The dynamic sea (beyond/sea.py): its text format, the order of a step, and its errors.
 
 Each step case is a tiny sea drawn by hand, so the expected outcome can be checked on paper.
 """
@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from env import DOWN, LEFT, RIGHT, UP, GridWorld
-from sea import MAX_PERIOD, STAY, Sea, parse_sea
+from beyond.sea import MAX_PERIOD, STAY, Sea, parse_sea
 
 # A 3 x 5 sea: one vessel going back and forth on row 1 between columns 1 and 3 (period 4).
 #   phase 0: (1,1)  phase 1: (1,2)  phase 2: (1,3)  phase 3: (1,2)

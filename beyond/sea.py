@@ -434,7 +434,7 @@ class Sea(GridWorld):
         (plan.judge): {"optimal": plan.judge's "solved", "route" and "reached" from S in the
         first start phase, "sea": plan.judge's metrics with the start phases, T*(S) at each
         (None where no route is certain: chance decides), the period and the bar judged by}."""
-        from plan import judge, solved_bar  # plan builds on sea: imported when first asked
+        from beyond.plan import judge, solved_bar  # plan builds on sea: imported when first asked
 
         metrics, ref = judge(self, agent), self.reference()
         sea = {k: v for k, v in metrics.items() if k not in ("route", "reached")}
@@ -483,7 +483,7 @@ class Sea(GridWorld):
     def reference(self):
         """The exact optimum in time (plan.Reference), computed once."""
         if self._reference is None:
-            from plan import Reference  # plan builds on sea: imported when first asked
+            from beyond.plan import Reference  # plan builds on sea: imported when first asked
 
             self._reference = Reference(self)
         return self._reference

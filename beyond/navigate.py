@@ -21,7 +21,7 @@ import zlib
 
 import numpy as np
 
-from charts import draw_pair, task
+from beyond.charts import draw_pair, task
 from env import MOVES, EnvConfig, GridWorld
 from settings import names
 
