@@ -133,7 +133,7 @@ class Progress:
         if not history or not self.due(t):
             return
         h = history[-1]
-        beta = h["beta"] if h["beta"] is not None else "-"
+        beta = f"{h['beta']:.3f}" if h["beta"] is not None else "-"
         loss = h["loss"] if h["loss"] is not None else float("nan")
         rate = t / (time.perf_counter() - self.t0)
         self.write(

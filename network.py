@@ -2,7 +2,9 @@
 
 Layers are pairs of functions in the style of cs231n: `forward(...) -> (out, cache)` and
 `backward(dout, cache) -> input gradients`. QNetwork chains them into the paper's four-layer
-fully connected network (section III-C: input, hidden layers of 50 and 20 units, 4 outputs):
+fully connected network (section III-C: the input, two hidden layers, 4 outputs). Its own
+default width is section III-C's, 50 and 20 units; the agent trains a wider one by default
+(agent.Config's hidden, docs/deviations.md):
 
 - plain (DQN, Fig. 1):      x -> affine -> relu -> affine -> relu -> affine -> Q
 - dueling (Fig. 2, Fig. 4): x -> affine -> relu -> affine -> relu -> { affine -> V, affine -> A }

@@ -77,20 +77,15 @@ class SumTree:
         dedupe=False skips making the last of repeated indices win (a sort), for callers whose
         repeated indices carry equal priorities.
         """
-        # EXERCISE 1: sum tree update, leaf to root (paper section II-B, Fig. 3)
-        tree, left, right = self.nodes, self._left, self._right
-        if idx.ndim == 0:  # one leaf (every add): the same walk up, on a Python int
-            node = int(idx) + self.size
-            tree[node] = p
-            for _ in range(self.depth):
-                node //= 2
-                tree[node] = tree[2 * node] + tree[2 * node + 1]
-            return
-        if p.shape != idx.shape:
-            p = np.broadcast_to(p, idx.shape)  # one priority for many leaves
-        if dedupe:  # keep the last occurrence of each index: reverse, take first occurrences
-            idx, first = np.unique(idx[::-1], return_index=True)
+        # Every call is brought to one form, a batch of distinct leaves with a priority each,
+        # so that the walk of Fig. 3 below is the same for one leaf (each add) and for many.
+        idx = np.atleast_1d(idx)  # (B,)
+        p = np.broadcast_to(np.asarray(p, dtype=np.float64), idx.shape)  # (B,)
+        if dedupe and idx.size > 1:  # a repeated leaf takes its last priority:
+            idx, first = np.unique(idx[::-1], return_index=True)  # the first of the reversed
             p = p[::-1][first]
+        tree, left, right = self.nodes, self._left, self._right
+        # EXERCISE 1: sum tree update, leaf to root (paper section II-B, Fig. 3)
         nodes = idx + self.size  # (B,) the leaves' node numbers
         tree[nodes] = p
         # Walk up level by level, recomputing each parent from its two children (siblings
@@ -231,7 +226,7 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         self.beta_increment = beta_increment
         self.priority_eps = priority_eps
         self.tree = SumTree(capacity)
-        self.max_priority = 1.0  # largest p seen so far; new transitions get it
+        self.max_priority = 1.0  # the largest leaf value p^alpha so far; new transitions get it
 
     def add(self, obs, action, reward, next_obs, done):
         """Store a transition with the largest priority seen so far: replayed at least once."""

@@ -12,6 +12,7 @@ the result to stdout.
 """
 
 import argparse
+import dataclasses
 import os
 import sys
 import time
@@ -29,7 +30,7 @@ from agent import Config  # noqa: E402
 from env import EnvConfig  # noqa: E402
 from loop import EVAL_EVERY, PATIENCE, Progress, train  # noqa: E402
 from study import checkpoint, recipe, runs  # noqa: E402
-from study.cli import Parser, add_setting_flags, count, given_dests, refuse, seed  # noqa: E402
+from study.cli import Parser, add_setting_flags, count, flag, given_dests, refuse, seed  # noqa: E402
 
 # --preset NAME: settings under the flags given beside it (the table of docs/deviations.md).
 PRESETS = {
@@ -160,6 +161,29 @@ def build(args, given):
     return run, out
 
 
+def paper_differences(run):
+    """{name: {"value": in force, "paper": section III-C's}} of the settings in force (the
+    defaults, the map's rules, the flags) that differ from PRESETS["paper"]."""
+    in_force = {**run.env.settings.as_dict(), **dataclasses.asdict(run.agent.config)}
+    return {k: {"value": in_force[k], "paper": v} for k, v in PRESETS["paper"].items()
+            if k in in_force and in_force[k] != v}  # fmt: skip
+
+
+def unlike_the_paper(differences):
+    """The run line's words for paper_differences: 'lr 0.0003 (0.0001), ...'."""
+    if not differences:
+        return "as the paper's section III-C"
+    words = [f"{flag(k)[2:]} {shown(d['value'])} ({shown(d['paper'])})"
+             for k, d in differences.items()]  # fmt: skip
+    return ("unlike the paper's section III-C (its value in brackets): " + ", ".join(words)
+            + "; --preset paper for the paper's own")  # fmt: skip
+
+
+def shown(value):
+    """A setting's value as a flag takes it: (50, 20) -> '50 20'."""
+    return " ".join(map(str, value)) if isinstance(value, (tuple, list)) else str(value)
+
+
 # ------------------------------------------------------------------------- evaluation
 def evaluate(args, given):
     """--evaluate: the loaded agent's greedy policy on --map or every chart of --maps, from
@@ -211,8 +235,9 @@ def main(argv=None):
 
     # --------------------------------------------------------------------- training
     env, agent, steps = run.env, run.agent, run.steps
+    differences = paper_differences(run)
     if not args.load:
-        print(run.describe())
+        print(f"{run.describe('no setting changed by the map')}; {unlike_the_paper(differences)}")
     warning = recipe.beyond_measured(env)
     if warning:
         print(warning, file=sys.stderr)
@@ -227,6 +252,8 @@ def main(argv=None):
                                                 progress, on_eval)  # fmt: skip
     except FloatingPointError as e:
         parser.exit(1, f"{parser.prog}: error: {e}\n")
+    except NotImplementedError as e:  # a student copy: an exercise still to do
+        parser.exit(1, f"{parser.prog}: error: {e} (an exercise still to do, EXERCISES.md)\n")
     finally:
         progress.close()
     wall = time.perf_counter() - t0
@@ -235,6 +262,7 @@ def main(argv=None):
     verdict = env.judge(agent)
     route, reached = verdict["route"], verdict["reached"]
     summary = runs.summarize_run(args.map, run, history, evals, verdict, wall, args.patience)
+    summary["unlike_the_paper"] = differences
     written = runs.write_outputs(out, history, summary)
     if args.save:
         checkpoint.save(agent, args.save, env)
@@ -253,4 +281,8 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except BrokenPipeError:  # the reader of stdout has gone (| head): end quietly, as Unix tools do
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit
+        sys.exit(141)  # 128 + SIGPIPE, what a shell reports for a tool stopped that way

@@ -346,7 +346,9 @@ class Sea(GridWorld):
     def settle(self, u0, u1, phase, reward=0.0, via=None):
         """Steps 3-5 after the USV went u0 -> u1 in `phase`, through `via` if a current set it
         on (u0 -> via by its own move, via -> u1 by the drift; default: no drift, via = u1):
-        (u1, reward, terminated, vessel hit)."""
+        (u1, reward, terminated, vessel hit). `reward` is what the own move of step 1 earned
+        (GridWorld.move: REWARD_COLLISION after a bump into land or the edge, else 0): a bump
+        and G in one step keep the bump's -10."""
         # EXERCISE 10: the swap-aware collision check with moving vessels (paper section V)
         nxt = (phase + 1) % self.period  # step 3: the vessels move to their cells of phase + 1
         via = u1 if via is None else via

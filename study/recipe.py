@@ -120,15 +120,15 @@ class Run:
     given: dict = field(default_factory=dict)
     env_settings: dict = field(default_factory=dict)
 
-    def describe(self):
-        """One line: what the map changed from the plain defaults, and the given settings that
-        a rule would have changed."""
+    def describe(self, unchanged="the plain defaults"):
+        """One line: what the map changed from the plain defaults (`unchanged` if nothing), and
+        the given settings that a rule would have changed."""
         env = self.env
         where = (f"a {'sea' if env.kind == 'sea' else 'map'} of {env.height} x {env.width}, "
                  f"a route of {env.shortest_path_length()} moves")  # fmt: skip
         if env.kind == "charts":
             where = env.spec
-        changed = ", ".join(c.words for c in self.changes) or "the plain defaults"
+        changed = ", ".join(c.words for c in self.changes) or unchanged
         kept = sorted(set(self.given) & _ruled(env))
         kept_words = f"; given, so kept: {', '.join(kept)}" if kept else ""
         what = "these charts" if env.kind == "charts" else "this map"

@@ -51,24 +51,25 @@ MISTAKES = [
     (
         1,
         "sumtree.py",
-        "tree[node] = p\n",
-        "tree[node] += p\n",
+        "tree[nodes] = p\n",
+        "tree[nodes] += p\n",
         "a leaf gets the new priority added instead of set",
     ),
     # golden:
     (
         1,
         "sumtree.py",
-        "        if p.shape != idx.shape:\n            p = np.broadcast_to(p, idx.shape)  # one priority for many leaves\n",
-        "",
-        "one priority for many leaves is not spread over them: update(indices, 0.5) fails",
+        "for _ in range(self.depth):",
+        "for _ in range(int(np.log2(self.capacity))):",
+        "the depth rounded down from log2(capacity): a capacity that is not a power of two "
+        "stops the walk below the root",
     ),
     (
         1,
         "sumtree.py",
-        "node = int(idx) + self.size",
-        "node = int(idx) + self.capacity",
-        "a scalar index's leaf at capacity + i: right only when the capacity is a power of two",
+        "nodes = idx + self.size",
+        "nodes = idx + self.capacity",
+        "a leaf at capacity + i: right only when the capacity is a power of two",
     ),
     # ------------------------------------------------------------ 2: sum tree find
     (

@@ -82,7 +82,8 @@ def test_full_student_copy_imports_and_every_exercise_test_fails(tmp_path):
         [
             sys.executable,
             "-c",
-            "import env, sumtree, network, agent, sea, plan, loop, train, plots, exercises, study.compare",
+            "import env, sumtree, network, agent, loop, train, plots, exercises, study.compare, "
+            "beyond.sea, beyond.plan, beyond.charts, beyond.navigate",
         ],
         cwd=copy,
         capture_output=True,
@@ -134,20 +135,21 @@ def test_make_refuses_a_non_empty_or_inner_directory(tmp_path):
 @pytest.mark.slow
 def test_check_grades_a_copy_one_line_per_exercise(tmp_path):
     """`exercises.py check` in a copy with exercise 3 cut out: exercise 3 fails with its stub's
-    message, the other ten pass, exit status 1; with nothing cut out, all pass, status 0."""
+    message, the other nine pass (exercise 10 comes only with beyond/sea.py), exit status 1; with
+    nothing cut out, all pass, status 0."""
     copy = exercises.make(tmp_path / "lab", only=[3])
     proc = subprocess.run(
         [sys.executable, "exercises.py", "check"], cwd=copy, capture_output=True, text=True
     )
     lines = proc.stdout.strip().splitlines()
-    assert proc.returncode == 1 and lines[-1] == "10/11 exercises pass", proc.stdout
+    assert proc.returncode == 1 and lines[-1] == "9/10 exercises pass", proc.stdout  # no ex10
     assert lines[2].startswith("exercise 3: FAILED  NotImplementedError: Exercise 3:"), lines[2]
-    assert all(line.endswith("passed") for i, line in enumerate(lines[:11]) if i != 2), lines
-    full = exercises.make(tmp_path / "full", only=[])
+    assert all(line.endswith("passed") for i, line in enumerate(lines[:10]) if i != 2), lines
+    full = exercises.make(tmp_path / "full", only=[])  # nothing to do: no beyond/, no exercise 10
     proc = subprocess.run(
         [sys.executable, "exercises.py", "check"], cwd=full, capture_output=True, text=True
     )
-    assert proc.returncode == 0 and proc.stdout.strip().endswith("11/11 exercises pass"), proc.stdout
+    assert proc.returncode == 0 and proc.stdout.strip().endswith("10/10 exercises pass"), proc.stdout
 
 
 @pytest.mark.slow

@@ -1,6 +1,6 @@
 """Every classic mistake of tests/mistakes.py is caught by its exercise's tests, with a message.
 
-For each mistake: a solution copy of the repository (exercises.make with nothing cut out), the
+For each mistake: a fresh copy of the teacher's repository (exercises.teacher_copy), the
 mistake pasted into that exercise's fenced body, and `pytest -m exN` run in the copy. It must
 fail, on an assertion whose message says in words what was expected. The mutation score
 (caught / catalogued) is printed at the end of the run (tests/conftest.py).
@@ -47,7 +47,7 @@ def apply_mistake(path, n, old, new):
     "n, file, old, new, what", MISTAKES, ids=[f"ex{m[0]}-{i}" for i, m in enumerate(MISTAKES)]
 )
 def test_mistake_is_caught(tmp_path, n, file, old, new, what):
-    copy = exercises.make(tmp_path / "lab", only=[])  # the full solution
+    copy = exercises.teacher_copy(tmp_path / "lab")  # the full solution and every test
     apply_mistake(copy / file, n, old, new)
     proc = subprocess.run(
         [sys.executable, "-m", "pytest", EXERCISE_TESTS, "-m", f"ex{n}", "-q", "-x"]
@@ -73,7 +73,7 @@ def test_mistake_is_caught(tmp_path, n, file, old, new, what):
 )
 def test_planner_mutant_is_caught(tmp_path, file, old, new, what):
     """A wrong planner or a wrong rule of the sea fails the sea's and the planner's tests."""
-    copy = exercises.make(tmp_path / "lab", only=[])
+    copy = exercises.teacher_copy(tmp_path / "lab")
     text = (copy / file).read_text()
     assert text.count(old) == 1, f"{old!r} is not once in {file}: the mutant list is stale"
     (copy / file).write_text(text.replace(old, new))

@@ -124,7 +124,8 @@ def test_the_run_line_says_what_the_map_changed_and_summary_json_records_it(tmp_
     assert line.startswith("this map (a map of 24 x 24, a route of 46 moves): gamma 0.98"), line
     assert "episodes of 4 x 46 moves" in line and "a rate falling to 0" in line, line
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["this_map"] == line
+    assert line.startswith(summary["this_map"] + "; unlike the paper's section III-C"), line
+    assert summary["unlike_the_paper"]["gamma"] == {"value": 0.98, "paper": 0.9}
     recorded = {c["setting"]: c for c in summary["map_changes"]}
     assert recorded["gamma"]["value"] == 0.98 and len(recorded["gamma"]["reason"]) > 20
     assert (summary["config"]["gamma"], summary["episode_length"]) == (0.98, 4 * 46)
