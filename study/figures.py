@@ -87,7 +87,8 @@ def comparison_figures(found, envs, variants, out, budget):
     "route" (compare.collect); envs: {map label: GridWorld}.
     """
     labels = list(envs)
-    written = [plot_maps(envs, out / "fig6_maps.png", "the maps of this comparison, as in the paper's Fig. 6 (black: obstacles)")]
+    title = "the maps of this comparison, in place of the paper's Fig. 6 (black: obstacles)"
+    written = [plot_maps(envs, out / "fig6_maps.png", title)]
 
     fig, axes = _panels(len(labels), height=4.5)
     for ax, label in zip(axes, labels):

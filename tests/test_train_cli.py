@@ -2,6 +2,8 @@
 
 import csv
 import json
+import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -461,3 +463,30 @@ def test_a_route_longer_or_a_map_larger_than_measured_gets_a_one_line_warning(tm
     assert (config["lr_end"], config["lr_decay_steps"]) == (0.0, 60), "a falling rate, over --steps"
     proc = run("--map", 2, "--steps", 60, "--quiet", "--out", tmp_path / "short")
     assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
+
+
+def test_a_closed_pipe_ends_quietly(tmp_path):
+    """`train.py ... | head -1` once head has gone: output into a pipe nobody reads ends the run
+    without a traceback, with status 141 (128 + SIGPIPE), as a Unix tool ends."""
+    out = tmp_path / "run"
+    read, write = os.pipe()
+    os.close(read)  # the reader has gone before the first line: every write fails
+    proc = subprocess.run([sys.executable, str(ROOT / "train.py"), "--map", "2", "--steps", "300",
+                           "--quiet", "--out", str(out)], stdout=write, stderr=subprocess.PIPE,
+                          text=True, timeout=120)  # fmt: skip
+    os.close(write)
+    assert proc.returncode == 141 and "Traceback" not in proc.stderr, proc.stderr
+
+
+@pytest.mark.slow
+def test_the_readme_sample_is_what_map_2_prints(tmp_path):
+    """The README's sample output of `python train.py --map 2 --algo dueling`: its first line
+    and route are the run's; the counts and the time are one machine's (the README says so)."""
+    readme = (ROOT / "README.md").read_text()
+    sample = re.search(r"```\n(this map.*?)```", readme, flags=re.S).group(1).splitlines()
+    proc = subprocess.run([sys.executable, str(ROOT / "train.py"), "--map", "2", "--algo",
+                           "dueling", "--quiet", "--out", str(tmp_path / "run")],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    lines = proc.stdout.splitlines()
+    assert lines[0] == sample[0], f"README: {sample[0]}\nrun:    {lines[0]}"
+    assert sample[1] in lines[1:11] and "greedy route: 18 moves; BFS optimum: 18 moves" in lines
