@@ -481,7 +481,8 @@ def test_a_closed_pipe_ends_quietly(tmp_path):
 @pytest.mark.slow
 def test_the_readme_sample_is_what_map_2_prints(tmp_path):
     """The README's sample output of `python train.py --map 2 --algo dueling`: its first line
-    and route are the run's; the counts and the time are one machine's (the README says so)."""
+    and its verdict are the run's; the route drawn, the counts and the time are one machine's
+    (the README says so)."""
     readme = (ROOT / "README.md").read_text()
     sample = re.search(r"```\n(this map.*?)```", readme, flags=re.S).group(1).splitlines()
     proc = subprocess.run([sys.executable, str(ROOT / "train.py"), "--map", "2", "--algo",
@@ -489,4 +490,5 @@ def test_the_readme_sample_is_what_map_2_prints(tmp_path):
                           capture_output=True, text=True, timeout=300)  # fmt: skip
     lines = proc.stdout.splitlines()
     assert lines[0] == sample[0], f"README: {sample[0]}\nrun:    {lines[0]}"
-    assert sample[1] in lines[1:11] and "greedy route: 18 moves; BFS optimum: 18 moves" in lines
+    verdict = "greedy route: 18 moves; BFS optimum: 18 moves"
+    assert verdict in sample and verdict in lines, proc.stdout
