@@ -42,7 +42,7 @@ PRESETS = {
     "standard": dict(loss="huber", rms_rho=0.99),  # a standard-strength DQN (Stable-Baselines3)
 }
 COMPARE_ONLY = {"seeds", "jobs", "ablation"}
-EVALUATE_ONLY = {"pairs"}
+EVALUATE_ONLY = {"pairs", "mask"}
 KEPT_BY_LOAD = set(recipe.CONFIG_KEYS) | {"algo", "per", "double", "preset", "seed"}
 SETTING_KEYS = set(recipe.CONFIG_KEYS) | set(recipe.ENV_KEYS)
 
@@ -107,6 +107,10 @@ def add_charts_flags(p):
                    "seeded (S, G) pairs")  # fmt: skip
     g.add_argument("--pairs", type=count, default=navigate.PAIRS,
                    help=f"--evaluate: (S, G) pairs per chart (default {navigate.PAIRS})")
+    g.add_argument("--mask", choices=navigate.MASKS, default="none",
+                   help="--evaluate: none, or fresh-water: the agent's Q-values choose only "
+                   "among moves into water the window shows, never back onto a visited cell "
+                   "while another is free (the rule's memory lent to the agent)")  # fmt: skip
 
 
 def settings(args, base=None):
@@ -186,8 +190,9 @@ def shown(value):
 
 # ------------------------------------------------------------------------- evaluation
 def evaluate(args, given):
-    """--evaluate: the loaded agent's greedy policy on --map or every chart of --maps, from
-    --pairs seeded (S, G) pairs each, beside BFS: a table, summary.json and evaluation.csv."""
+    """--evaluate: the loaded agent's greedy policy (under --mask) on --map or every chart of
+    --maps, from --pairs seeded (S, G) pairs each, beside the rule, the free-space planner with
+    the same window, and BFS: a table, summary.json and evaluation.csv."""
     from beyond import navigate
 
     if not args.load:
@@ -201,15 +206,20 @@ def evaluate(args, given):
     paths = navigate.expand(args.maps if "maps" in given else [args.map])
     values = settings(args, {k: v for k, v in record.items() if k in SETTING_KEYS})
     env_settings = {k: v for k, v in values.items() if k in setting_fields.names(EnvConfig)}
+    memory = record.get("memory", "none")  # what an agent of many charts remembers
     for path in paths:  # every chart must fit the agent before any is planned on
         checkpoint.check_kind(record, runs.map_kind(path), args.load, path)
-        checkpoint.check_fits(record, agent, runs.load_env(path, **env_settings), args.load)
-    rows = navigate.evaluate(paths, {"agent": navigate.greedy(agent)}, {"agent": env_settings},
-                             k=args.pairs, seed=args.seed)  # fmt: skip
+        env = runs.load_env(path, **env_settings)
+        dim = None if memory == "none" else runs.charts.Memory.obs_dim(env.settings.window, memory)
+        checkpoint.check_fits(record, agent, env, args.load, obs_dim=dim)
+    policies = navigate.references(agent, args.mask, memory)
+    rows = navigate.evaluate(paths, policies, dict.fromkeys(policies, env_settings), k=args.pairs,
+                             seed=args.seed)  # fmt: skip
     out = Path(args.out or f"results/evaluate-{Path(args.load).stem}")
     runs.make_output_dir(out)
     written = navigate.write(rows, out, {"checkpoint": args.load, "pairs": args.pairs,
-                                         "seed": args.seed, "env": env_settings})  # fmt: skip
+                                         "seed": args.seed, "mask": args.mask, "memory": memory,
+                                         "env": env_settings})  # fmt: skip
     print(navigate.report(rows))
     print("wrote " + ", ".join(str(p) for p in written))
     return 0
@@ -261,7 +271,8 @@ def main(argv=None):
     # --------------------------------------------------------------------- outputs
     verdict = env.judge(agent)
     route, reached = verdict["route"], verdict["reached"]
-    summary = runs.summarize_run(args.map, run, history, evals, verdict, wall, args.patience)
+    spec = runs.TRAIN_MAPS + args.train_maps if args.train_maps is not None else args.map
+    summary = runs.summarize_run(spec, run, history, evals, verdict, wall, args.patience)
     summary["unlike_the_paper"] = differences
     written = runs.write_outputs(out, history, summary)
     if args.save:
@@ -270,7 +281,7 @@ def main(argv=None):
     if history or args.plot_values:
         import plots  # matplotlib only when there is something to draw
 
-        title = f"map {args.map}, {summary['algo']}, seed {agent.seed}"
+        title = f"map {summary['map']}, {summary['algo']}, seed {agent.seed}"
         written += plots.run_figures(env, agent, history, route, reached, snapshots, out, title,
                                      values=args.plot_values)  # fmt: skip
     print(runs.report(env, summary, route, written))

@@ -29,6 +29,8 @@ from settings import names, setting
 GENERATED = ("islands", "archipelago", "harbour")  # the kinds a SPEC may draw from
 VALIDATION = 20  # the tasks (chart, S, G) judge follows the greedy policy on, drawn once
 SHAPING = ("none", "straight", "distance")  # training rewards: the paper's, or a potential on top
+MEMORY = ("none", "track", "chart", "both")  # what the USV remembers of its episode (Memory)
+UNSEEN = 0.5  # memory="chart": how a cell never seen reads, between water (0) and land (1)
 SHAPING_GAMMA = 0.95  # the discount the shaping is exact for, until the run sets the agent's
 EPISODE_PER_MOVE = 4  # an episode's length: this many moves per move of the task's BFS route
 _SPEC = re.compile(r"(?P<kind>\w+):(?P<low>\d+)(?:-(?P<high>\d+))?(?::density=(?P<d>[\d.]+)"
@@ -42,9 +44,92 @@ class ChartsConfig(EnvConfig):
     shaping: str = setting("straight", "over many charts: the paper's rewards (none), or with "
                            "potential-based shaping on top, by the straight-line distance to G "
                            "(straight) or the BFS distance (distance)", choices=SHAPING)  # fmt: skip
+    memory: str = setting("none", "over many charts: what the USV remembers of its episode: "
+                          "nothing (none), its track as a second channel of the window (track), "
+                          "the chart seen so far in a window twice as wide instead of the "
+                          "current view (chart), or both", choices=MEMORY)  # fmt: skip
 
 
 CHARTS_SETTINGS = tuple(n for n in names(ChartsConfig) if n not in names(EnvConfig))  # shaping
+
+
+class Memory:
+    """What the USV remembers in one episode on `task` (a GridWorld with obs="local"), and its
+    observation with it. kind (MEMORY):
+    - "none": the current view (env.GridWorld.sense);
+    - "track": the current view, then a second window of the same size with 1 on every cell
+      the USV has been on this episode (its own cell included), 0 elsewhere and beyond the edge;
+    - "chart": the chart seen so far, in a window of radius 2R around the USV instead of the
+      current view (land and beyond the edge 1, water 0, a cell never seen UNSEEN), then the
+      goal's offset and G in sight as in sense;
+    - "both": the remembered chart, the goal's offset and G in sight, then the track.
+    The observation is then a function of the episode, not of the cell: the greedy policy is
+    followed episode by episode (rollout), never looked up cell by cell."""
+
+    def __init__(self, task, kind):
+        self.task, self.kind, self.R = task, kind, task.settings.window
+        self.track = np.zeros(task.grid.shape)  # (H, W) 1 where the USV has been
+        self.seen = np.full(task.grid.shape, UNSEEN)  # (H, W) the chart as far as seen
+        self.version = 0  # how many visits have changed what is remembered
+
+    @staticmethod
+    def obs_dim(R, kind):
+        """The observation's size for a window of radius R."""
+        view = (4 * R + 1) ** 2 if kind in ("chart", "both") else (2 * R + 1) ** 2
+        return view + 3 + ((2 * R + 1) ** 2 if kind in ("track", "both") else 0)
+
+    def visit(self, cell):
+        """Remember `cell` (the USV is on it) and what its window shows."""
+        R, grid = self.R, self.task.grid
+        rows = slice(max(cell[0] - R, 0), cell[0] + R + 1)
+        cols = slice(max(cell[1] - R, 0), cell[1] + R + 1)
+        if self.track[cell] == 0 or (self.seen[rows, cols] == UNSEEN).any():
+            self.version += 1
+        self.track[cell] = 1.0
+        self.seen[rows, cols] = grid[rows, cols]
+
+    def observe(self, cell):
+        """The observation at `cell` after visit(cell): (obs_dim,)."""
+        sensed = self.task.sense(cell[0], cell[1])  # (2R+1)^2 view, offset (2), in sight (1)
+        parts = [sensed]
+        if self.kind in ("chart", "both"):
+            parts = [around(self.seen, cell, 2 * self.R, 1.0).ravel(), sensed[-3:]]
+        if self.kind in ("track", "both"):
+            parts.append(around(self.track, cell, self.R, 0.0).ravel())
+        return np.concatenate(parts)
+
+
+
+def around(values, cell, radius, beyond):
+    """values (H, W) in the (2 radius + 1)^2 window centred on `cell`, `beyond` off the map."""
+    padded = np.pad(values, radius, constant_values=beyond)
+    return padded[cell[0] : cell[0] + 2 * radius + 1, cell[1] : cell[1] + 2 * radius + 1]
+
+
+def rollout(agent, task, memory="none", choose=None):
+    """Follow the agent's greedy policy on `task` episode by episode, with `memory`: (route,
+    outcome), outcome "reached", "collision" (a move into land or off the map), "loop" (a
+    cell and a memory met before: the policy, deterministic, goes round for ever) or "timeout"
+    (max_steps). choose(q, task, cell, visited): the action, given the Q-values and the cells
+    visited so far (default: argmax); the choice may depend on them, so they count as memory."""
+    mem = Memory(task, memory)
+    cell, route, states = task.start, [task.start], set()
+    remembers = memory != "none" or choose is not None
+    for _ in range(task.max_steps):
+        mem.visit(cell)
+        state = (cell, mem.version if remembers else 0)  # what decides the next action
+        if state in states:
+            return route, "loop"
+        states.add(state)
+        q = agent.q_values(mem.observe(cell)[None])[0]  # (n_actions,)
+        action = int(np.argmax(q)) if choose is None else choose(q, task, cell, set(route))
+        cell, reward, _ = task.move(cell, action)
+        if reward < 0:
+            return route, "collision"
+        route.append(cell)
+        if cell == task.goal:
+            return route, "reached"
+    return route, "timeout"
 
 
 def draw_pair(grid, rng):
@@ -119,7 +204,9 @@ class Charts:
         self.validation = [self.draw(checking) for _ in range(VALIDATION)]
         self.shown = self.validation[0]
         self.world = self.shown
-        self.obs_dim, self.n_actions = self.shown.obs_dim, self.shown.n_actions
+        self.memory = None  # the episode's Memory, with settings.memory other than "none"
+        self.obs_dim = Memory.obs_dim(self.settings.window, self.settings.memory)
+        self.n_actions = self.shown.n_actions
 
     def __getattr__(self, name):  # the chart on show answers for everything else
         if name == "shown":
@@ -161,7 +248,12 @@ class Charts:
         if seed is not None:
             self.rng = np.random.default_rng(seed)
         self.world = self.draw(self.rng)
-        return self.world.reset()
+        obs, info = self.world.reset()
+        if self.settings.memory == "none":
+            return obs, info
+        self.memory = Memory(self.world, self.settings.memory)
+        self.memory.visit(self.world.position)
+        return self.memory.observe(self.world.position), info
 
     def step(self, action):
         """The task's step; with shaping the reward has F = gamma Phi(s') - Phi(s) added
@@ -170,6 +262,9 @@ class Charts:
         unchanged; G's Phi is 0. Success and SPL, what is reported, do not see it."""
         before = self.world.position
         obs, reward, terminated, truncated, info = self.world.step(action)
+        if self.memory is not None:
+            self.memory.visit(self.world.position)
+            obs = self.memory.observe(self.world.position)
         if self.settings.shaping != "none":
             reward += self.gamma * self.potential(self.world.position) - self.potential(before)
         return obs, reward, terminated, truncated, info
@@ -189,7 +284,13 @@ class Charts:
         """The greedy policy on the VALIDATION tasks: {"optimal": every task reached on a BFS
         route, "route", "reached": the first task's (the chart on show), "charts": the share of
         tasks reached and the mean SPL}."""
-        results = [world.greedy_route(agent) for world in self.validation]
+        if self.settings.memory == "none":
+            results = [world.greedy_route(agent) for world in self.validation]
+        else:  # the observation depends on the episode: follow it
+            results = []
+            for world in self.validation:
+                route, outcome = rollout(agent, world, self.settings.memory)
+                results.append((route, outcome == "reached"))
         spl = [reached * world.shortest_path_length() / max(len(route) - 1, 1)
                for world, (route, reached) in zip(self.validation, results)]  # fmt: skip
         route, reached = results[0]

@@ -6,9 +6,17 @@ back to a cell it has left never gets out) or runs out of moves (max_steps). Eac
 is success * BFS length / max(route length, BFS length) (Anderson et al. 2018, "On Evaluation
 of Embodied Navigation Agents"). The policies:
 - an agent's greedy policy (train.py --evaluate, a checkpoint);
+- the agent's Q-values under the rule's mask (masked): they choose only among the moves into
+  water the window shows, never back onto a visited cell while another is free; the rule's
+  memory lent to the agent;
 - the hand-written rule: step to the free neighbour closest to G in a straight line, never back
   to a cell visited this episode while another neighbour is free (it needs the window of
   radius 1 and the goal's offset, so it senses no more than the agent);
+- the free-space planner (free_space), what a navigator would use with the agent's sensing:
+  every cell the window has shown is remembered, every unseen cell is taken for water, and the
+  shortest route to G on that chart is planned again at every step (the free-space assumption
+  of D* Lite, Koenig and Likhachev 2002, replanned here from scratch by a BFS). It knows the
+  chart's extent, as D* Lite knows its grid's;
 - BFS on the whole chart: the optimum, SPL 1.
 
     rows = evaluate(["maps/charts/heldout/islands_16_seed1.txt"], {"agent": greedy(agent)})
@@ -21,11 +29,13 @@ import zlib
 
 import numpy as np
 
-from beyond.charts import draw_pair, task
+from beyond.charts import draw_pair, rollout, task
 from env import MOVES, EnvConfig, GridWorld
+from maps.generate import distances
 from settings import names
 
 PAIRS = 20  # (S, G) pairs per chart
+MASKS = ("none", "fresh-water")  # how the agent's greedy choice is made at decision time
 OUTCOMES = ("reached", "collision", "loop", "timeout")
 
 
@@ -49,10 +59,13 @@ def task_settings(record):
     return {k: record[k] for k in names(EnvConfig) if k in record}
 
 
-def greedy(agent):
-    """The agent's greedy policy as a follower: (world) -> (route, outcome)."""
+def greedy(agent, memory="none"):
+    """The agent's greedy policy as a follower: (world) -> (route, outcome); with a memory
+    (charts.Memory) it is followed episode by episode (charts.rollout)."""
 
     def follow(task):
+        if memory != "none":
+            return rollout(agent, task, memory)
         route, reached = task.greedy_route(agent)
         if reached:
             return route, "reached"
@@ -64,21 +77,66 @@ def greedy(agent):
     return follow
 
 
+def water_moves(task, cell):
+    """[(action, next cell)] of the moves from `cell` into water on the chart (what a window of
+    radius 1 or more shows)."""
+    moves = []
+    for action, (dr, dc) in enumerate(MOVES):
+        n = (int(cell[0] + dr), int(cell[1] + dc))
+        if 0 <= n[0] < task.height and 0 <= n[1] < task.width and not task.grid[n]:
+            moves.append((action, n))
+    return moves
+
+
+def fresh_first(moves, visited):
+    """The moves to a cell not visited yet, or all of them if every one is visited."""
+    return [(a, n) for a, n in moves if n not in visited] or moves
+
+
 def rule(task):
     """The hand-written rule (module docstring): (route, outcome)."""
     cell, route, visited = task.start, [task.start], {task.start}
     goal = np.array(task.goal)
     for _ in range(task.max_steps):
-        free = [
-            (int(cell[0] + dr), int(cell[1] + dc))
-            for dr, dc in MOVES
-            if 0 <= cell[0] + dr < task.height and 0 <= cell[1] + dc < task.width
-            and not task.grid[cell[0] + dr, cell[1] + dc]
-        ]  # fmt: skip
-        fresh = [n for n in free if n not in visited] or free
-        cell = min(fresh, key=lambda n: float(np.hypot(*(goal - n))))
+        moves = fresh_first(water_moves(task, cell), visited)
+        cell = min((n for _, n in moves), key=lambda n: float(np.hypot(*(goal - n))))
         route.append(cell)
         visited.add(cell)
+        if cell == task.goal:
+            return route, "reached"
+    return route, "timeout"
+
+
+def masked(agent, memory="none"):
+    """The agent's greedy choice among the moves the rule allows, as a follower: (world) ->
+    (route, outcome). The mask is the rule's memory lent to the agent: the Q-values rank only
+    the moves into water, and never one back onto a visited cell while another is free."""
+
+    def choose(q, task, cell, visited):
+        return max(fresh_first(water_moves(task, cell), visited), key=lambda m: q[m[0]])[0]
+
+    return lambda task: rollout(agent, task, memory, choose)
+
+
+def free_space(task):
+    """The free-space planner (module docstring) with the task's window: (route, outcome).
+
+    At every step: remember the window around the USV, plan the BFS route to G over the chart
+    with the land seen so far and every unseen cell taken for water, take its first move. It
+    never enters land (the window shows every neighbour); "timeout" if G is cut off."""
+    radius = task.settings.window
+    assert radius >= 1, "the planner needs a window that shows the neighbouring cells"
+    seen_land = np.zeros(task.grid.shape, dtype=bool)  # (H, W) land the window has shown
+    cell, route = task.start, [task.start]
+    for _ in range(task.max_steps):
+        rows = slice(max(cell[0] - radius, 0), cell[0] + radius + 1)
+        cols = slice(max(cell[1] - radius, 0), cell[1] + radius + 1)
+        seen_land[rows, cols] = task.grid[rows, cols]
+        to_goal = distances(seen_land, task.goal)  # (H, W) BFS distance to G, -1: cut off
+        if to_goal[cell] < 0:
+            return route, "timeout"
+        cell = next(n for _, n in water_moves(task, cell) if to_goal[n] == to_goal[cell] - 1)
+        route.append(cell)
         if cell == task.goal:
             return route, "reached"
     return route, "timeout"
@@ -87,6 +145,14 @@ def rule(task):
 def bfs(task):
     """The optimum: the BFS route."""
     return task.shortest_path(), "reached"
+
+
+def references(agent, mask="none", memory="none"):
+    """{name: follower}: the agent (greedy, or under the mask, with its memory), then the rule,
+    the free-space planner and BFS, as --evaluate shows them."""
+    name, follow = ("agent", greedy(agent, memory)) if mask == "none" else (
+        f"agent, mask {mask}", masked(agent, memory))  # fmt: skip
+    return {name: follow, "rule": rule, "free-space": free_space, "BFS": bfs}
 
 
 def evaluate(paths, policies, settings=None, k=PAIRS, seed=0):

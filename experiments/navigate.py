@@ -1,5 +1,6 @@
-"""Side by side on held-out charts: one agent for every chart, the paper's per-map agent, the
-hand-written rule and BFS, from the same seeded (S, G) pairs (beyond/navigate.py).
+"""Side by side on held-out charts: one agent for every chart (greedy, and under the rule's
+mask), the paper's per-map agent, the hand-written rule, the free-space planner with the agent's
+window, and BFS, from the same seeded (S, G) pairs (beyond/navigate.py).
 
     python train.py --train-maps islands:12-24:density=0.10-0.25 --save charts.npz --out results/charts
     python train.py --map maps/charts/heldout/islands_16_d15_seed702.txt --save one.npz
@@ -69,8 +70,11 @@ def main():
     args = p.parse_args()
     paths = navigate.expand([args.maps])
     agent, record = checkpoint.load(args.agent)
-    policies = {"agent": navigate.greedy(agent)}
-    settings = {"agent": navigate.task_settings(record)}
+    memory = record.get("memory", "none")  # what an agent of many charts remembers
+    policies = {"agent": navigate.greedy(agent, memory),
+                "agent+mask": navigate.masked(agent, memory),
+                "free-space": navigate.free_space}  # the agent's window  # fmt: skip
+    settings = dict.fromkeys(policies, navigate.task_settings(record))
     rows = navigate.evaluate(paths, policies, settings, args.pairs, args.seed)
     if args.per_map:
         one, one_record = checkpoint.load(args.per_map)
@@ -80,7 +84,8 @@ def main():
                                   {"per-map": navigate.task_settings(one_record)}, args.pairs, args.seed)  # fmt: skip
     rows += navigate.evaluate(paths, {"rule": navigate.rule, "BFS": navigate.bfs}, None,
                               args.pairs, args.seed)  # fmt: skip
-    names = ["agent"] + (["per-map"] if args.per_map else []) + ["rule", "BFS"]
+    names = ["agent", "agent+mask"] + (["per-map"] if args.per_map else [])
+    names += ["rule", "free-space", "BFS"]
     print(f"| chart | size | {' | '.join(f'{n}: reached, SPL' for n in names)} |")
     print("|---|---|" + "---|" * len(names))
     for path in paths:

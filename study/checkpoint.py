@@ -130,8 +130,9 @@ def check_kind(record, kind, path, spec):
                          f"{spec} is {kinds[kind]}")  # fmt: skip
 
 
-def check_fits(record, agent, env, path):
-    """ValueError (one line) if a loaded agent does not fit this env: its settings, its size."""
+def check_fits(record, agent, env, path, obs_dim=None):
+    """ValueError (one line) if a loaded agent does not fit this env: its settings, its size.
+    obs_dim: the input the agent is given on env, if not env's own (an agent with a memory)."""
     check_kind(record, env.kind, path, "this map")
     for name, value in env.settings.as_dict().items():
         if name in record and record[name] != value:
@@ -146,8 +147,9 @@ def check_fits(record, agent, env, path):
             f"{path}: checkpoint is for a {shape[0]}x{shape[1]} map, this map is "
             f"{env.height}x{env.width} (the {env.obs} encoding has one input per row/cell)"
         )
-    if (agent.obs_dim, agent.n_actions) != (env.obs_dim, env.n_actions):
+    obs_dim = env.obs_dim if obs_dim is None else obs_dim
+    if (agent.obs_dim, agent.n_actions) != (obs_dim, env.n_actions):
         raise ValueError(
             f"{path}: checkpoint is for obs_dim={agent.obs_dim}, n_actions={agent.n_actions}; "
-            f"this map needs {env.obs_dim} and {env.n_actions}"
+            f"this map needs {obs_dim} and {env.n_actions}"
         )

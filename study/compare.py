@@ -68,8 +68,10 @@ REFUSED = {
     "animate": "a comparison draws Figs. 6-9, not one run's GIF",
     "train_maps": "the comparison trains one agent per map (--maps)",
     "shaping": "the comparison trains on the paper's maps and rewards",
+    "memory": "the comparison trains on the paper's maps, whose agents remember nothing",
     "evaluate": "a comparison trains its runs; --evaluate plans with a --load checkpoint",
     "pairs": "a comparison judges each run from S; --pairs is --evaluate's",
+    "mask": "a comparison judges each run's greedy policy; --mask is --evaluate's",
 }
 
 

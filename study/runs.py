@@ -157,19 +157,23 @@ def make_output_dir(out):
 def summarize_run(spec, run, history, evals, verdict, wall_seconds, patience):
     """The summary.json of one run (study/recipe.Run; the keys other tools read).
 
-    Every env setting is a key, as given (max_steps none: the env's default or the map's);
+    spec: the map as given, or TRAIN_MAPS + a SPEC (then "map" is the SPEC and the env settings
+    are those in force: obs local, the window, the shaping). Every env setting is a key, as
+    given (max_steps none: the env's default or the map's);
     episode_length is the one in force, config every hyperparameter as the agent trained with
     it, map_changes what the map changed and why (this_map: the line train.py prints). verdict:
     env.judge's of the final greedy policy; what it holds beyond the route (a sea's metrics,
     key "sea") is recorded as it is."""
     env, agent = run.env, run.agent
     route, reached = verdict["route"], verdict["reached"]
+    charts = str(spec).startswith(TRAIN_MAPS)  # many charts: the SPEC, and the env in force
     summary = {
-        "map": int(spec) if str(spec).isdigit() else str(spec),
+        "map": str(spec)[len(TRAIN_MAPS) :] if charts else int(spec) if str(spec).isdigit()
+        else str(spec),
         "algo": algo_name(agent.dueling, agent.prioritized, agent.double),
         "seed": agent.seed,
         "env_kind": env.kind,
-        **run.env_settings,
+        **(env.settings.as_dict() if charts else run.env_settings),
         "episode_length": env.max_steps,
         "config": dataclasses.asdict(agent.config),  # json writes its tuples as lists
         "map_changes": run.record(),

@@ -108,14 +108,17 @@ def test_charts_need_local_sensing_and_draw_their_own_starts():
 
 # ------------------------------------------------------------------ the navigation judge
 class Table:
-    """An agent whose greedy action is one fixed action everywhere."""
+    """An agent whose greedy action is one fixed action everywhere (and, given, one second
+    best)."""
 
-    def __init__(self, action):
-        self.action = action
+    def __init__(self, action, second=None):
+        self.action, self.second = action, second
 
     def q_values(self, obs):
         q = np.zeros((len(obs), 4))
         q[:, self.action] = 1.0
+        if self.second is not None:
+            q[:, self.second] = 0.5
         return q
 
 
@@ -148,6 +151,118 @@ def test_evaluate_scores_every_policy_on_the_same_pairs(tmp_path):
     assert abs(sum(by["rule"][k] for k in navigate.OUTCOMES[1:]) + by["rule"]["success"] - 1) < 1e-12
     again = navigate.evaluate([str(path)], {"bfs": navigate.bfs}, k=8)
     assert again[0] == by["bfs"], "the same chart and seed: the same pairs"
+
+
+def test_the_free_space_planner_plans_through_unseen_water_and_replans_at_the_wall():
+    """G inside a cup of land open to the south; S (2,0) to its west; window R = 1. The planner
+    takes the unseen cup for water and heads straight at G until the window shows the wall at
+    (2,2); it replans north (with the cup's top unseen, as short as south), is turned by the
+    cup's top, and goes round into the opening: 15 moves where BFS on the whole chart takes 7.
+    It never enters land. With the whole chart seen from the start (R = 6) it follows a BFS
+    route from the first step."""
+    grid = GridWorld(".......\n..###..\nS.#G#..\n..#.#..\n.......").grid
+    near = navigate.world(grid, (2, 0), (2, 3), {"obs": "local", "window": 1})
+    route, outcome = navigate.free_space(near)
+    assert outcome == "reached" and not any(grid[c] for c in route), route
+    assert route[1] == (2, 1), "unseen cells are water: straight at G first"
+    assert route[-3:] == [(4, 3), (3, 3), (2, 3)], "into the cup through its opening"
+    assert (len(route) - 1, near.shortest_path_length()) == (15, 7), route
+    far = navigate.world(grid, (2, 0), (2, 3), {"obs": "local", "window": 6})
+    route, outcome = navigate.free_space(far)
+    assert outcome == "reached" and len(route) - 1 == far.shortest_path_length() == 7
+
+
+def test_the_free_space_planner_reaches_g_on_every_pair_of_random_charts():
+    """On 30 seeded random charts (islands of land, some cells cut off), every (S, G) pair the
+    judge draws (G reachable from S) is reached, the route never enters land and never
+    revisits more than the replanning needs (no loops: it always ends)."""
+    rng = np.random.default_rng(7)
+    for i in range(30):
+        grid = rng.random((int(rng.integers(5, 14)), int(rng.integers(5, 14)))) < 0.3
+        for start, goal in navigate.pairs(grid, 3, rng):
+            task = navigate.world(grid, start, goal, {"obs": "local", "window": int(1 + i % 4)})
+            route, outcome = navigate.free_space(task)
+            assert outcome == "reached" and route[-1] == goal, (i, start, goal)
+            assert not any(grid[c] for c in route), f"chart {i}: the planner entered land"
+            assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(route, route[1:]))
+
+
+def test_the_mask_lets_the_q_values_choose_only_fresh_water():
+    """An agent whose Q-values always prefer UP, on an open 3 x 4 chart from S (1,0) to G (1,3):
+    greedy, it bumps the edge; masked, UP is taken once (into water), then the visited cells
+    are closed to it and it goes on by the best fresh move until it reaches G."""
+    task = navigate.world(np.zeros((3, 4), dtype=bool), (1, 0), (1, 3), {})
+    prefers_up = Table(0, second=3)
+    assert navigate.greedy(prefers_up)(task)[1] == "collision"
+    route, outcome = navigate.masked(prefers_up)(task)
+    assert outcome == "reached" and route[1] == (0, 0), route
+    assert len(route) == len(set(route)), "never back onto a visited cell while one is fresh"
+    assert not any(task.grid[c] for c in route)
+
+
+def test_the_track_is_a_second_window_of_the_cells_visited():
+    """memory="track", R = 1, on SMALL from S (0,0) to (1,0) then (1,1): the observation is the
+    view of sense, then a 3 x 3 window with 1 on the cells visited this episode: at (1,1) the
+    cells (0,0), (1,0) and (1,1) are up-left, left and the middle."""
+    from beyond.charts import Memory
+
+    task = GridWorld(SMALL, obs="local", window=1)
+    mem = Memory(task, "track")
+    for cell in [(0, 0), (1, 0), (1, 1)]:
+        mem.visit(cell)
+    obs = mem.observe((1, 1))
+    assert obs.shape == (Memory.obs_dim(1, "track"),) == (9 + 3 + 9,)
+    np.testing.assert_array_equal(obs[:12], task.sense(1, 1))
+    np.testing.assert_array_equal(obs[12:].reshape(3, 3), [[1, 0, 0], [1, 1, 0], [0, 0, 0]])
+
+
+def test_the_remembered_chart_keeps_what_the_window_showed_and_marks_the_rest_unseen():
+    """memory="chart", R = 1: after (0,0) and (1,0) on SMALL the remembered chart is known in
+    columns 0-1 (land at (0,1)); at (1,0) its window of radius 2 reads land beyond the edge,
+    the land and water seen, and UNSEEN in columns 2 and beyond, where the USV has not looked."""
+    from beyond.charts import UNSEEN, Memory
+
+    task = GridWorld(SMALL, obs="local", window=1)
+    mem = Memory(task, "chart")
+    mem.visit((0, 0))
+    mem.visit((1, 0))
+    obs = mem.observe((1, 0))
+    assert obs.shape == (25 + 3,)
+    u = UNSEEN
+    np.testing.assert_array_equal(obs[:25].reshape(5, 5), [
+        [1, 1, 1, 1, 1], [1, 1, 0, 1, u], [1, 1, 0, 0, u], [1, 1, 0, 0, u], [1, 1, 1, 1, 1]])  # fmt: skip
+    np.testing.assert_array_equal(obs[25:], task.sense(1, 0)[-3:])
+
+
+def test_rollout_with_memory_tells_a_loop_from_a_revisit():
+    """An agent that goes LEFT when its track window shows the cell to its left visited, else
+    RIGHT, on an open 1 x 4 chart from (0,0) to G (0,3): (0,0) -> (0,1) -> back to (0,0) is a
+    revisit with a new memory (the track has grown), not yet a loop; coming back to (0,1)
+    with nothing new remembered is one."""
+    from beyond.charts import rollout
+
+    class Shuttle:
+        def q_values(self, obs):
+            left_visited = obs[0, 12 + 3]  # the track window's cell left of the middle
+            return np.array([[0, 0, 1, 0]]) if left_visited else np.array([[0, 0, 0, 1]])
+
+    task = navigate.world(np.zeros((1, 4), dtype=bool), (0, 0), (0, 3),
+                          {"obs": "local", "window": 1})  # fmt: skip
+    route, outcome = rollout(Shuttle(), task, "track")
+    assert (route, outcome) == ([(0, 0), (0, 1), (0, 0), (0, 1)], "loop"), (route, outcome)
+
+
+def test_a_charts_env_with_memory_observes_through_it():
+    """Charts(memory="track"): its input is the memory's size; reset and step give what the
+    episode's Memory observes."""
+    from beyond.charts import Memory
+
+    env = Charts("islands:10", obs="local", window=2, memory="track")
+    assert env.obs_dim == Memory.obs_dim(2, "track")
+    obs, _ = env.reset(seed=3)
+    np.testing.assert_array_equal(obs, env.memory.observe(env.world.position))
+    obs, *_ = env.step(1)
+    assert obs.shape == (env.obs_dim,) and env.memory.track[env.world.position] == 1
 
 
 # ------------------------------------------------------------------ the held-out charts
@@ -231,12 +346,23 @@ def test_train_over_charts_then_evaluate_on_held_out_ones(tmp_path):
     assert proc.stdout.startswith("these charts (islands:10-12:density=0.1-0.2): "), proc.stdout
     record = json.loads(np.load(agent)["meta"].item())["env"]
     assert (record["kind"], record["obs"], record["window"]) == ("charts", "local", 4)
+    run = json.loads((tmp_path / "t" / "summary.json").read_text())
+    assert (run["map"], run["env_kind"], run["obs"], run["window"], run["shaping"]) == (
+        "islands:10-12:density=0.1-0.2", "charts", "local", 4, "straight"), run  # fmt: skip
     proc = train_py("--load", agent, "--evaluate", "--maps", "maps/heldout_a.txt",
                     "maps/heldout_b.txt", "--pairs", 5, "--out", tmp_path / "e")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "e" / "summary.json").read_text())
-    assert [r["chart"] for r in summary["charts"]] == ["maps/heldout_a.txt", "maps/heldout_b.txt"]
-    assert all(r["pairs"] == 5 for r in summary["charts"]) and "agent" in summary["mean"]
+    charts = list(dict.fromkeys(r["chart"] for r in summary["charts"]))
+    assert charts == ["maps/heldout_a.txt", "maps/heldout_b.txt"], charts
+    assert all(r["pairs"] == 5 for r in summary["charts"])
+    assert list(summary["mean"]) == ["agent", "rule", "free-space", "BFS"], summary["mean"]
+    assert summary["mean"]["free-space"]["success"] == 1.0 == summary["mean"]["BFS"]["spl"]
+    proc = train_py("--load", agent, "--evaluate", "--maps", "maps/heldout_a.txt", "--pairs", 5,
+                    "--mask", "fresh-water", "--out", tmp_path / "masked")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    masked = json.loads((tmp_path / "masked" / "summary.json").read_text())
+    assert masked["mask"] == "fresh-water" and "agent, mask fresh-water" in masked["mean"]
     assert (tmp_path / "e" / "evaluation.csv").read_text().startswith("chart,size,policy,pairs")
     one = tmp_path / "m.npz"
     assert train_py("--map", 2, "--steps", 300, "--quiet", "--save", one, "--out",
@@ -249,8 +375,9 @@ def test_train_over_charts_then_evaluate_on_held_out_ones(tmp_path):
 @pytest.mark.slow
 @pytest.mark.research
 def test_the_side_by_side_table_and_figure(tmp_path):
-    """experiments/navigate.py: a row per chart with the agent, the per-map agent where its
-    chart's size fits (elsewhere "-"), the rule and BFS, the families' means, the figure."""
+    """experiments/navigate.py: a row per chart with the agent (greedy and masked), the per-map
+    agent where its chart's size fits (elsewhere "-"), the rule, the free-space planner and
+    BFS, the families' means, the figure."""
     agent, one = tmp_path / "a.npz", tmp_path / "one.npz"
     assert train_py("--train-maps", "islands:12:density=0.1", "--steps", 600, "--quiet",
                     "--save", agent, "--out", tmp_path / "t").returncode == 0  # fmt: skip
@@ -263,7 +390,7 @@ def test_the_side_by_side_table_and_figure(tmp_path):
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.splitlines()
     row = next(line for line in lines if line.startswith("| islands_16_d15_seed702 | 16x16 |"))
-    assert row.count("|") == 7 and " - " not in row, row  # the per-map agent fits 16 x 16
+    assert row.count("|") == 9 and " - " not in row, row  # the per-map agent fits 16 x 16
     other = next(line for line in lines if line.startswith("| islands_12_d10_seed701 |"))
     assert "| - |" in other, other
     assert any(line.startswith("| harbour | 4 |") for line in lines), proc.stdout

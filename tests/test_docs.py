@@ -201,3 +201,21 @@ def test_deviations_is_a_short_table_with_its_evidence():
     lines = [line for line in text.splitlines() if re.match(r"^\| \d+ \|", line)]
     unlinked = [line.split("|")[1].strip() for line in lines if "](" not in line.split("|")[-2]]
     assert not unlinked, f"rows without an evidence link: {unlinked}"
+
+
+SCRATCH = re.compile(r"(?<![\w.])/(?:tmp|work|home|root|Users|var/folders)/")
+
+
+def test_the_scratch_pattern_sees_a_scratch_path():
+    for text in ("wrote /tmp/w/nav4.png", "see /home/me/x", "/work/main/README.md"):
+        assert SCRATCH.search(text), text
+    for text in ("results/charts/summary.json", "docs/tmp/x", "a km/tmp ratio", "maps/work/x"):
+        assert not SCRATCH.search(text), text
+
+
+@pytest.mark.parametrize("doc", DOCS, ids=lambda p: p.name)
+def test_no_doc_prints_a_scratch_path(doc):
+    """A doc's numbers come from commands a reader can run: an absolute path of a scratch file
+    (a `wrote /tmp/...` line pasted into a table) is one machine's leftover."""
+    hits = [line.strip() for line in doc.read_text().splitlines() if SCRATCH.search(line)]
+    assert not hits, f"{doc.name}: {hits[:3]}"

@@ -16,6 +16,7 @@ from env import GridWorld
 ROOT = Path(__file__).resolve().parent.parent
 SUMMARY_KEYS = {
     "env_kind",
+    "unlike_the_paper",
     "map_changes",
     "this_map",
     "map",
