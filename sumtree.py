@@ -77,16 +77,19 @@ class SumTree:
         dedupe=False skips making the last of repeated indices win (a sort), for callers whose
         repeated indices carry equal priorities.
         """
-        # Every call is brought to one form, a batch of distinct leaves with a priority each,
-        # so that the walk of Fig. 3 below is the same for one leaf (each add) and for many.
-        idx = np.atleast_1d(idx)  # (B,)
-        p = np.broadcast_to(np.asarray(p, dtype=np.float64), idx.shape)  # (B,)
-        if dedupe and idx.size > 1:  # a repeated leaf takes its last priority:
-            idx, first = np.unique(idx[::-1], return_index=True)  # the first of the reversed
-            p = p[::-1][first]
+        # Every call comes to the walk of Fig. 3 below in one of two forms that the same lines
+        # handle: one leaf as a Python int (every add; an int walks faster than an array of
+        # one), or a batch of distinct leaves with a priority each.
+        if idx.ndim == 0:
+            idx = int(idx)
+        else:
+            p = np.broadcast_to(np.asarray(p, dtype=np.float64), idx.shape)  # (B,)
+            if dedupe:  # a repeated leaf takes its last priority:
+                idx, first = np.unique(idx[::-1], return_index=True)  # first of the reversed
+                p = p[::-1][first]
         tree, left, right = self.nodes, self._left, self._right
         # EXERCISE 1: sum tree update, leaf to root (paper section II-B, Fig. 3)
-        nodes = idx + self.size  # (B,) the leaves' node numbers
+        nodes = idx + self.size  # (B,) the leaves' node numbers (or one int)
         tree[nodes] = p
         # Walk up level by level, recomputing each parent from its two children (siblings
         # share a parent; writing the same sum twice is harmless).
