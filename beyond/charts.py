@@ -6,7 +6,9 @@ many generated worlds and tests it on held-out ones, with the surroundings and t
 direction as its input (PRIMAL, Sartoretti et al. 2019; POGEMA; gym-auv). Charts is that env:
 each reset() draws a chart (from files, or from a generator), a start and a goal reachable
 from it; the USV senses a window of the chart and the goal's offset (env.GridWorld.sense,
-obs="local"), so that one network fits every chart. The agent and the loop do not change.
+obs="local"), so that one network fits every chart, and it may remember its episode (Memory:
+its track, the chart seen so far), which a reactive policy needs against loops. The agent and
+the loop do not change.
 
     env = Charts("islands:12-20:density=0.10-0.25", obs="local")
     obs, info = env.reset(seed=0); obs, reward, terminated, truncated, info = env.step(0)
@@ -44,7 +46,7 @@ class ChartsConfig(EnvConfig):
     shaping: str = setting("straight", "over many charts: the paper's rewards (none), or with "
                            "potential-based shaping on top, by the straight-line distance to G "
                            "(straight) or the BFS distance (distance)", choices=SHAPING)  # fmt: skip
-    memory: str = setting("none", "over many charts: what the USV remembers of its episode: "
+    memory: str = setting("track", "over many charts: what the USV remembers of its episode: "
                           "nothing (none), its track as a second channel of the window (track), "
                           "the chart seen so far in a window twice as wide instead of the "
                           "current view (chart), or both", choices=MEMORY)  # fmt: skip

@@ -27,9 +27,9 @@ from study import checkpoint  # noqa: E402
 FAMILIES = ("islands", "archipelago", "harbour")
 
 
-def figure(paths, agent, settings, out, seed):
+def figure(paths, agent, memory, settings, out, seed):
     """The first (S, G) pair of one chart of each family and one more: the agent's greedy route,
-    the rule's route and BFS, side by side."""
+    the rule's route and the free-space planner's, side by side, with BFS."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -39,20 +39,21 @@ def figure(paths, agent, settings, out, seed):
 
     picked = [next(p for p in paths if Path(p).stem.startswith(f)) for f in FAMILIES]
     picked.append(next(p for p in paths if p not in picked))
-    fig, axes = plt.subplots(2, 4, figsize=(16, 8.6))
+    followers = (("agent", navigate.greedy(agent, memory)), ("rule", navigate.rule),
+                 ("free-space", navigate.free_space))  # fmt: skip
+    fig, axes = plt.subplots(len(followers), 4, figsize=(16, 4.3 * len(followers)))
     for i, path in enumerate(picked):
         grid = GridWorld.from_file(path).grid
         start, goal = navigate.pairs(grid, 1, np.random.default_rng([seed, i]))[0]
-        for row, (name, follow) in enumerate((("agent", navigate.greedy(agent)),
-                                              ("rule", navigate.rule))):  # fmt: skip
-            task = navigate.world(grid, start, goal, settings if name == "agent" else {})
+        for row, (name, follow) in enumerate(followers):
+            task = navigate.world(grid, start, goal, settings)
             route, outcome = follow(task)
             ax = axes[row, i]
             draw_map(ax, task, route, task.shortest_path(), outcome == "reached")
             ax.set_title(f"{Path(path).stem}: {name}, {outcome}", fontsize=9)
             ax.legend(loc="lower left", fontsize=6)
-    fig.suptitle("Held-out charts: the agent of many charts (top) and the hand-written rule "
-                 "(bottom), one (S, G) pair each; green: BFS")  # fmt: skip
+    fig.suptitle("Held-out charts, one (S, G) pair each: the agent of many charts (top), the "
+                 "hand-written rule, the free-space planner (bottom); green: BFS")  # fmt: skip
     fig.tight_layout()
     fig.savefig(out, dpi=80)
     print(f"wrote {out}")
@@ -66,7 +67,8 @@ def main():
     p.add_argument("--pairs", type=int, default=navigate.PAIRS)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--csv", help="also write every row here")
-    p.add_argument("--figure", help="also draw the agent's and the rule's routes on four charts")
+    p.add_argument("--figure", help="also draw the agent's, the rule's and the free-space "
+                   "planner's routes on four charts")  # fmt: skip
     args = p.parse_args()
     paths = navigate.expand([args.maps])
     agent, record = checkpoint.load(args.agent)
@@ -107,7 +109,7 @@ def main():
                          f"{np.mean([r['spl'] for r in got]):.2f}")  # fmt: skip
         print(f"| {family} | {count} | {' | '.join(cells)} |")
     if args.figure:
-        figure(paths, agent, settings["agent"], args.figure, args.seed)
+        figure(paths, agent, memory, settings["agent"], args.figure, args.seed)
     if args.csv:
         with open(args.csv, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=list(rows[0]))

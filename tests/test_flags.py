@@ -48,7 +48,7 @@ def other_value(action, tmp_path):
         "window": ["3", "--obs", "local"],  # the window is what local sensing sees
         "train_maps": ["islands:10-12"],
         "shaping": ["none", "--train-maps", "islands:10-12"],  # a setting of many charts
-        "memory": ["track", "--train-maps", "islands:10-12"],
+        "memory": ["chart", "--train-maps", "islands:10-12"],
     }
     if action.dest in special:
         return [name, *special[action.dest]]
