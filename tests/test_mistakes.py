@@ -106,13 +106,15 @@ def test_every_exercise_test_is_in_the_file_the_catalogue_runs():
 
 
 def test_the_docs_count_the_catalogue():
+    """The README and the teaching plan count the catalogue right (the student's EXERCISES.md
+    leaves it to the teacher)."""
     readme = (exercises.ROOT / "README.md").read_text()
-    lab = (exercises.ROOT / "EXERCISES.md").read_text()
+    lab = (exercises.ROOT / "docs" / "teaching.md").read_text()
     assert f"the {len(MISTAKES)} classic mistakes" in readme, "README.md miscounts the catalogue"
     named = re.search(r"catalogue of classic mistakes \(`tests/mistakes.py`: (.*?), and (\d+) more\)",
                       " ".join(lab.split()))  # fmt: skip
-    assert named, "EXERCISES.md no longer says how many classic mistakes there are"
+    assert named, "docs/teaching.md no longer says how many classic mistakes there are"
     count = len(named[1].split(", ")) + int(named[2])
     assert count == len(
         MISTAKES
-    ), f"EXERCISES.md counts {count} mistakes, the catalogue has {len(MISTAKES)}"
+    ), f"docs/teaching.md counts {count} mistakes, the catalogue has {len(MISTAKES)}"
