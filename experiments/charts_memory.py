@@ -50,10 +50,16 @@ def main():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--csv", help="also write every row here")
     args = p.parse_args()
-    paths = navigate.expand([args.maps])
+    try:
+        paths = navigate.expand([args.maps])
+    except ValueError as e:
+        p.error(str(e))
     settings, all_rows = {}, []
     for path in args.checkpoints:
-        agent, record = checkpoint.load(path)
+        try:
+            agent, record = checkpoint.load(path)
+        except (ValueError, OSError) as e:
+            p.error(str(e))
         memory, env = record.get("memory", "none"), navigate.task_settings(record)
         for mask in navigate.MASKS:
             follow = navigate.greedy(agent, memory) if mask == "none" else navigate.masked(agent, memory)

@@ -395,3 +395,26 @@ def test_the_side_by_side_table_and_figure(tmp_path):
     assert "| - |" in other, other
     assert any(line.startswith("| harbour | 4 |") for line in lines), proc.stdout
     assert (tmp_path / "f.png").stat().st_size > 0
+
+
+@pytest.mark.slow
+@pytest.mark.research
+def test_the_memory_table_gives_each_setting_its_seeds_and_the_references(tmp_path):
+    """experiments/charts_memory.py on two tiny agents (memory none and track): a row per
+    (memory, mask) with its seed, then the rule, the free-space planner and BFS; a CSV row per
+    chart, policy and checkpoint."""
+    for memory in ("none", "track"):
+        assert train_py("--train-maps", "islands:10:density=0.1", "--memory", memory, "--steps",
+                        400, "--quiet", "--save", tmp_path / f"{memory}.npz", "--out",
+                        tmp_path / memory).returncode == 0  # fmt: skip
+    proc = subprocess.run([sys.executable, "experiments/charts_memory.py", str(tmp_path / "none.npz"),
+                           str(tmp_path / "track.npz"), "--pairs", "2", "--maps",
+                           "maps/charts/heldout/islands_12*.txt", "--csv", str(tmp_path / "m.csv")],
+                          cwd=ROOT, capture_output=True, text=True, timeout=240)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    rows = [line.split(" | ")[:3] for line in proc.stdout.splitlines()[2:]]
+    assert rows[:4] == [["| none", "none", "0"], ["| none", "fresh-water", "0"],
+                        ["| track", "none", "0"], ["| track", "fresh-water", "0"]], rows  # fmt: skip
+    assert [r[0] for r in rows[4:]] == ["| rule", "| free-space", "| BFS"], rows
+    lines = (tmp_path / "m.csv").read_text().splitlines()
+    assert lines[0].startswith("chart,size,policy,pairs") and len(lines) == 1 + 4 + 3
