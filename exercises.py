@@ -1,5 +1,7 @@
-"""The lab: write a student copy of the repo with the core pieces cut out, list the exercises, let
-a student check a copy, and grade a class with the teacher's own tests.
+"""The lab: a student copy without the answers, the exercises, a student's check, a teacher's grade.
+
+`make` writes a copy of the repo with the core pieces cut out; `grade` grades a class with the
+teacher's own tests.
 
     python exercises.py list                # the exercises, in order, with file, function, paper
     python exercises.py make ../lab         # a student copy: every exercise to do
@@ -41,7 +43,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-SOURCES = ["env.py", "sumtree.py", "network.py", "agent.py", "beyond/sea.py"]  # where the fences are
+SOURCES = ["env.py", "sumtree.py", "network.py", "agent.py", "beyond/sea.py"]  # the fences' files
 START = re.compile(r"^(?P<indent>\s*)# EXERCISE (?P<n>\d+): (?P<what>.*?)(?: \((?P<ref>.*)\))?$")
 END = re.compile(r"^\s*# END EXERCISE\s*$")
 DEF = re.compile(r"^\s*(?:def|class) (\w+)")
@@ -239,8 +241,8 @@ def pytest_exercise(n, cwd, timeout=None, expected=None):
     env.update(PYTHONDONTWRITEBYTECODE="1", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     command = [sys.executable, "-m", "pytest", EXERCISE_TESTS, "-m", f"ex{n}", "-q", "-x",
                "-p", "no:cacheprovider"]  # fmt: skip
-    proc = subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, start_new_session=True)  # fmt: skip
+    proc = subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.PIPE, text=True,
+                            stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
     try:
         out, _ = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -352,7 +354,8 @@ def write_csv(graded, path):
         out = csv.writer(f)
         out.writerow(["submission", *(f"ex{n}" for n in numbers), "passed", "problem"])
         for folder, problem, results in graded:
-            cells = [("passed" if results[n][0] else "failed") if n in results else "" for n in numbers]
+            cells = [("passed" if results[n][0] else "failed") if n in results else ""
+                     for n in numbers]  # fmt: skip
             out.writerow([folder, *cells, sum(p for p, _ in results.values()), problem or ""])
     os.replace(tmp, path)
 
@@ -366,7 +369,7 @@ def main(argv=None):
     m.add_argument("dir", help="new directory for the student copy")
     m.add_argument("--only", type=int, nargs="+", metavar="N", help="cut out only these exercises")
     c = sub.add_parser("check", help="a student's check: run the copy's own tests of each "
-                       "exercise (a teacher grades with grade, which trusts only its own)")  # fmt: skip
+                       "exercise (a teacher grades with grade, which trusts only its own)")
     c.add_argument("dir", nargs="?", default=".", help="the student copy (default: here)")
     g = sub.add_parser("grade", help="a teacher's grading: each submission's exercise files "
                        "run against the teacher's own tests (runs the students' code)")  # fmt: skip
