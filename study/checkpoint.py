@@ -97,7 +97,10 @@ def load(path):
     if meta["beta"] is not None and agent.prioritized:
         agent.memory.beta = meta["beta"]
     agent.rng.bit_generator.state = meta["rng_state"]
-    return agent, meta.get("env") or {"obs": "xy"}  # format 2 without a record: all were xy
+    record = meta.get("env") or {"obs": "xy"}  # format 2 without a record: all were xy
+    if record.get("kind") == "charts":
+        record.setdefault("memory", "none")  # an agent of many charts saved before it remembered
+    return agent, record
 
 
 def check_writable(path):

@@ -418,3 +418,22 @@ def test_the_memory_table_gives_each_setting_its_seeds_and_the_references(tmp_pa
     assert [r[0] for r in rows[4:]] == ["| rule", "| free-space", "| BFS"], rows
     lines = (tmp_path / "m.csv").read_text().splitlines()
     assert lines[0].startswith("chart,size,policy,pairs") and len(lines) == 1 + 4 + 3
+
+
+@pytest.mark.slow
+def test_a_charts_checkpoint_saved_before_memory_existed_loads_without_memory(tmp_path):
+    """A checkpoint of many charts whose record has no "memory" (saved before the setting
+    existed) was trained without one: it loads, evaluates and trains on as --memory none, not
+    as today's default."""
+    agent = tmp_path / "old.npz"
+    assert train_py("--train-maps", "islands:10:density=0.1", "--memory", "none", "--steps", 300,
+                    "--quiet", "--save", agent, "--out", tmp_path / "t").returncode == 0  # fmt: skip
+    arrays = dict(np.load(agent))
+    meta = json.loads(arrays["meta"].item())
+    del meta["env"]["memory"]
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(agent, **arrays)
+    proc = train_py("--load", agent, "--train-maps", "islands:10:density=0.1", "--steps", 200,
+                    "--quiet", "--out", tmp_path / "more")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "more" / "summary.json").read_text())["memory"] == "none"
