@@ -101,7 +101,6 @@ class Memory:
         return np.concatenate(parts)
 
 
-
 def around(values, cell, radius, beyond):
     """values (H, W) in the (2 radius + 1)^2 window centred on `cell`, `beyond` off the map."""
     padded = np.pad(values, radius, constant_values=beyond)
@@ -115,7 +114,7 @@ def rollout(agent, task, memory="none", choose=None):
     (max_steps). choose(q, task, cell, visited): the action, given the Q-values and the cells
     visited so far (default: argmax); the choice may depend on them, so they count as memory."""
     mem = Memory(task, memory)
-    cell, route, states = task.start, [task.start], set()
+    cell, route, visited, states = task.start, [task.start], {task.start}, set()
     remembers = memory != "none" or choose is not None
     for _ in range(task.max_steps):
         mem.visit(cell)
@@ -124,11 +123,12 @@ def rollout(agent, task, memory="none", choose=None):
             return route, "loop"
         states.add(state)
         q = agent.q_values(mem.observe(cell)[None])[0]  # (n_actions,)
-        action = int(np.argmax(q)) if choose is None else choose(q, task, cell, set(route))
+        action = int(np.argmax(q)) if choose is None else choose(q, task, cell, visited)
         cell, reward, _ = task.move(cell, action)
         if reward < 0:
             return route, "collision"
         route.append(cell)
+        visited.add(cell)
         if cell == task.goal:
             return route, "reached"
     return route, "timeout"
