@@ -26,7 +26,8 @@ SMALL_MAP_CELLS = 200  # up to this many cells (14 x 14) epsilon decays over the
 EPSILON_STEPS_PER_CELL = 100  # ... on a larger map over this many env steps per cell
 STEPS_PER_CELL = 200  # the budget of a static map over 20 x 20: this many env steps per cell
 SEA_STEPS_PER_CELL = 375  # ... of a sea over 14 x 14, whose states are its cells times phases
-CHARTS_STEPS = 300_000  # the budget of one agent over many charts (beyond/charts.py)
+CHARTS_STEPS = 600_000  # the budget of one agent over many charts (beyond/charts.py)
+CHARTS_EPSILON_STEPS = 150_000  # ... and the env steps its epsilon decays over
 MEASURED_ROUTE = 128  # every measured map of up to this many moves is planned (README, Limits)
 MEASURED_SIDE = 32  # ... and the longest side of a map they were measured on
 
@@ -96,10 +97,11 @@ def charts_changes(given=()):
     """What training over many charts (beyond/charts.py) changes (docs/results.md has what they give)."""
     rules = [
         Change("steps", CHARTS_STEPS, f"a budget of {CHARTS_STEPS:,} env steps", "one agent "
-               "for every chart: a new task every episode, about 15 minutes here"),
-        Change("epsilon_decay_steps", CHARTS_STEPS // 2, f"epsilon decaying over "
-               f"{CHARTS_STEPS // 2:,} env steps", "half the budget, as 20,000 of the plain "
-               "80,000 explore a little longer on one map"),
+               "for every chart: a new task every episode; with the track, 600,000 reach 82% of "
+               "the held-out island pairs where 300,000 reach 73% (three seeds each)"),
+        Change("epsilon_decay_steps", CHARTS_EPSILON_STEPS, f"epsilon decaying over "
+               f"{CHARTS_EPSILON_STEPS:,} env steps", "long enough to explore a new chart's "
+               "bays; the rest of the budget learns at epsilon 0.05"),
         Change("loss", "huber", "the Huber loss", "the shaped values reach tens: the one run "
                "with the squared loss (and a rate of 1e-3) diverged, the Huber runs did not"),
     ]  # fmt: skip
