@@ -233,15 +233,21 @@ def first_failure(output):
     return f"{m.group(1)}: {m.group(2).strip()}" if m else ""
 
 
+def child_env():
+    """The environment a copy's code runs in: this one's without its PYTHON* variables (no
+    PYTHONPATH or PYTHONSTARTUP reaching past the copy), no bytecode written, one BLAS thread."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
+    env.update(PYTHONDONTWRITEBYTECODE="1", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    return env
+
+
 def pytest_exercise(n, cwd, timeout=None, expected=None):
     """Run exercise n's tests in `cwd`: (passed, message). passed only if they all passed and,
     given `expected`, that many of them ran; message: the first failure, or 'timed out after
     N s'."""
-    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
-    env.update(PYTHONDONTWRITEBYTECODE="1", OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     command = [sys.executable, "-m", "pytest", EXERCISE_TESTS, "-m", f"ex{n}", "-q", "-x",
                "-p", "no:cacheprovider"]  # fmt: skip
-    proc = subprocess.Popen(command, cwd=cwd, env=env, stdout=subprocess.PIPE, text=True,
+    proc = subprocess.Popen(command, cwd=cwd, env=child_env(), stdout=subprocess.PIPE, text=True,
                             stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
     try:
         out, _ = proc.communicate(timeout=timeout)
@@ -313,10 +319,9 @@ def grade_one(folder, counts, timeout=TIMEOUT):
         for name, path in found.items():
             text = path.read_bytes() if path else stub((ROOT / name).read_text()).encode()
             (work / name).write_bytes(text)  # a file not submitted: its exercises to do
-        env = {k: v for k, v in os.environ.items() if not k.startswith("PYTHON")}
         modules = "import env, sumtree, network, agent, beyond.sea"
         try:
-            proc = subprocess.run([sys.executable, "-c", modules], cwd=work, env=env,
+            proc = subprocess.run([sys.executable, "-c", modules], cwd=work, env=child_env(),
                                   capture_output=True, text=True, timeout=timeout)  # fmt: skip
         except subprocess.TimeoutExpired:
             return f"does not import: timed out after {timeout} s", {}

@@ -30,7 +30,9 @@ from agent import Config  # noqa: E402
 from env import EnvConfig  # noqa: E402
 from loop import EVAL_EVERY, PATIENCE, Progress, train  # noqa: E402
 from study import checkpoint, recipe, runs  # noqa: E402
-from study.cli import Parser, add_setting_flags, count, flag, given_dests, refuse, seed  # noqa: E402
+from study.cli import (  # noqa: E402
+    Parser, add_setting_flags, count, flag, given_dests, refuse, seed, shown,
+)  # fmt: skip
 
 # --preset NAME: settings under the flags given beside it (the table of docs/deviations.md).
 PRESETS = {
@@ -126,6 +128,11 @@ def settings(args, base=None):
 
 
 # ------------------------------------------------------------------------- the run
+def trained_on(args):
+    """The map a run trains on: --map, or runs.TRAIN_MAPS + the --train-maps SPEC."""
+    return args.map if args.train_maps is None else runs.TRAIN_MAPS + args.train_maps
+
+
 def build(args, given):
     """The run (study/recipe.Run: env, agent, budget, what the map changed; new, or from
     --load) and its output directory; ValueError if bad. With --load the budget is --steps more
@@ -133,11 +140,10 @@ def build(args, given):
     refuse(given & COMPARE_ONLY, "applies only with --compare")
     refuse(given & {"maps"}, "applies only with --compare or --evaluate")
     refuse(given & EVALUATE_ONLY, "applies only with --evaluate")
-    spec = args.map
     if args.train_maps is not None:
         refuse(given & {"map"}, "with --train-maps the charts come from SPEC (to plan on one "
                "chart afterwards: --load with --evaluate)")  # fmt: skip
-        spec = runs.TRAIN_MAPS + args.train_maps
+    spec = trained_on(args)
     if args.load:
         refuse(given & KEPT_BY_LOAD, "a loaded checkpoint keeps its algorithm, settings and seed")
         runs.check_window(spec, {k: getattr(args, k) for k in given & SETTING_KEYS})
@@ -181,11 +187,6 @@ def unlike_the_paper(differences):
              for k, d in differences.items()]  # fmt: skip
     return ("unlike the paper's section III-C (its value in brackets): " + ", ".join(words)
             + "; --preset paper for the paper's own")  # fmt: skip
-
-
-def shown(value):
-    """A setting's value as a flag takes it: (50, 20) -> '50 20'."""
-    return " ".join(map(str, value)) if isinstance(value, (tuple, list)) else str(value)
 
 
 # ------------------------------------------------------------------------- evaluation
@@ -271,8 +272,8 @@ def main(argv=None):
     # --------------------------------------------------------------------- outputs
     verdict = env.judge(agent)
     route, reached = verdict["route"], verdict["reached"]
-    spec = runs.TRAIN_MAPS + args.train_maps if args.train_maps is not None else args.map
-    summary = runs.summarize_run(spec, run, history, evals, verdict, wall, args.patience)
+    summary = runs.summarize_run(trained_on(args), run, history, evals, verdict, wall,
+                                 args.patience)  # fmt: skip
     summary["unlike_the_paper"] = differences
     written = runs.write_outputs(out, history, summary)
     if args.save:

@@ -83,6 +83,11 @@ def field_type(f):
     return parse
 
 
+def shown(value):
+    """A setting's value as a flag takes it: (50, 20) -> '50 20', 0.001 -> '0.001'."""
+    return " ".join(map(str, value)) if isinstance(value, (tuple, list)) else str(value)
+
+
 def add_setting_flags(parser, settings_class, title, names=None):
     """A flag for every field of `settings_class` (or those in `names`), in a group named
     `title`; no default is set on the parser (argparse.SUPPRESS), so that only the flags given
@@ -92,8 +97,7 @@ def add_setting_flags(parser, settings_class, title, names=None):
         if names is not None and f.name not in names:
             continue
         optional, default = f.default is None, f.default
-        shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
-        text = f"{f.metadata['help']} (default {'none' if default is None else shown})"
+        text = f"{f.metadata['help']} (default {'none' if default is None else shown(default)})"
         text = text.replace("%", "%%")
         kwargs = {"help": text, "default": argparse.SUPPRESS}
         if f.metadata.get("choices") is not None:
