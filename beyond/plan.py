@@ -26,6 +26,8 @@ a sea where chance decides it judges the policy against the optimal policy on th
 
 import numpy as np
 
+from beyond.colreg import HEADINGS, NO_HEADING, REWARD_VIOLATION, RULE_NAMES, next_heading
+
 ROLLOUTS = 50  # greedy rollouts per start phase on a sea with stochastic currents
 SOLVED_SPL = 0.95  # a deterministic sea is solved at success 1, time-SPL >= this, and ...
 SOLVED_OPTIMAL_SHARE = 0.8  # ... T = T* on at least this share of the start phases
@@ -48,6 +50,7 @@ class Reference:
     def __init__(self, sea):
         H, W, P, A = sea.height, sea.width, sea.period, sea.n_actions
         self.sea, self.n_states = sea, H * W * P
+        self.breaks = None  # with the rules on: (S, A) the rules each move breaks (colreg.Rules)
         S = self.n_states
         self.next = np.zeros((S, A, 2), dtype=np.int64)
         self.prob = np.zeros((S, A, 2))
@@ -73,6 +76,11 @@ class Reference:
                             self.arrive[s, a, k] = done and rew > 0  # G's +10, the one reward > 0
                             self.land[s, a, k] = rew < 0 and not hit
         self._values, self._optimal = {}, {}  # gamma -> (V*, Q*); judge's optimal rollouts
+        if sea.rules is not None:
+            s_free = self.index(*sea.start, np.arange(P))
+            self.t_free_from_s = self.time_expanded_bfs(certain=True)[s_free]  # T*, rules or not
+            self.free_phases = np.flatnonzero(np.isfinite(self.time_expanded_bfs(False)[s_free]))
+            self._with_headings(sea)
         self.T = self.time_expanded_bfs(certain=True)
         self.viable = np.isfinite(self.time_expanded_bfs(certain=False)) & self.open
         s_states = self.index(*sea.start, np.arange(P))
@@ -84,10 +92,37 @@ class Reference:
             )
         self.t_star_from_s = self.T[s_states]  # (P,) T*(S, phi0); inf at phases not viable
         viable = np.flatnonzero(self.viable)
-        self.starts = np.stack([viable // P // W, viable // P % W, viable % P], axis=1)  # (n, 3)
+        self.starts = np.stack(self.state_of(viable), axis=1)  # (n, 3), or (n, 4) with headings
 
-    def index(self, r, c, phase):
-        return (r * self.sea.width + c) * self.sea.period + phase
+    def _with_headings(self, sea):
+        """The states with the USV's heading, s = ((r * W + c) * P + phase) * HEADINGS + heading:
+        every array repeated per heading, the next heading the move's (colreg.next_heading), and
+        a move that breaks a rule rewarded REWARD_VIOLATION (a collision's -10 stays -10). The
+        searches below then find the fastest compliant route: they use no outcome below 0."""
+        A = sea.n_actions
+        turn = np.array([[next_heading(h, a) for a in range(A)] for h in range(HEADINGS)])  # (5, A)
+        self.next = (self.next[:, None] * HEADINGS + turn[None, :, :, None]).reshape(-1, A, 2)
+        for name in ("prob", "reward", "done", "arrive", "vessel", "land"):
+            setattr(self, name, np.repeat(getattr(self, name), HEADINGS, axis=0))  # (S, A, 2)
+        self.open = np.repeat(self.open, HEADINGS)
+        self.breaks = sea.rules.breaks.reshape(-1, A)  # (S, A), in the same order of states
+        self.reward = np.where(self.breaks[..., None] > 0, np.minimum(self.reward, REWARD_VIOLATION),
+                               self.reward)  # fmt: skip
+        self.n_states = len(self.open)
+
+    def index(self, r, c, phase, heading=NO_HEADING):
+        """The state's number (the heading counts only with the rules on)."""
+        s = (r * self.sea.width + c) * self.sea.period + phase
+        return s if self.breaks is None else s * HEADINGS + heading
+
+    def state_of(self, s):
+        """(row, col, phase) of state numbers s, and the heading with the rules on."""
+        s = np.asarray(s)
+        heading = s % HEADINGS if self.breaks is not None else None
+        s = s // HEADINGS if self.breaks is not None else s
+        P, W = self.sea.period, self.sea.width
+        cell_phase = [s // P // W, s // P % W, s % P]
+        return cell_phase if heading is None else cell_phase + [heading]
 
     def time_expanded_bfs(self, certain=True):
         """T(s), steps to G, one BFS layer per sweep; inf where G is never reached.
@@ -130,10 +165,11 @@ def greedy_actions(sea, agent):
 def rollouts(ref, actions, starts, rng, max_steps):
     """Follow `actions` (S,) from each state of `starts` (n,) until done or max_steps.
 
-    Returns (outcome, steps, rewards): outcome (n,) how each rollout ended, one of OUTCOMES
-    (a vessel hit counts before a bump earlier on; a bump before reaching G makes it no
+    Returns (outcome, steps, rewards, broken): outcome (n,) how each rollout ended, one of
+    OUTCOMES (a vessel hit counts before a bump earlier on; a bump before reaching G makes it no
     success); steps (n,); rewards (T, n), the reward of every rollout at every step (0 once
-    it has ended), which judge discounts. A deterministic rollout that returns to a state it
+    it has ended), which judge discounts; broken (n, len(RULE_NAMES)), how many moves of each
+    rollout broke each rule (zeros with the rules off). A deterministic rollout that returns to a state it
     has visited loops for ever and is stopped there (a timeout, or a land collision if it
     bumped on the way).
     """
@@ -141,6 +177,7 @@ def rollouts(ref, actions, starts, rng, max_steps):
     s, alive = starts.copy(), np.ones(n, dtype=bool)
     arrived, vessel, land = (np.zeros(n, dtype=bool) for _ in range(3))
     steps, rewards = np.zeros(n, dtype=np.int64), []
+    broken, bit = np.zeros((n, len(RULE_NAMES)), dtype=np.int64), np.arange(len(RULE_NAMES))
     seen = np.zeros((n, ref.n_states), dtype=bool) if not ref.sea.stochastic else None
     rows = np.arange(n)
     for _ in range(max_steps):
@@ -157,10 +194,12 @@ def rollouts(ref, actions, starts, rng, max_steps):
         arrived |= alive & ref.arrive[s, a, k]
         vessel |= alive & ref.vessel[s, a, k]
         land |= alive & ref.land[s, a, k]
+        if ref.breaks is not None:
+            broken += alive[:, None] & (ref.breaks[s, a][:, None] >> bit & 1).astype(bool)
         s = np.where(alive, ref.next[s, a, k], s)
         alive &= ~done
     outcome = np.select([vessel, land, arrived], [1, 2, 0], default=3)
-    return outcome, steps, np.array(rewards).reshape(-1, n)
+    return outcome, steps, np.array(rewards).reshape(-1, n), broken
 
 
 OUTCOMES = ("success", "vessel_collision", "land_collision", "timeout")  # rollouts' codes 0-3
@@ -186,12 +225,12 @@ def judge(sea, agent, gamma=None):
 
     def play(actions):
         rng = np.random.default_rng(0)  # the same draws at every evaluation, for every policy
-        outcome, steps, rewards = rollouts(ref, actions, starts, rng, sea.max_steps)
+        outcome, steps, rewards, broken = rollouts(ref, actions, starts, rng, sea.max_steps)
         ret = ((gamma ** np.arange(len(rewards)))[:, None] * rewards).sum(axis=0)
-        return outcome, steps, float(ret.mean())
+        return outcome, steps, float(ret.mean()), broken
 
     actions = greedy_actions(sea, agent)
-    outcome, steps, mean_return = play(actions)
+    outcome, steps, mean_return, broken = play(actions)
     metrics = {"phases": len(phases)}
     metrics.update({name: float((outcome == code).mean()) for code, name in enumerate(OUTCOMES)})
     metrics.update({"return": mean_return, "v_star": float(V[ref.index(*sea.start, phases)].mean()),
@@ -199,7 +238,7 @@ def judge(sea, agent, gamma=None):
     if sea.stochastic:
         key = (gamma, sea.max_steps)
         if key not in ref._optimal:  # greedy on Q*: what the best policy achieves on these draws
-            best, _, best_return = play(np.argmax(Q, axis=1))
+            best, _, best_return, _ = play(np.argmax(Q, axis=1))
             ref._optimal[key] = float((best == 0).mean()), best_return
         metrics["optimal_success"], metrics["optimal_return"] = ref._optimal[key]
         metrics["solved"] = bool(
@@ -216,18 +255,25 @@ def judge(sea, agent, gamma=None):
             and metrics["time_spl"] >= SOLVED_SPL
             and metrics["optimal_share"] >= SOLVED_OPTIMAL_SHARE
         )
+    if ref.breaks is not None:  # the rules of the road: a route is compliant when it breaks none
+        per_phase = broken.reshape(len(phases), n, -1).sum(axis=1)  # (phases, rules)
+        metrics["violations"] = [dict(zip(RULE_NAMES, map(int, row))) for row in per_phase]
+        metrics["compliant"] = float((broken.sum(axis=1) == 0).mean())
+        metrics["solved"] = metrics["solved"] and metrics["compliant"] == 1.0
     metrics["route"], metrics["reached"] = route_of_actions(sea, actions, phases[0])
     return metrics
 
 
-def solved_bar(stochastic):
+def solved_bar(stochastic, rules=False):
     """judge's bar for "solved", in words (what a run prints beside its verdict)."""
+    compliant = ", and no rule of the road broken on any rollout" if rules else ""
     if stochastic:
         return (f"success at most {SOLVED_SUCCESS_GAP:.0%} below the optimal policy's and a mean "
                 f"return at most {SOLVED_RETURN_GAP:g} below its, on the same {ROLLOUTS} rollouts "
-                "per start phase")  # fmt: skip
-    return (f"success from every start phase, time-SPL >= {SOLVED_SPL} and T = T* from at "
-            f"least {SOLVED_OPTIMAL_SHARE:.0%} of them")  # fmt: skip
+                f"per start phase{compliant}")  # fmt: skip
+    star = "T*_COLREG" if rules else "T*"
+    return (f"success from every start phase, time-SPL >= {SOLVED_SPL} and T = {star} from at "
+            f"least {SOLVED_OPTIMAL_SHARE:.0%} of them{compliant}")  # fmt: skip
 
 
 def route_of_actions(sea, actions, phase):
@@ -239,7 +285,8 @@ def route_of_actions(sea, actions, phase):
         a = actions[s]
         k = int(ref.prob[s, a, 0] < 0.5)  # the likelier outcome
         nxt, done, arrive = ref.next[s, a, k], ref.done[s, a, k], ref.arrive[s, a, k]
-        cell = divmod(int(nxt) // sea.period, sea.width)
+        r, c = ref.state_of(nxt)[:2]
+        cell = (int(r), int(c))
         route.append(cell)
         if done:
             return route, bool(arrive)

@@ -43,6 +43,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from beyond.colreg import HEADINGS, NO_HEADING, REWARD_VIOLATION, RULE_NAMES, Rules, next_heading
 from env import MOVES, REWARD_COLLISION, REWARD_GOAL, EnvConfig, GridWorld
 from settings import names, setting
 
@@ -61,9 +62,12 @@ class SeaConfig(EnvConfig):
     phase: str = setting("radar", "the input beside the location: the phase one-hot, the "
                          "phase and a radar of nearby vessels, or none", choices=PHASE_OBS)  # fmt: skip
     stay: str = setting("no", "a fifth action, STAY (dynamic seas only)", choices=("no", "yes"))
+    rules: str = setting("off", "the rules of the road: COLREG Rules 14, 15 and 17 as forbidden "
+                         "moves, each violation costing -10 (dynamic seas only; beyond/colreg.py)",
+                         choices=("off", "colreg"))  # fmt: skip
 
 
-SEA_SETTINGS = tuple(n for n in names(SeaConfig) if n not in names(EnvConfig))  # phase, stay
+SEA_SETTINGS = tuple(n for n in names(SeaConfig) if n not in names(EnvConfig))  # phase, stay, rules
 
 
 # ------------------------------------------------------------------------- the text format
@@ -229,9 +233,15 @@ class Sea(GridWorld):
         self._lay_currents(currents, source)
         window = (2 * RADAR + 1) ** 2
         self.obs_dim += {"onehot": self.period, "radar": self.period + 2 * window, "none": 0}[phase]
-        rows, cols, phases = np.indices((H, W, self.period))
-        self._state_obs = self.encode(rows, cols, phases)  # (H, W, P, obs_dim)
-        self.phase, self._reference = None, None
+        self.rules = Rules(self) if self.settings.rules == "colreg" else None
+        if self.rules is None:
+            rows, cols, phases = np.indices((H, W, self.period))
+            self._state_obs = self.encode(rows, cols, phases)  # (H, W, P, obs_dim)
+        else:  # the heading is part of the state, and of what the USV observes
+            self.obs_dim += HEADINGS
+            rows, cols, phases, headings = np.indices((H, W, self.period, HEADINGS))
+            self._state_obs = self.encode(rows, cols, phases, headings)  # (H, W, P, 5, obs_dim)
+        self.phase, self.heading, self._reference = None, NO_HEADING, None
         self.reference()  # the exact optimum, at once: it refuses a sea whose S is doomed
 
     def _lay_traffic(self, lanes, source):
@@ -312,13 +322,16 @@ class Sea(GridWorld):
             raise ValueError(f"{path}: cannot read sea file ({e})") from None
         return cls(text, source=str(path), **settings)
 
-    def encode(self, row, col, phase=None):
-        """Observation of (row, col) in phase; arrays give (..., obs_dim).
+    def encode(self, row, col, phase=None, heading=None):
+        """Observation of (row, col) in phase, with the USV's heading; arrays give (..., obs_dim).
 
         The map's location encoding, then with phase="onehot" a one-hot phase, and with
         phase="radar" also the vessels in the (2 RADAR + 1)^2 window around the USV, now and one
-        step ahead (1 = a vessel's cell; a function of the state, so the input stays Markov).
+        step ahead (1 = a vessel's cell; a function of the state, so the input stays Markov);
+        with the rules on, last a one-hot heading (colreg.HEADINGS: four moves and none yet).
         """
+        if heading is not None:
+            return np.concatenate([self.encode(row, col, phase), np.eye(HEADINGS)[heading]], -1)
         location = super().encode(row, col)
         if phase is None or self.phase_obs == "none":
             return location
@@ -392,14 +405,21 @@ class Sea(GridWorld):
             self.rng = np.random.default_rng(seed)
         starts = self.reference().starts if self.random_start else self.reference().s_phases
         pick = starts[self.rng.integers(len(starts))]
+        self.heading = NO_HEADING
         if options and "phase" in options:
             self.position, self.phase = self.start, int(options["phase"]) % self.period
         elif self.random_start:
             self.position, self.phase = (int(pick[0]), int(pick[1])), int(pick[2])
+            self.heading = int(pick[3]) if self.rules is not None else NO_HEADING
         else:
             self.position, self.phase = self.start, int(pick)
         self.steps, self._done = 0, False
-        return self._state_obs[self.position + (self.phase,)].copy(), self._info(False, False)
+        return self._state_obs[self._state()].copy(), self._info(False, False)
+
+    def _state(self):
+        """The index of the state in the sea's (H, W, P[, HEADINGS]) arrays."""
+        tail = (self.heading,) if self.rules is not None else ()
+        return self.position + (self.phase,) + tail
 
     def step(self, action):
         """Apply an action (0-3, or 0-4 with STAY); returns (obs, reward, terminated, truncated,
@@ -411,7 +431,10 @@ class Sea(GridWorld):
                              f"got {action!r}")  # fmt: skip
         if self.position is None or self._done:
             raise RuntimeError("call reset() to start an episode before step()")
-        u0 = self.position
+        u0, broken = self.position, 0
+        if self.rules is not None:  # the rules the move breaks, judged before it is made
+            broken = int(self.rules.breaks[self._state() + (int(action),)])
+            self.heading = next_heading(self.heading, int(action))
         moved, reward, terminated = self.own_move(u0, int(action))
         vessel = False
         if not terminated:
@@ -424,11 +447,17 @@ class Sea(GridWorld):
         truncated = not terminated and self.steps >= self.max_steps
         self._done = terminated or truncated
         info = self._info(reward == REWARD_COLLISION, vessel)
-        return self._state_obs[moved + (self.phase,)].copy(), reward, terminated, truncated, info
+        if self.rules is not None:
+            info["violations"] = [name for i, name in enumerate(RULE_NAMES) if broken >> i & 1]
+            reward = min(reward, REWARD_VIOLATION) if broken else reward
+        return self._state_obs[self._state()].copy(), reward, terminated, truncated, info
 
     def _info(self, collision, vessel):
-        return {"position": self.position, "phase": self.phase, "collision": collision,
+        info = {"position": self.position, "phase": self.phase, "collision": collision,
                 "vessel_collision": vessel}  # fmt: skip
+        if self.rules is not None:
+            info["heading"] = self.heading
+        return info
 
     # --------------------------------------------------------------------- the greedy policy
     def judge(self, agent):
@@ -444,7 +473,11 @@ class Sea(GridWorld):
         sea["start_phases"] = [int(p) for p in ref.s_phases]
         sea["t_star"] = [int(t) if np.isfinite(t) else None for t in t_star]
         sea["period"], sea["stochastic"] = self.period, self.stochastic
-        sea["bar"] = solved_bar(self.stochastic)
+        sea["bar"] = solved_bar(self.stochastic, self.rules is not None)
+        if self.rules is not None:  # t_star is T*_COLREG; T* of the same phases without the rules
+            sea["rules"] = self.settings.rules
+            free = ref.t_free_from_s[ref.s_phases]
+            sea["t_star_free"] = [int(t) if np.isfinite(t) else None for t in free]
         return {"optimal": metrics["solved"], "route": metrics["route"],
                 "reached": metrics["reached"], "sea": sea}  # fmt: skip
 
