@@ -169,3 +169,115 @@ class World:
             if change < 1e-12:
                 break
         return V
+
+
+# ----------------------------------------------------------------------------- rules of the road
+# The COLREG rules of beyond/colreg.py, from the words of its docstring, in (x, y) = (column, row)
+# screen coordinates (y grows downward), where the right-hand side of a direction (dx, dy) is
+# (-dy, dx). A state is (cell, phase, heading), the heading one of UP..RIGHT or None.
+REACH, WITHIN, CLOSE = 4, 4, 4  # the range, the horizon, and the give-way's cells ahead of the bow
+UNIT = {UP: (0, -1), DOWN: (0, 1), LEFT: (-1, 0), RIGHT: (1, 0)}  # (dx, dy)
+
+
+def right_of(d):
+    return (-d[1], d[0])
+
+
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1]
+
+
+def kind_of(usv, heading, vessel, course):
+    """Head-on, give-way, stand-on or none, from the words; usv, vessel as (row, col) cells,
+    heading and course as (dx, dy) or None."""
+    if heading is None:
+        return "none"
+    ux, uy, vx, vy = usv[1], usv[0], vessel[1], vessel[0]
+    if abs(vx - ux) > REACH or abs(vy - uy) > REACH:
+        return "none"
+    if all(max(abs(vx + k * course[0] - ux - k * heading[0]),
+               abs(vy + k * course[1] - uy - k * heading[1])) > 1 for k in range(WITHIN + 1)):
+        return "none"
+    rel = (vx - ux, vy - uy)
+    if course == (-heading[0], -heading[1]):
+        return "head-on" if dot(rel, heading) > 0 else "none"
+    if course == heading:
+        return "none"
+    side = dot(rel, right_of(heading))
+    coming_from_right = course == (-right_of(heading)[0], -right_of(heading)[1])
+    return "give-way" if side > 0 or (side == 0 and coming_from_right) else "stand-on"
+
+
+class Colreg(World):
+    """World with the rules of the road: which rules each move breaks, and T*_COLREG."""
+
+    def __init__(self, text, **settings):
+        super().__init__(text, **settings)
+        self.courses = []  # per phase {vessel cell: its (dx, dy) to the next phase}
+        for t in range(self.P):
+            later = self.vessels[(t + 1) % self.P]
+            phase = {}
+            for cell, before in self.vessels[t].items():
+                nxt = [c for c, b in later.items() if b == cell]
+                d = ((nxt[0][0] - cell[0], nxt[0][1] - cell[1]) if nxt
+                     else (cell[0] - before[0], cell[1] - before[1]))  # leaving: on as before
+                phase[cell] = (d[1], d[0])
+            self.courses.append(phase)
+
+    def collides(self, u, t, a):
+        return any(reward < 0 for (_, reward, _, _) in self.outcomes(u, t, a))
+
+    def rules_against(self, u, t, heading, a):
+        """The rules (names '14', '15', '17') that forbid action a, before Rule 2(b)."""
+        if heading is None:
+            return set()
+        h, move = UNIT[heading], UNIT.get(a, (0, 0))
+        dest = (u[0] + move[1], u[1] + move[0])
+        out = set()
+        for v, course in self.courses[t].items():
+            kind = kind_of(u, h, v, course)
+            if kind == "give-way":
+                ahead = [(v[0] + k * course[1], v[1] + k * course[0]) for k in range(1, CLOSE + 1)]
+                if dest in ahead:
+                    out.add("15")
+            elif kind == "head-on":
+                to_port = move == (-right_of(h)[0], -right_of(h)[1])
+                rel = (v[1] - u[1], v[0] - u[0])
+                holding = move in (h, (0, 0))
+                if to_port or (holding and dot(rel, right_of(h)) >= 0):
+                    out.add("14")
+            elif kind == "stand-on" and move != h and not self.collides(u, t, heading):
+                out.add("17")
+        return out
+
+    def broken(self, u, t, heading):
+        """{action: the rules it breaks}, after Rule 2(b): where no move is both lawful and free of
+        collision, the moves free of collision are lawful (or, if none is, every move)."""
+        against = {a: self.rules_against(u, t, heading, a) for a in self.actions}
+        safe = {a: not self.collides(u, t, a) for a in self.actions}
+        lawful = {a for a in self.actions if safe[a] and not against[a]}
+        if not lawful:
+            lawful = {a for a in self.actions if safe[a]} or set(self.actions)
+        return {a: (set() if a in lawful else against[a]) for a in self.actions}
+
+    def t_star_colreg(self, cell, phase):
+        """Fewest steps from (cell, phase, no heading) to G by certain moves that neither collide
+        nor break a rule, or None."""
+        start = (cell, phase, None)
+        seen, queue = {start}, deque([(*start, 0)])
+        while queue:
+            u, t, h, d = queue.popleft()
+            bad = self.broken(u, t, h)
+            for a in self.actions:
+                if bad[a]:
+                    continue
+                for (v, reward, ended, _), prob in self.outcomes(u, t, a).items():
+                    if prob < 1.0 or reward < 0:
+                        continue
+                    if ended:
+                        return d + 1
+                    nxt = (v, (t + 1) % self.P, h if a == STAY else a)
+                    if nxt not in seen:
+                        seen.add(nxt)
+                        queue.append((*nxt, d + 1))
+        return None

@@ -1,0 +1,106 @@
+"""The rules of the road learned: every sea of a suite trained with --rules colreg, per seed, and
+its table (compliant, on time against T*_COLREG, violations by rule).
+
+    python experiments/colreg_suite.py --csv results/imazu.csv             # the Imazu suite, 10 seeds
+    python experiments/colreg_suite.py --maps maps/seas/encounters/*.txt --csv results/held_out.csv
+    python experiments/colreg_suite.py --table results/imazu.csv           # the table again
+
+Each run is what `python train.py --map M --rules colreg --seed S` trains (study/recipe.py's
+settings, early stopping as train.py), judged by Sea.judge from S at every start phase. A seed is
+compliant on a case when its greedy policy reaches G from every start phase with no collision
+and no rule broken, and on time when it is also solved (time-SPL >= 0.95 against T*_COLREG, and
+T = T*_COLREG from at least 80% of the phases).
+"""
+
+import argparse
+import csv
+import glob
+import multiprocessing as mp
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
+
+from beyond.colreg import RULE_NAMES  # noqa: E402
+from loop import PATIENCE, train  # noqa: E402
+from study.recipe import build_run  # noqa: E402
+
+COLUMNS = ["map", "seed", "success", "compliant", "solved", "time_spl", "t_star", "t_star_free",
+           *(f"rule_{r}" for r in RULE_NAMES), "converged_at", "wall_s"]  # fmt: skip
+
+
+def run_one(task):
+    """Train one (sea, seed) with the rules on; its row of COLUMNS."""
+    spec, seed = task
+    run = build_run(spec, {"rules": "colreg"}, "dueling", seed)
+    t0 = time.perf_counter()
+    _, evals, _ = train(run.env, run.agent, run.steps, patience=PATIENCE, early_stop=True)
+    wall = time.perf_counter() - t0
+    m = run.env.judge(run.agent)["sea"]
+    broken = [sum(v[r] for v in m["violations"]) for r in RULE_NAMES]
+    streak, converged = 0, ""
+    for step, optimal in evals:  # the first step of PATIENCE solved evaluations in a row
+        streak = streak + 1 if optimal else 0
+        if streak == PATIENCE and converged == "":
+            converged = step
+    return [spec, seed, m["success"], m["compliant"], m["solved"], m["time_spl"],
+            float(np.mean(m["t_star"])), float(np.mean(m["t_star_free"])), *broken, converged,
+            f"{wall:.1f}"]  # fmt: skip
+
+
+def write_csv(path, rows):
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(COLUMNS)
+        writer.writerows(sorted(rows, key=lambda r: (str(r[0]), int(r[1]))))
+
+
+def table(rows):
+    """The markdown table: per sea, seeds compliant and on time, violations by rule (all seeds
+    and start phases), the mean T*_COLREG and T* over the start phases, the median wall time."""
+    per_map = {}
+    for row in rows:
+        per_map.setdefault(row["map"], []).append(row)
+    rules = " | ".join(f"Rule {r}" for r in RULE_NAMES)
+    lines = [f"| sea | compliant | on time | {rules} | T*_COLREG | T* | train |",
+             "|---|---|---|" + "---|" * len(RULE_NAMES) + "---|---|---|"]  # fmt: skip
+    for spec in sorted(per_map):
+        runs, n = per_map[spec], len(per_map[spec])
+        ok = [float(r["success"]) == 1 and float(r["compliant"]) == 1 for r in runs]
+        on_time = [r["solved"] == "True" for r in runs]
+        broken = " | ".join(str(sum(int(r[f"rule_{x}"]) for r in runs)) for x in RULE_NAMES)
+        wall = np.median([float(r["wall_s"]) for r in runs])
+        lines.append(f"| {Path(spec).stem} | {sum(ok)}/{n} | {sum(on_time)}/{n} | {broken} | "
+                     f"{float(runs[0]['t_star']):.2f} | {float(runs[0]['t_star_free']):.2f} | "
+                     f"{wall:.0f} s |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--maps", nargs="+", default=sorted(glob.glob("maps/seas/imazu/*.txt")))
+    p.add_argument("--seeds", type=int, default=10, help="seeds 0 .. N-1, train.py's seeds")
+    p.add_argument("--jobs", type=int, default=os.cpu_count())
+    p.add_argument("--csv", help="write one row per run to this file, each run as it ends")
+    p.add_argument("--table", metavar="CSV", help="print the table of a CSV written before")
+    args = p.parse_args()
+    if args.table:
+        with open(args.table) as f:
+            print(table(list(csv.DictReader(f))))
+        return
+    tasks = [(spec, seed) for spec in args.maps for seed in range(args.seeds)]
+    rows = []
+    with mp.Pool(args.jobs) as pool:
+        for row in pool.imap_unordered(run_one, tasks):
+            rows.append(row)
+            if args.csv:  # an interrupted suite keeps the runs it finished
+                write_csv(args.csv, rows)
+    print(table([dict(zip(COLUMNS, map(str, r))) for r in rows]))
+
+
+if __name__ == "__main__":
+    main()
