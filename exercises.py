@@ -43,7 +43,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent
-SOURCES = ["env.py", "sumtree.py", "network.py", "agent.py", "beyond/sea.py"]  # the fences' files
+SOURCES = ["env.py", "sumtree.py", "network.py", "agent.py", "beyond/sea.py", "beyond/colreg.py"]
 START = re.compile(r"^(?P<indent>\s*)# EXERCISE (?P<n>\d+): (?P<what>.*?)(?: \((?P<ref>.*)\))?$")
 END = re.compile(r"^\s*# END EXERCISE\s*$")
 DEF = re.compile(r"^\s*(?:def|class) (\w+)")
@@ -56,8 +56,10 @@ COPY = ["EXERCISES.md", "requirements.txt", "pytest.ini", ".gitignore", "study",
         "tests/test_network.py"]  # fmt: skip
 # What goes beyond the paper comes only with the exercise that needs it.
 BEYOND = {
-    10: ["beyond/__init__.py", "beyond/sea.py", "beyond/plan.py"],  # a sea, and its judge
+    10: ["beyond/__init__.py", "beyond/sea.py", "beyond/plan.py", "beyond/colreg.py"],  # a sea
     11: ["beyond/__init__.py", "beyond/charts.py", "beyond/navigate.py", "maps/generate.py"],
+    12: ["beyond/__init__.py", "beyond/sea.py", "beyond/plan.py", "beyond/colreg.py",
+         "maps/encounters.py"],  # the rules of the road, on a sea
 }
 # A fresh copy of the teacher's repository, as grade and the mistake catalogue use it.
 TEACHER = ["pytest.ini", "study", "beyond", "tests", "maps"]
@@ -156,7 +158,7 @@ def copy_items(todo):
     for n, parts in BEYOND.items():
         items += [p for p in parts if n in todo and p not in items]
     maps = sorted(set(MAP_FILE.findall((ROOT / "EXERCISES.md").read_text())))
-    maps = [m for m in maps if (ROOT / m).exists() and (10 in todo or "/seas/" not in m)]
+    maps = [m for m in maps if (ROOT / m).exists() and (todo & {10, 12} or "/seas/" not in m)]
     return items + maps
 
 

@@ -18,8 +18,8 @@ has none, and no encounter is classified). A heading is a (row, col) step, rows 
 
 The rules as forbidden moves, a condition on (cell, phase, heading, action) (`forbidden`):
 - give-way (the USV gives way, Rule 15/16): never move into the cells ahead of the vessel's bow on
-  its course, within BOW_REACH cells: the cells it will sail through within the encounter's
-  horizon, so entering one is crossing ahead of it;
+  its course, within BOW_REACH cells (as far as the encounter's range): entering one is crossing
+  ahead of it while the two are in an encounter, so the USV passes astern of it, or waits;
 - head-on (Rule 14): never turn to port; and never hold the course (or stop) while the vessel is
   dead ahead or to starboard, which would meet it bow to bow or pass starboard to starboard;
 - stand-on (Rule 17): keep course and speed (the heading's move), unless that move collides: then
@@ -41,8 +41,9 @@ UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3  # env.py's actions, which are the USV's head
 NO_HEADING = 4  # before the USV's first move
 HEADINGS = 5  # UP, DOWN, LEFT, RIGHT and NO_HEADING: the heading part of a state
 RANGE = 4  # an encounter is a vessel at most this many cells away (in rows or in columns) ...
-HORIZON = 4  # ... whose course and the USV's come within one cell within this many steps
-BOW_REACH = HORIZON  # give-way: the cells ahead of the bow it will sail through in the horizon
+HORIZON = 3  # ... whose course and the USV's come within one cell within this many steps: at one
+# speed, a vessel RANGE cells away that comes within a cell at all does so within RANGE - 1 steps
+BOW_REACH = RANGE  # give-way: its course ahead of the bow is closed as far as the range reaches
 KINDS = ("head-on", "give-way", "stand-on", "none")
 RULES = {"head-on": "14", "give-way": "15", "stand-on": "17"}  # the rule each kind binds by
 RULE_NAMES = tuple(RULES.values())  # the bits of Rules.breaks, in this order
@@ -99,6 +100,7 @@ def forbidden(usv, heading, action, vessels, hold_collides):
     """The rules that forbid `action` to the USV at `usv` with `heading` (an action 0-3 or
     NO_HEADING) among `vessels` [(cell, heading as (dr, dc))]: a set of RULE_NAMES.
     hold_collides: whether the heading's own move collides (Rule 17's last resort)."""
+    # EXERCISE 12: the moves each encounter's rule forbids (COLREG Rules 14, 15 and 17)
     if heading == NO_HEADING:
         return set()
     h = tuple(MOVES[heading])
@@ -119,6 +121,7 @@ def forbidden(usv, heading, action, vessels, hold_collides):
         elif kind == "stand-on" and step != h and not hold_collides:
             broken.add(RULES[kind])
     return broken
+    # END EXERCISE
 
 
 def vessel_headings(sea):

@@ -242,18 +242,36 @@ def sea_report(m, moves):
     start phase, and the verdict with the bar it was judged by."""
     rollouts = "" if not m["stochastic"] else f" ({m['phases']} phases x 50 rollouts)"
     phase, t_star = m["start_phases"][0], m["t_star"][0]
-    best = f"T* {t_star} from this phase" if t_star is not None else "chance decides: no T*"
+    star = "T*_COLREG" if "rules" in m else "T*"
+    best = f"{star} {t_star} from this phase" if t_star is not None else "chance decides: no T*"
     line = (f"from S at {plural(m['phases'], 'start phase')}{rollouts}: success "
             f"{m['success']:.0%}, vessel collisions {m['vessel_collision']:.0%}, land collisions "
             f"{m['land_collision']:.0%}, timeouts {m['timeout']:.0%}")  # fmt: skip
     if m["time_spl"] is not None:
-        line += f"; T = T* at {m['optimal_share']:.0%} of phases, time-SPL {m['time_spl']:.3f}"
+        line += f"; T = {star} at {m['optimal_share']:.0%} of phases, time-SPL {m['time_spl']:.3f}"
     line += f"; return {m['return']:.2f} against V* {m['v_star']:.2f}"
     if m["stochastic"]:
         line += (f" (the optimal policy on the same draws: success {m['optimal_success']:.0%}, "
                  f"return {m['optimal_return']:.2f})")  # fmt: skip
+    if "rules" in m:  # the rules of the road: violations, and what compliance costs
+        broken = {rule: sum(v[rule] for v in m["violations"]) for rule in m["violations"][0]}
+        words = ", ".join(f"Rule {rule} {n}" for rule, n in broken.items())
+        line += f"\nrules of the road: compliant from {m['compliant']:.0%} of the start phases "
+        line += f"(violations: {words}); " + compliance_cost(m)
     verdict = f"{'solved' if m['solved'] else 'not solved'} (the bar: {m['bar']})"
     return f"greedy route from S in start phase {phase}: {moves} ({best})\n{line}\n{verdict}"
+
+
+def compliance_cost(m):
+    """What keeping the rules costs, from a sea's metrics: T*_COLREG against T* (mean over the
+    start phases, and how many phases it costs a step in)."""
+    pairs = [(c, f) for c, f in zip(m["t_star"], m["t_star_free"]) if c is not None and f is not None]
+    if not pairs:
+        return "chance decides: no T*"
+    costlier = sum(c > f for c, f in pairs)
+    mean = lambda values: sum(values) / len(values)  # noqa: E731
+    return (f"T*_COLREG {mean([c for c, _ in pairs]):.2f} against T* {mean([f for _, f in pairs]):.2f} "
+            f"steps (mean over the phases; longer from {costlier} of {len(pairs)})")
 
 
 def plural(n, noun):

@@ -33,13 +33,16 @@ def pytest_addoption(parser):
 def pytest_collection_modifyitems(config, items):
     """Without --slow, the tests marked slow are skipped, and the summary says how to run them;
     without experiments/ (a student copy), the tests marked research; without beyond/sea.py (a
-    copy made without exercise 10), exercise 10's."""
+    copy made without exercise 10), exercise 10's; without beyond/colreg.py, exercise 12's."""
     skip_slow = pytest.mark.skip(reason="slow tier: python -m pytest -q --slow")
     skip_research = pytest.mark.skip(reason="experiments/ is not in this copy")
     skip_sea = pytest.mark.skip(reason="exercise 10 is not in this copy (no beyond/sea.py)")
+    skip_colreg = pytest.mark.skip(reason="exercise 12 is not in this copy (no beyond/colreg.py)")
     for item in items:
         if "ex10" in item.keywords and not (ROOT / "beyond" / "sea.py").exists():
             item.add_marker(skip_sea)
+        if "ex12" in item.keywords and not (ROOT / "beyond" / "colreg.py").exists():
+            item.add_marker(skip_colreg)
         if "slow" in item.keywords and not config.getoption("--slow"):
             item.add_marker(skip_slow)
         if "research" in item.keywords and not (ROOT / "experiments").exists():

@@ -736,6 +736,52 @@ def describe_ex11(case):
     )
 
 
+# ------------------------------------------------------------------ exercise 12: rules of the road
+STEPS = np.array([(-1, 0), (1, 0), (0, -1), (0, 1)])  # env.py's moves UP, DOWN, LEFT, RIGHT
+KIND_NAMES = ("head-on", "give-way", "stand-on", "none")
+SCENARIOS = 30  # per golden case
+
+
+def make_ex12(rng):
+    """Scenarios near the USV: 1-3 vessels within 5 cells, every heading of both (and the USV
+    with none yet), every action, Rule 17's last resort on and off; the edge of the range and
+    of the horizon come up often at these distances."""
+    cases = []
+    for _ in range(20):
+        n = SCENARIOS
+        usv = rng.integers(0, 12, size=(n, 2))
+        heading = rng.integers(0, 5, size=n)  # 4: no heading yet
+        offsets = rng.integers(-5, 6, size=(n, 3, 2))
+        offsets[np.all(offsets == 0, axis=2)] = (1, 0)  # never the USV's own cell
+        cases.append({"usv": usv, "heading": heading, "vessels": usv[:, None] + offsets,
+                      "courses": rng.integers(0, 4, size=(n, 3)), "count": rng.integers(1, 4, size=n),
+                      "hold": rng.random(n) < 0.3})  # fmt: skip
+    return cases
+
+
+def run_ex12(case):
+    from beyond import colreg  # a student copy without exercise 12 has no beyond/colreg.py
+
+    kinds, forbidden = [], []
+    for i in range(len(case["usv"])):
+        usv, h, k = tuple(int(x) for x in case["usv"][i]), int(case["heading"][i]), int(case["count"][i])
+        vessels = [(tuple(int(x) for x in case["vessels"][i, j]), tuple(int(x) for x in STEPS[case["courses"][i, j]]))
+                   for j in range(k)]  # fmt: skip
+        course = None if h == 4 else tuple(int(x) for x in STEPS[h])
+        kinds.append([KIND_NAMES.index(colreg.encounter(usv, course, v, c)) for v, c in vessels]
+                     + [-1] * (3 - k))  # fmt: skip
+        bits = [sorted(colreg.forbidden(usv, h, a, vessels, bool(case["hold"][i]))) for a in range(5)]
+        forbidden.append([sum(1 << ("14", "15", "17").index(r) for r in b) for b in bits])
+    return {"kinds": np.array(kinds), "forbidden": np.array(forbidden)}
+
+
+def describe_ex12(case):
+    return (f"{len(case['usv'])} scenarios of the USV (cell, heading index 0-3 = UP, DOWN, LEFT, "
+            "RIGHT, 4 = none yet) among 1-3 vessels (cell, course index); outputs: each vessel's "
+            "encounter kind (0 head-on, 1 give-way, 2 stand-on, 3 none, -1 no vessel) and, per "
+            "action 0-4 (4 = STAY), the rules forbidding it as bits (1 = Rule 14, 2 = 15, 4 = 17)")  # fmt: skip
+
+
 # ------------------------------------------------------------------ storing and comparing
 def save(n, cases, outputs):
     """tests/golden/exN.npz: case i's inputs as 'i:in:name', its outputs as 'i:out:name'."""
@@ -816,7 +862,7 @@ def first_mismatch(n):
     return ""
 
 
-EXERCISES = tuple(range(1, 12))
+EXERCISES = tuple(range(1, 13))
 
 
 def main(argv=None):

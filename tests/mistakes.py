@@ -594,6 +594,50 @@ MISTAKES = [
         "return views[np.asarray(row), np.asarray(col)].swapaxes(-1, -2).astype(np.float64)",
         "the window transposed: its rows are the map's columns",
     ),
+    # ------------------------------------------------------------ 12: rules of the road
+    (
+        12,
+        "beyond/colreg.py",
+        "from_starboard = side > 0 or (side == 0 and (wr, wc) == (-sr, -sc))",
+        "from_starboard = side < 0 or (side == 0 and (wr, wc) == (sr, sc))",
+        "port and starboard swapped: the USV gives way to a vessel on its port side",
+    ),
+    (
+        12,
+        "beyond/colreg.py",
+        "h = tuple(MOVES[heading])",
+        "h = tuple(MOVES[action if action < len(MOVES) else heading])",
+        "the heading taken from the move being judged, not the last move",
+    ),
+    (
+        12,
+        "beyond/colreg.py",
+        "if max(abs(vr - ur), abs(vc - uc)) > RANGE:",
+        "if max(abs(vr - ur), abs(vc - uc)) >= RANGE:",
+        "the range off by one: a vessel exactly RANGE cells away is no encounter",
+    ),
+    (
+        12,
+        "beyond/colreg.py",
+        'if (wr, wc) == (-hr, -hc):\n        return "head-on" if ahead > 0 else "none"',
+        'if ahead > 0 and abs(side) <= 1:\n        return "head-on"',
+        "head-on without the reciprocal test: any vessel fine ahead is head-on",
+    ),
+    # golden:
+    (
+        12,
+        "beyond/colreg.py",
+        "for k in range(HORIZON + 1))",
+        "for k in range(HORIZON))",
+        "the horizon off by one: a meeting exactly HORIZON steps ahead is missed",
+    ),
+    (
+        12,
+        "beyond/colreg.py",
+        "for k in range(1, BOW_REACH + 1)}",
+        "for k in range(BOW_REACH)}",
+        "the bow's cells counted from the vessel's own cell: the farthest one is open",
+    ),
 ]
 
 # Wrong planners and wrong rules of the sea that the sea's and the planner's own tests must

@@ -175,7 +175,7 @@ class World:
 # The COLREG rules of beyond/colreg.py, from the words of its docstring, in (x, y) = (column, row)
 # screen coordinates (y grows downward), where the right-hand side of a direction (dx, dy) is
 # (-dy, dx). A state is (cell, phase, heading), the heading one of UP..RIGHT or None.
-REACH, WITHIN, CLOSE = 4, 4, 4  # the range, the horizon, and the give-way's cells ahead of the bow
+REACH, WITHIN, CLOSE = 4, 3, 4  # the range, the horizon, and the give-way's cells ahead of the bow
 UNIT = {UP: (0, -1), DOWN: (0, 1), LEFT: (-1, 0), RIGHT: (1, 0)}  # (dx, dy)
 
 

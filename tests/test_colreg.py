@@ -121,59 +121,6 @@ def test_every_planner_mutant_disagrees_with_the_words(mutant, monkeypatch):
     assert any(found), f"the mutant '{mutant}' agrees with the words on every tiny sea"
 
 
-@pytest.mark.parametrize(
-    "vessel, course, expected, why",
-    [
-        ((4, 7), (0, -1), "give-way", "westbound from the starboard side: the USV keeps out"),
-        ((4, 1), (0, 1), "stand-on", "eastbound from the port side: the USV stands on"),
-        ((4, 4), (1, 0), "head-on", "southbound, dead ahead, reciprocal"),
-        ((4, 5), (1, 0), "head-on", "reciprocal one column to starboard: passing within one cell"),
-        ((4, 6), (1, 0), "none", "reciprocal two columns off: they pass two cells apart"),
-        ((8, 4), (1, 0), "none", "reciprocal but astern: going away"),
-        ((6, 4), (-1, 0), "none", "the same heading: one speed, no overtaking"),
-        ((5, 4), (0, -1), "give-way", "dead ahead, crossing from starboard to port"),
-        ((5, 4), (0, 1), "stand-on", "dead ahead, crossing from port to starboard"),
-        ((3, 8), (0, -1), "give-way", "at the edge of the range: 4 rows and 4 columns away"),
-        ((2, 8), (0, -1), "none", "one row beyond the range, though held on course it would meet"),
-        ((4, 6), (0, 1), "none", "within range but going away east: the courses never close"),
-    ],
-)
-def test_encounters_of_a_usv_heading_up(vessel, course, expected, why):
-    """The USV at (7, 4) heading up (rows grow downward: up is row - 1, starboard is col + 1)."""
-    assert colreg.encounter((7, 4), (-1, 0), vessel, course) == expected, why
-
-
-def test_starboard_with_rows_growing_downward():
-    """Heading east (0, 1), starboard is south (1, 0): a vessel coming north from below is on
-    the USV's starboard side, and the USV gives way."""
-    assert colreg.starboard((0, 1)) == (1, 0)
-    assert colreg.encounter((3, 3), (0, 1), (6, 5), (-1, 0)) == "give-way"
-    assert colreg.encounter((3, 3), (0, 1), (0, 5), (1, 0)) == "stand-on"
-
-
-def test_no_heading_no_encounter():
-    """Before its first move the USV has no course: nothing is classified."""
-    assert colreg.encounter((7, 4), None, (6, 4), (1, 0)) == "none"
-
-
-def test_the_rules_by_hand():
-    """At (7, 4) heading up: a give-way vessel's bow cells are closed; head-on forbids the port
-    turn and holding on; standing on forbids everything but holding on."""
-    give_way = [((4, 7), (0, -1))]  # its bow cells (4, 6) .. (4, 3)
-    assert colreg.forbidden((5, 4), UP, UP, give_way, False) == {"15"}, "(4, 4) is ahead of its bow"
-    assert colreg.forbidden((5, 4), UP, RIGHT, give_way, False) == set()
-    head_on = [((4, 4), (1, 0))]
-    assert colreg.forbidden((7, 4), UP, LEFT, head_on, False) == {"14"}, "a turn to port"
-    assert colreg.forbidden((7, 4), UP, UP, head_on, False) == {"14"}, "bow to bow"
-    assert colreg.forbidden((7, 4), UP, RIGHT, head_on, False) == set(), "a turn to starboard"
-    port_side = [((4, 3), (1, 0))]  # one column to port: holding on passes port to port
-    assert colreg.forbidden((7, 4), UP, UP, port_side, False) == set()
-    stand_on = [((4, 1), (0, 1))]
-    assert colreg.forbidden((7, 4), UP, RIGHT, stand_on, False) == {"17"}
-    assert colreg.forbidden((7, 4), UP, DOWN, stand_on, True) == set(), "Rule 17's last resort"
-    assert colreg.forbidden((7, 4), NO_HEADING, LEFT, head_on, False) == set()
-
-
 def test_a_move_that_collides_is_never_demanded():
     """Rule 2(b): where every move that does not collide is forbidden, they are all allowed."""
     text = "G..\n...\n...\n...\nS..\nlane 1,2 3,2 oneway every 6\n"
@@ -249,3 +196,13 @@ def test_the_judge_counts_violations_per_start_phase(tmp_path):
     assert sum(v["14"] for v in verdict["violations"]) > 0 and not verdict["solved"]
     assert verdict["compliant"] < 1.0 and verdict["rules"] == "colreg"
     json.loads(json.dumps(verdict))
+
+
+def test_the_horizon_is_long_enough_for_the_range():
+    """At one speed a vessel within RANGE cells that ever comes within one cell of the USV (both
+    held on course) does so within HORIZON steps: the range alone decides (colreg.HORIZON)."""
+    R, steps = colreg.RANGE, [(-1, 0), (1, 0), (0, -1), (0, 1)]
+    for dr, dc, h, w in itertools.product(range(-R, R + 1), range(-R, R + 1), steps, steps):
+        gaps = [max(abs(dr + k * (w[0] - h[0])), abs(dc + k * (w[1] - h[1]))) for k in range(4 * R)]
+        if min(gaps) <= 1:
+            assert min(gaps[: colreg.HORIZON + 1]) <= 1, f"offset {(dr, dc)}, {h}, {w}: later"

@@ -593,6 +593,98 @@ def test_ex11_arrays_of_cells_give_one_window_each():
         assert np.array_equal(got[r, c], alone), f"the window of cell {(r, c)} differs: {alone}"
 
 
+# ------------------------------------------------------------------ exercise 12: rules of the road
+def colreg():
+    """beyond/colreg.py, imported when a test of exercise 12 runs (a copy without it skips)."""
+    from beyond import colreg as module
+
+    return module
+
+
+UP_ = (-1, 0)  # the USV's heading in these tests: up, towards row 0
+
+
+@pytest.mark.ex12
+@pytest.mark.parametrize(
+    "vessel, course, expected, why",
+    [
+        ((4, 7), (0, -1), "give-way", "westbound from the starboard side: the USV keeps out"),
+        ((4, 1), (0, 1), "stand-on", "eastbound from the port side: the USV stands on"),
+        ((4, 4), (1, 0), "head-on", "southbound, dead ahead, on a reciprocal course"),
+        ((4, 5), (1, 0), "head-on", "reciprocal one column to starboard: they pass within a cell"),
+        ((4, 6), (1, 0), "none", "reciprocal two columns off: they pass two cells apart"),
+        ((8, 4), (1, 0), "none", "reciprocal but astern: going away"),
+        ((6, 4), (-1, 0), "none", "the same heading: one speed, so no overtaking"),
+        ((5, 4), (0, -1), "give-way", "dead ahead, crossing from starboard to port"),
+        ((5, 4), (0, 1), "stand-on", "dead ahead, crossing from port to starboard"),
+        ((3, 8), (0, -1), "give-way", "at the edge of the range: 4 rows and 4 columns away"),
+        ((2, 8), (0, -1), "none", "one row beyond the range, though held on course it would meet"),
+        ((4, 6), (0, 1), "none", "within range but going away east: the courses never close"),
+    ],
+)
+def test_ex12_encounters_of_a_usv_heading_up(vessel, course, expected, why):
+    """The USV at (7, 4) heading up (rows grow downward: up is row - 1, starboard col + 1)."""
+    got = colreg().encounter((7, 4), UP_, vessel, course)
+    assert got == expected, f"a vessel at {vessel} heading {course}: {why}; expected {expected!r}, got {got!r}"
+
+
+@pytest.mark.ex12
+def test_ex12_starboard_with_rows_growing_downward():
+    """Heading east (0, 1), starboard is south (1, 0): a vessel coming north from below is on
+    the USV's starboard side (the USV gives way), one coming south from above on its port side."""
+    c = colreg()
+    assert c.starboard((0, 1)) == (1, 0), "facing east with rows growing downward, starboard is +row"
+    got = c.encounter((3, 3), (0, 1), (6, 5), (-1, 0))
+    assert got == "give-way", f"a vessel below, northbound, is on the starboard side: got {got!r}"
+    got = c.encounter((3, 3), (0, 1), (0, 5), (1, 0))
+    assert got == "stand-on", f"a vessel above, southbound, is on the port side: got {got!r}"
+
+
+@pytest.mark.ex12
+def test_ex12_no_heading_no_encounter():
+    """Before its first move the USV has no course: nothing is classified."""
+    got = colreg().encounter((7, 4), None, (6, 4), (1, 0))
+    assert got == "none", f"the USV has not moved yet, so no encounter: got {got!r}"
+
+
+@pytest.mark.ex12
+@pytest.mark.parametrize(
+    "usv, vessels, action, hold_collides, expected, why",
+    [
+        ((5, 4), [((4, 7), (0, -1))], "UP", False, {"15"}, "give-way: (4, 4) is ahead of its bow"),
+        ((6, 4), [((5, 6), (0, -1))], "UP", False, {"15"}, "give-way: (5, 4) is ahead of its bow"),
+        ((6, 4), [((5, 6), (0, -1))], "RIGHT", False, set(), "give-way: to starboard, astern of it"),
+        ((7, 4), [((4, 4), (1, 0))], "LEFT", False, {"14"}, "head-on: a turn to port"),
+        ((7, 4), [((4, 4), (1, 0))], "UP", False, {"14"}, "head-on: holding on, bow to bow"),
+        ((7, 4), [((4, 5), (1, 0))], "UP", False, {"14"}, "head-on: holding on passes starboard to starboard"),
+        ((7, 4), [((4, 4), (1, 0))], "RIGHT", False, set(), "head-on: a turn to starboard"),
+        ((7, 4), [((4, 3), (1, 0))], "UP", False, set(), "head-on to port: holding on passes port to port"),
+        ((7, 4), [((4, 1), (0, 1))], "RIGHT", False, {"17"}, "stand-on: a turn, where it must hold on"),
+        ((7, 4), [((4, 1), (0, 1))], "UP", False, set(), "stand-on: holding on"),
+        ((7, 4), [((4, 1), (0, 1))], "DOWN", True, set(), "stand-on: holding on collides (Rule 17's last resort)"),
+        ((7, 4), [((4, 4), (1, 0)), ((4, 1), (0, 1))], "LEFT", False, {"14", "17"}, "two encounters, two rules"),
+    ],
+)  # fmt: skip
+def test_ex12_the_moves_the_rules_forbid(usv, vessels, action, hold_collides, expected, why):
+    """forbidden(usv, UP, action, vessels, hold_collides), each case by hand."""
+    c = colreg()
+    move = {"UP": c.UP, "DOWN": c.DOWN, "LEFT": c.LEFT, "RIGHT": c.RIGHT}[action]
+    got = c.forbidden(usv, c.UP, move, vessels, hold_collides)
+    assert got == expected, f"{why}: expected the rules {expected or '{}'}, got {got or '{}'}"
+
+
+@pytest.mark.ex12
+def test_ex12_the_heading_is_the_last_move_not_the_next():
+    """The rules judge a move by the heading the USV has (its last move): heading up with a
+    vessel crossing from port, a turn to the right breaks Rule 17; judged as if the USV were
+    already heading right, nothing would be broken."""
+    c = colreg()
+    got = c.forbidden((7, 4), c.UP, c.RIGHT, [((4, 1), (0, 1))], False)
+    assert got == {"17"}, f"heading up, standing on, turning right: expected {{'17'}}, got {got}"
+    got = c.forbidden((7, 4), c.NO_HEADING, c.RIGHT, [((4, 1), (0, 1))], False)
+    assert got == set(), f"with no heading yet no rule binds: got {got}"
+
+
 # ------------------------------------------------------------------ every exercise: golden cases
 @pytest.mark.parametrize(
     "n",
