@@ -24,10 +24,12 @@ The rules as forbidden moves, a condition on (cell, phase, heading, action) (`fo
   dead ahead or to starboard, which would meet it bow to bow or pass starboard to starboard;
 - stand-on (Rule 17): keep course and speed (the heading's move), unless that move collides: then
   Rule 17's last resort frees the USV of this rule.
-A move that collides is never demanded: where every move that does not collide is forbidden, the
-moves that do not collide are allowed (Rule 2(b), departing from the rules to avoid immediate
-danger); where every move collides, every move is allowed (`Rules`). A violation is a move the
-rules forbid when an allowed one exists; it costs REWARD_VIOLATION.
+Where the rules conflict, or leave only moves that collide, they yield in this order (`Rules`):
+first Rule 17 (its (a)(ii): the stand-on vessel may act when the other does not keep out of the
+way, and these vessels never do); then every rule, for the moves that do not collide (Rule 2(b),
+departing from the rules to avoid immediate danger); where every move collides, every move is
+allowed. A violation is a move the rules forbid when an allowed one exists; it costs
+REWARD_VIOLATION.
 
     rules = Rules(sea)                      # the broken rules of every (cell, phase, heading, move)
     encounter((7, 4), UP, (4, 7), LEFT)     # 'give-way': a crossing vessel on the USV's starboard
@@ -149,9 +151,10 @@ class Rules:
     breaks: (H, W, P, HEADINGS, A) int, bit i set where the move breaks RULE_NAMES[i] and is not
     allowed; 0 where the move is allowed (no rule forbids it, or Rule 2(b) frees it: see the
     module docstring). A move that collides is never a violation unless a rule also forbids it.
+    keep: the rules that bind (default all; fewer to measure what one rule costs).
     """
 
-    def __init__(self, sea):
+    def __init__(self, sea, keep=RULE_NAMES):
         H, W, P, A = sea.height, sea.width, sea.period, sea.n_actions
         self.breaks = np.zeros((H, W, P, HEADINGS, A), dtype=np.int64)
         headings = vessel_headings(sea)
@@ -165,12 +168,18 @@ class Rules:
                             if max(abs(v[0] - r), abs(v[1] - c)) <= RANGE]  # fmt: skip
                     for heading in range(HEADINGS):
                         hold = heading < len(MOVES) and collides[heading]
-                        bits = [_bits(forbidden((r, c), heading, a, near, hold)) for a in range(A)]
+                        bits = [_bits(forbidden((r, c), heading, a, near, hold) & set(keep))
+                                for a in range(A)]  # fmt: skip
                         allowed = [not b and not x for b, x in zip(bits, collides)]
+                        if not any(allowed):  # Rule 17 yields first: (a)(ii) lets it act
+                            allowed = [not b & ~STAND_ON and not x for b, x in zip(bits, collides)]
                         if not any(allowed):  # Rule 2(b): moves that do not collide, or any
                             allowed = [not x for x in collides] if not all(collides) else [True] * A
                         for a in range(A):
                             self.breaks[r, c, t, heading, a] = 0 if allowed[a] else bits[a]
+
+
+STAND_ON = 1 << RULE_NAMES.index("17")  # Rule 17's bit
 
 
 def _bits(rules):

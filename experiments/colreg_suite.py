@@ -4,6 +4,7 @@ its table (compliant, on time against T*_COLREG, violations by rule).
     python experiments/colreg_suite.py --csv results/imazu.csv             # the Imazu suite, 10 seeds
     python experiments/colreg_suite.py --maps maps/seas/encounters/*.txt --csv results/held_out.csv
     python experiments/colreg_suite.py --table results/imazu.csv           # the table again
+    python experiments/colreg_suite.py --costs                             # what each rule costs
 
 Each run is what `python train.py --map M --rules colreg --seed S` trains (study/recipe.py's
 settings, early stopping as train.py), judged by Sea.judge from S at every start phase. A seed is
@@ -80,6 +81,28 @@ def table(rows):
     return "\n".join(lines)
 
 
+def costs(specs):
+    """The table of what compliance costs, exactly (no training): per sea, the mean over the start
+    phases of T*, T*_COLREG, and T*_COLREG with one rule left out (what that rule costs)."""
+    from beyond.colreg import Rules
+    from beyond.plan import Reference
+    from beyond.sea import Sea
+
+    left_out = " | ".join(f"without Rule {r}" for r in RULE_NAMES)
+    lines = [f"| sea | start phases | T* | T*_COLREG | {left_out} |",
+             "|---|---|---|---|" + "---|" * len(RULE_NAMES)]  # fmt: skip
+    for spec in specs:
+        sea = Sea.from_file(spec, rules="colreg")
+        ref = sea.reference()
+        phases = ref.s_phases
+        cells = [f"{ref.t_free_from_s[phases].mean():.2f}", f"{ref.t_star_from_s[phases].mean():.2f}"]
+        for rule in RULE_NAMES:
+            sea.rules = Rules(sea, keep=[r for r in RULE_NAMES if r != rule])
+            cells.append(f"{Reference(sea).t_star_from_s[phases].mean():.2f}")
+        lines.append(f"| {Path(spec).stem} | {len(phases)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--maps", nargs="+", default=sorted(glob.glob("maps/seas/imazu/*.txt")))
@@ -87,7 +110,11 @@ def main():
     p.add_argument("--jobs", type=int, default=os.cpu_count())
     p.add_argument("--csv", help="write one row per run to this file, each run as it ends")
     p.add_argument("--table", metavar="CSV", help="print the table of a CSV written before")
+    p.add_argument("--costs", action="store_true", help="print what each rule costs (no training)")
     args = p.parse_args()
+    if args.costs:
+        print(costs(args.maps))
+        return
     if args.table:
         with open(args.table) as f:
             print(table(list(csv.DictReader(f))))

@@ -5,6 +5,7 @@
     python maps/generate.py --size 12 --traffic 2 --seed 5 > sea.txt         # + ferries (beyond/sea.py)
     python maps/generate.py --size 14 --streams 2 --seed 7 > tss.txt         # + one-way streams
     python maps/generate.py --size 24 --kind serpentine --route 100 --seed 2  # a long route
+    python maps/generate.py --encounters 2 --seed 1 > enc.txt   # 2 vessels meeting the USV (COLREG)
 
 islands: rectangles of obstacles (1-3 x 1-4 cells, like islands, piers and breakwaters) are
 dropped until `density` of the cells are obstacles; S and G are then two open cells at least
@@ -20,7 +21,11 @@ static shortest route, each at right angles to the route where it crosses, so th
 static plan collides in some start phases; --streams K adds K one-way streams the same way
 (3-8 cells, running either way, a vessel entering every 3, 4 or 6 steps). A draw that does not fit (no route, too short, a
 sea that sea.Sea refuses, a static plan that never collides) is drawn again from the same
-generator, so one seed always gives the same map.
+generator, so one seed always gives the same map. --encounters K draws an open chart (--size,
+default 9) crossed by the USV from S to G and K vessels meeting it head-on, crossing from
+starboard or crossing from port (maps/encounters.py, the Imazu suite's kinds), drawn again until
+Sea takes it and, with the rules of the road on, a compliant route leaves S in every start phase
+that has a route at all.
 """
 
 import argparse
@@ -279,7 +284,7 @@ def traffic(text, n_lanes, rng, tries=500, n_streams=0):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--size", type=int, default=16, help="cells per side (default 16)")
+    p.add_argument("--size", type=int, help="cells per side (default 16; 9 with --encounters)")
     p.add_argument("--kind", choices=KINDS, default="islands")
     p.add_argument(
         "--density", type=float,
@@ -290,8 +295,14 @@ def main(argv=None):
     p.add_argument("--traffic", type=int, default=0, help="ferry lanes across the route (beyond/sea.py)")
     p.add_argument("--streams", type=int, default=0,
                    help="one-way streams across the route (beyond/sea.py's 'oneway every K')")  # fmt: skip
+    p.add_argument("--encounters", type=int, default=0,
+                   help="an open chart with this many vessels (1-4) meeting the USV, for the rules "
+                        "of the road (beyond/colreg.py); no other map options")  # fmt: skip
     p.add_argument("--seed", type=int, default=0)
     args = p.parse_args(argv)
+    if args.encounters:
+        return encounter_main(p, args)
+    args.size = 16 if args.size is None else args.size
     if not 4 <= args.size <= 100:
         p.exit(2, f"{p.prog}: error: --size must be 4-100, got {args.size}\n")
     if not 0 <= args.traffic <= 6:
@@ -324,6 +335,28 @@ def main(argv=None):
     except ValueError as e:
         p.exit(2, f"{p.prog}: error: {e}\n")
     sys.stdout.write(text)
+
+
+def encounter_main(p, args):
+    """--encounters K: a drawn encounter sea (maps/encounters.py) on stdout."""
+    import encounters  # maps/encounters.py, beside this file
+    from beyond.sea import Sea
+
+    size = 9 if args.size is None else args.size
+    if not 1 <= args.encounters <= 4 or not 7 <= size <= 11 or size % 2 == 0:
+        p.exit(2, f"{p.prog}: error: --encounters must be 1-4 and --size odd, 7-11, got "
+                  f"{args.encounters} and {size}\n")  # fmt: skip
+    rng = np.random.default_rng(args.seed)
+    for _ in range(500):
+        text = encounters.draw(args.encounters, rng, size)
+        try:
+            ref = Sea(text, rules="colreg").reference()
+        except ValueError:  # two vessels meet: drawn again
+            continue
+        if list(ref.s_phases) == list(ref.free_phases):
+            sys.stdout.write(text)
+            return
+    p.exit(2, f"{p.prog}: error: no encounter sea of {args.encounters} vessels fits in 500 draws\n")
 
 
 if __name__ == "__main__":

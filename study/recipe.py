@@ -26,6 +26,7 @@ SMALL_MAP_CELLS = 200  # up to this many cells (14 x 14) epsilon decays over the
 EPSILON_STEPS_PER_CELL = 100  # ... on a larger map over this many env steps per cell
 STEPS_PER_CELL = 200  # the budget of a static map over 20 x 20: this many env steps per cell
 SEA_STEPS_PER_CELL = 375  # ... of a sea over 14 x 14, whose states are its cells times phases
+SMALL_SEA_CELLS = 100  # a sea of up to this many cells (the 9 x 9 encounters) keeps 128 x 128
 CHARTS_STEPS = 600_000  # the budget of one agent over many charts (beyond/charts.py)
 CHARTS_EPSILON_STEPS = 150_000  # ... and the env steps its epsilon decays over
 MEASURED_ROUTE = 128  # every measured map of up to this many moves is planned (README, Limits)
@@ -68,8 +69,9 @@ def map_changes(env, given=(), steps=None):
     if sea:
         change("lr", 1e-3, "a rate of 1e-3", "on a sea the values of one cell differ from phase "
                "to phase by a few steps' wait: a faster rate learns the differences")  # fmt: skip
-        change("hidden", (256, 256), "256 x 256 hidden units", "a sea's states are its cells "
-               "times its phases")  # fmt: skip
+        if cells > SMALL_SEA_CELLS:  # measured: 128 x 128 learns the 9 x 9 encounter seas as well
+            change("hidden", (256, 256), "256 x 256 hidden units", "a sea's states are its "
+                   "cells times its phases")  # fmt: skip
     elif very_long:
         change("lr", 1e-3, "a rate of 1e-3", "far from G the values start too high and the TD "
                "errors that bring them down are small: a larger step")  # fmt: skip

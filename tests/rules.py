@@ -251,11 +251,14 @@ class Colreg(World):
         return out
 
     def broken(self, u, t, heading):
-        """{action: the rules it breaks}, after Rule 2(b): where no move is both lawful and free of
-        collision, the moves free of collision are lawful (or, if none is, every move)."""
+        """{action: the rules it breaks}, after the rules yield: where no move is both lawful and
+        free of collision, Rule 17 is let go; if still none, the moves free of collision are
+        lawful (Rule 2(b)), or, if none is, every move."""
         against = {a: self.rules_against(u, t, heading, a) for a in self.actions}
         safe = {a: not self.collides(u, t, a) for a in self.actions}
         lawful = {a for a in self.actions if safe[a] and not against[a]}
+        if not lawful:  # standing on yields first
+            lawful = {a for a in self.actions if safe[a] and not against[a] - {"17"}}
         if not lawful:
             lawful = {a for a in self.actions if safe[a]} or set(self.actions)
         return {a: (set() if a in lawful else against[a]) for a in self.actions}

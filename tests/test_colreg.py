@@ -206,3 +206,16 @@ def test_the_horizon_is_long_enough_for_the_range():
         gaps = [max(abs(dr + k * (w[0] - h[0])), abs(dc + k * (w[1] - h[1]))) for k in range(4 * R)]
         if min(gaps) <= 1:
             assert min(gaps[: colreg.HORIZON + 1]) <= 1, f"offset {(dr, dc)}, {h}, {w}: later"
+
+
+@pytest.mark.slow
+def test_leaving_rule_17_out_never_lengthens_the_route():
+    """Rule 17 yields first where the rules conflict, so without it T*_COLREG can only be as
+    short or shorter, from every start phase of every suite case: what standing on costs is
+    never negative (docs/colreg.md's table)."""
+    for path in SUITE:
+        sea = Sea.from_file(path, rules="colreg")
+        full = sea.reference().t_star_from_s
+        sea.rules = colreg.Rules(sea, keep=("14", "15"))
+        without = plan.Reference(sea).t_star_from_s
+        assert (without <= full).all(), f"{Path(path).stem}: {without} against {full}"

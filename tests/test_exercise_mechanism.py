@@ -54,12 +54,13 @@ def exercise_of(test_name):
 
 def test_every_exercise_is_listed_in_order_with_its_place():
     table = exercises.all_exercises()
-    assert ALL == list(range(1, 12)), f"exercises are numbered 1..11 in order, got {ALL}"
+    assert ALL == list(range(1, 13)), f"exercises are numbered 1..12 in order, got {ALL}"
     places = {n: {f"{f}:{fn}" for f, fn, _, _ in v} for n, v in table.items()}
     assert places[1] == {"sumtree.py:SumTree._set"}
     assert places[4] == {"network.py:affine_backward", "network.py:relu_backward"}
     assert places[9] == {"env.py:GridWorld.move"}
     assert places[10] == {"beyond/sea.py:Sea.settle"}
+    assert places[12] == {"beyond/colreg.py:encounter", "beyond/colreg.py:forbidden"}
     proc = subprocess.run(
         [sys.executable, str(ROOT / "exercises.py"), "list"], capture_output=True, text=True
     )

@@ -86,6 +86,8 @@ def test_a_sea_has_its_own_rate_width_and_budget():
     assert "steps" not in changed(sea), "144 cells: 375 a cell is below 80,000"
     big = Sea(open_sea(20) + "lane 5,0 5,10 back\n")
     assert changed(big)["steps"] == 375 * 20 * 20
+    small = Sea(open_sea(9) + "lane 5,0 5,8 back\n")  # 81 cells: the plain width is enough
+    assert changed(small)["lr"] == 1e-3 and "hidden" not in changed(small)
 
 
 def test_a_given_setting_is_never_changed_by_a_rule(tmp_path):

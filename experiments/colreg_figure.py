@@ -1,0 +1,106 @@
+"""Figures of the rules of the road: the Imazu suite as drawn, and one learned encounter of each kind.
+
+    python experiments/colreg_figure.py suite docs/figures/imazu_suite.png
+    python experiments/colreg_figure.py encounters docs/figures/colreg_encounters.png
+
+suite: every sea of maps/seas/imazu/ with its lanes (the arrow at each lane's end shows which
+way its vessels go), T* and T*_COLREG from S in phase 0, the phase whose vessels meet the USV.
+encounters: the cases of one vessel (head-on, crossing from starboard, crossing from port),
+each trained as `python train.py --map M --rules colreg` (seed 0) and followed greedily from S in
+phase 0: the USV's cells numbered by step, and the vessel's cell at each step beside them.
+"""
+
+import argparse
+import glob
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
+
+import matplotlib.pyplot as plt  # noqa: E402
+
+from loop import train  # noqa: E402
+from plots import draw_map, draw_marks  # noqa: E402
+from study.recipe import build_run  # noqa: E402
+from beyond.sea import Sea  # noqa: E402
+
+SUITE = "maps/seas/imazu"
+ONE_OF_EACH = {"head-on (Rule 14)": "01_head-on.txt",
+               "crossing from starboard: give way (Rule 15)": "02_crossing_from_starboard.txt",
+               "crossing from port: stand on (Rule 17)": "04_crossing_from_port.txt"}  # fmt: skip
+
+
+def lanes(ax, sea):
+    """Each lane's track, with an arrow at its last cell pointing the way its vessels go."""
+    for track in sea.tracks:
+        ax.plot(track[:, 1], track[:, 0], color="C4", lw=1.5, alpha=0.6)
+        (r0, c0), (r1, c1) = track[-2], track[-1]
+        ax.annotate("", xy=(c1, r1), xytext=(c0, r0),
+                    arrowprops=dict(arrowstyle="-|>", color="C4", lw=1.5))  # fmt: skip
+
+
+def suite_figure(path):
+    specs = sorted(glob.glob(f"{SUITE}/*.txt"))
+    cols = 7
+    rows = -(-len(specs) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(2.3 * cols, 2.6 * rows), squeeze=False)
+    for ax in axes.flat[len(specs):]:
+        ax.set_visible(False)
+    for ax, spec in zip(axes.flat, specs):
+        sea = Sea.from_file(spec, rules="colreg")
+        ref = sea.reference()
+        draw_map(ax, sea)
+        lanes(ax, sea)
+        draw_marks(ax, {"tracks": [], "vessels": sea.marks(0)["vessels"], "currents": None})
+        number, name = Path(spec).stem.split("_", 1)
+        words = name.replace("_", " ")
+        words = words if len(words) < 30 else words[:28] + "..."
+        ax.set_title(f"{int(number)}: {words}\nT* {ref.t_free_from_s[0]:.0f}, T*_COLREG "
+                     f"{ref.t_star_from_s[0]:.0f} (phase 0)", fontsize=7)  # fmt: skip
+    fig.suptitle("The Imazu encounters on a 9 x 9 grid: the USV from S to G, the vessels of "
+                 "phase 0 (squares) on one-way lanes")  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def encounters_figure(path, seed=0):
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4.8))
+    for ax, (title, name) in zip(axes, ONE_OF_EACH.items()):
+        run = build_run(f"{SUITE}/{name}", {"rules": "colreg"}, "dueling", seed)
+        train(run.env, run.agent, run.steps)
+        sea = run.env
+        frames = sea.episode_frames(run.agent, phase=0)
+        route = [cell for cell, _, _ in frames]
+        draw_map(ax, sea, route=route, reached=frames[-1][2] == "reached G")
+        lanes(ax, sea)
+        for k, (cell, phase, _) in enumerate(frames):
+            ax.text(cell[1] + 0.18, cell[0] - 0.18, str(k), color="C0", fontsize=7)
+            for r, c in sea.marks(phase)["vessels"]:
+                ax.plot(c, r, "s", color="C4", ms=9, alpha=0.25)
+                ax.text(c - 0.35, r + 0.35, str(k), color="C4", fontsize=7)
+        m = sea.judge(run.agent)["sea"]
+        broken = sum(sum(v.values()) for v in m["violations"])
+        ax.set_title(f"{title}\nfrom phase 0: {len(route) - 1} moves, T*_COLREG "
+                     f"{m['t_star'][0]}; {broken} violations from all {m['phases']} phases",
+                     fontsize=9)  # fmt: skip
+    fig.suptitle("Learned routes with the rules on (seed 0): the USV's step k beside its cell, "
+                 "the vessel's step k beside its square")  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("figure", choices=["suite", "encounters"])
+    p.add_argument("path")
+    args = p.parse_args()
+    (suite_figure if args.figure == "suite" else encounters_figure)(args.path)
+    print(f"wrote {args.path}")
+
+
+if __name__ == "__main__":
+    main()
