@@ -151,8 +151,11 @@ class Rules:
     breaks: (H, W, P, HEADINGS, A) int, bit i set where the move breaks RULE_NAMES[i] and is not
     allowed; 0 where the move is allowed (no rule forbids it, or Rule 2(b) frees it: see the
     module docstring). A move that collides is never a violation unless a rule also forbids it.
-    keep: the rules that bind (default all; fewer to measure what one rule costs).
+    keep: the rules that bind (default all; fewer to measure what one rule costs). What plan.py
+    needs of the rules it reads from here: names, headings, no_heading, reward, next_heading.
     """
+
+    names, headings, no_heading, reward = RULE_NAMES, HEADINGS, NO_HEADING, REWARD_VIOLATION
 
     def __init__(self, sea, keep=RULE_NAMES):
         H, W, P, A = sea.height, sea.width, sea.period, sea.n_actions
@@ -178,14 +181,14 @@ class Rules:
                         for a in range(A):
                             self.breaks[r, c, t, heading, a] = 0 if allowed[a] else bits[a]
 
+    @staticmethod
+    def next_heading(heading, action):
+        """The USV's heading after `action`: the move's direction; STAY keeps the heading."""
+        return action if action < len(MOVES) else heading
+
 
 STAND_ON = 1 << RULE_NAMES.index("17")  # Rule 17's bit
 
 
 def _bits(rules):
     return sum(1 << i for i, name in enumerate(RULE_NAMES) if name in rules)
-
-
-def next_heading(heading, action):
-    """The USV's heading after `action`: the move's direction; STAY keeps the heading."""
-    return action if action < len(MOVES) else heading

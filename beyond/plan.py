@@ -15,6 +15,10 @@ from it without a collision (with a probability above 0), and T* counts the step
 route that is certain; on a deterministic sea, viable is T* < inf. The episode limit
 (max_steps) is left out: it truncates, it is not part of the MDP.
 
+With the rules of the road on (colreg.py) the states are (cell, phase, heading) and a move that
+breaks a rule is rewarded -10, so the same search gives T*_COLREG, the fastest compliant route
+(T* without the rules is kept beside it), and the same value iteration the shaped V*.
+
 judge(sea, agent) follows the greedy policy from S at every viable start phase and reports how
 each rollout ends (success: G without a collision on the way; a vessel collision; a land or edge
 collision; a timeout), the share of phases with T = T*, time-SPL and the return against V*; on
@@ -25,8 +29,6 @@ a sea where chance decides it judges the policy against the optimal policy on th
 """
 
 import numpy as np
-
-from beyond.colreg import HEADINGS, NO_HEADING, REWARD_VIOLATION, RULE_NAMES, next_heading
 
 ROLLOUTS = 50  # greedy rollouts per start phase on a sea with stochastic currents
 SOLVED_SPL = 0.95  # a deterministic sea is solved at success 1, time-SPL >= this, and ...
@@ -96,30 +98,33 @@ class Reference:
 
     def _with_headings(self, sea):
         """The states with the USV's heading, s = ((r * W + c) * P + phase) * HEADINGS + heading:
-        every array repeated per heading, the next heading the move's (colreg.next_heading), and
+        every array repeated per heading, the next heading the move's (sea.rules.next_heading), and
         a move that breaks a rule rewarded REWARD_VIOLATION (a collision's -10 stays -10). The
         searches below then find the fastest compliant route: they use no outcome below 0."""
-        A = sea.n_actions
-        turn = np.array([[next_heading(h, a) for a in range(A)] for h in range(HEADINGS)])  # (5, A)
-        self.next = (self.next[:, None] * HEADINGS + turn[None, :, :, None]).reshape(-1, A, 2)
+        A, rules = sea.n_actions, sea.rules
+        NH = self.headings = rules.headings
+        turn = np.array([[rules.next_heading(h, a) for a in range(A)] for h in range(NH)])  # (NH, A)
+        self.next = (self.next[:, None] * NH + turn[None, :, :, None]).reshape(-1, A, 2)
         for name in ("prob", "reward", "done", "arrive", "vessel", "land"):
-            setattr(self, name, np.repeat(getattr(self, name), HEADINGS, axis=0))  # (S, A, 2)
-        self.open = np.repeat(self.open, HEADINGS)
-        self.breaks = sea.rules.breaks.reshape(-1, A)  # (S, A), in the same order of states
-        self.reward = np.where(self.breaks[..., None] > 0, np.minimum(self.reward, REWARD_VIOLATION),
+            setattr(self, name, np.repeat(getattr(self, name), NH, axis=0))  # (S, A, 2)
+        self.open = np.repeat(self.open, NH)
+        self.breaks = rules.breaks.reshape(-1, A)  # (S, A), in the same order of states
+        self.reward = np.where(self.breaks[..., None] > 0, np.minimum(self.reward, rules.reward),
                                self.reward)  # fmt: skip
-        self.n_states = len(self.open)
+        self.rule_names, self.n_states = rules.names, len(self.open)
 
-    def index(self, r, c, phase, heading=NO_HEADING):
-        """The state's number (the heading counts only with the rules on)."""
+    def index(self, r, c, phase, heading=None):
+        """The state's number (the heading counts only with the rules on; default: none yet)."""
         s = (r * self.sea.width + c) * self.sea.period + phase
-        return s if self.breaks is None else s * HEADINGS + heading
+        if self.breaks is None:
+            return s
+        return s * self.headings + (self.sea.rules.no_heading if heading is None else heading)
 
     def state_of(self, s):
         """(row, col, phase) of state numbers s, and the heading with the rules on."""
         s = np.asarray(s)
-        heading = s % HEADINGS if self.breaks is not None else None
-        s = s // HEADINGS if self.breaks is not None else s
+        heading = s % self.headings if self.breaks is not None else None
+        s = s // self.headings if self.breaks is not None else s
         P, W = self.sea.period, self.sea.width
         cell_phase = [s // P // W, s // P % W, s % P]
         return cell_phase if heading is None else cell_phase + [heading]
@@ -168,16 +173,17 @@ def rollouts(ref, actions, starts, rng, max_steps):
     Returns (outcome, steps, rewards, broken): outcome (n,) how each rollout ended, one of
     OUTCOMES (a vessel hit counts before a bump earlier on; a bump before reaching G makes it no
     success); steps (n,); rewards (T, n), the reward of every rollout at every step (0 once
-    it has ended), which judge discounts; broken (n, len(RULE_NAMES)), how many moves of each
-    rollout broke each rule (zeros with the rules off). A deterministic rollout that returns to a state it
-    has visited loops for ever and is stopped there (a timeout, or a land collision if it
-    bumped on the way).
+    it has ended), which judge discounts; broken (n, rules), how many moves of each rollout broke
+    each of the sea's rules (no columns with the rules off). A deterministic rollout that
+    returns to a state it has visited loops for ever and is stopped there (a timeout, or a land
+    collision if it bumped on the way).
     """
     n = len(starts)
     s, alive = starts.copy(), np.ones(n, dtype=bool)
     arrived, vessel, land = (np.zeros(n, dtype=bool) for _ in range(3))
     steps, rewards = np.zeros(n, dtype=np.int64), []
-    broken, bit = np.zeros((n, len(RULE_NAMES)), dtype=np.int64), np.arange(len(RULE_NAMES))
+    names = ref.rule_names if ref.breaks is not None else ()
+    broken, bit = np.zeros((n, len(names)), dtype=np.int64), np.arange(len(names))
     seen = np.zeros((n, ref.n_states), dtype=bool) if not ref.sea.stochastic else None
     rows = np.arange(n)
     for _ in range(max_steps):
@@ -214,6 +220,8 @@ def judge(sea, agent, gamma=None):
     phases of success * T* / max(T, T*) (None on a stochastic sea); "return", "v_star": mean
     discounted return and mean V*(S, phi0); on a stochastic sea also "optimal_success" and
     "optimal_return", the optimal policy's on the same draws; "solved": the bars of SOLVED_*;
+    with the rules on also "violations" (per start phase, {rule: moves that broke it}) and
+    "compliant" (the share of rollouts that broke none), and "solved" asks for no violation;
     "route": the greedy route from S in the first start phase}. No value is NaN or infinite.
     """
     ref = sea.reference()
@@ -257,7 +265,7 @@ def judge(sea, agent, gamma=None):
         )
     if ref.breaks is not None:  # the rules of the road: a route is compliant when it breaks none
         per_phase = broken.reshape(len(phases), n, -1).sum(axis=1)  # (phases, rules)
-        metrics["violations"] = [dict(zip(RULE_NAMES, map(int, row))) for row in per_phase]
+        metrics["violations"] = [dict(zip(ref.rule_names, map(int, row))) for row in per_phase]
         metrics["compliant"] = float((broken.sum(axis=1) == 0).mean())
         metrics["solved"] = metrics["solved"] and metrics["compliant"] == 1.0
     metrics["route"], metrics["reached"] = route_of_actions(sea, actions, phases[0])

@@ -8,7 +8,9 @@ ocean environment". A Sea is a GridWorld (env.py) with two additions:
   period P at most MAX_PERIOD, so the world is a finite MDP over (cell, phase);
 - currents: cells where, after its own move, the USV is set one more cell in the current's
   direction with probability p (p = 1: deterministic); never onto land, off the map or off G.
-and an optional fifth action, STAY (stay="yes"; the paper's four moves remain the default).
+and an optional fifth action, STAY (stay="yes"; the paper's four moves remain the default), and
+optional rules of the road (rules="colreg", colreg.py): the USV's heading joins the state, and a
+move that breaks COLREG Rule 14, 15 or 17 costs colreg.REWARD_VIOLATION (the episode goes on).
 
 One step from (cell u0, phase phi), in this order:
   1. own move: GridWorld.move (the static rules: obstacles, the edge, reaching G ends it; no
@@ -43,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beyond.colreg import HEADINGS, NO_HEADING, REWARD_VIOLATION, RULE_NAMES, Rules, next_heading
+from beyond.colreg import HEADINGS, NO_HEADING, REWARD_VIOLATION, RULE_NAMES, Rules
 from env import MOVES, REWARD_COLLISION, REWARD_GOAL, EnvConfig, GridWorld
 from settings import names, setting
 
@@ -434,7 +436,7 @@ class Sea(GridWorld):
         u0, broken = self.position, 0
         if self.rules is not None:  # the rules the move breaks, judged before it is made
             broken = int(self.rules.breaks[self._state() + (int(action),)])
-            self.heading = next_heading(self.heading, int(action))
+            self.heading = self.rules.next_heading(self.heading, int(action))
         moved, reward, terminated = self.own_move(u0, int(action))
         vessel = False
         if not terminated:

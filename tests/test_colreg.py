@@ -11,6 +11,7 @@ that has a route at all, T*_COLREG >= T*, and the optimal policy of the shaped r
 import glob
 import itertools
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -172,7 +173,15 @@ class Policy:
         return self.table
 
 
-@pytest.mark.parametrize("path", SUITE, ids=lambda p: Path(p).stem)
+ONE_OF_EACH = ("01_", "02_", "04_", "22_")  # head-on, give-way, stand-on, four vessels: fast tier
+
+
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(p, marks=() if Path(p).name.startswith(ONE_OF_EACH) else pytest.mark.slow)
+     for p in SUITE],
+    ids=lambda p: Path(p).stem,
+)  # fmt: skip
 def test_the_suite_has_a_compliant_route_and_the_shaped_optimum_keeps_the_rules(path):
     """Imazu case: from every start phase with a route at all there is a compliant one,
     T*_COLREG >= T*, and greedy on Q* of the shaped rewards reaches G from every start phase
@@ -219,3 +228,52 @@ def test_leaving_rule_17_out_never_lengthens_the_route():
         sea.rules = colreg.Rules(sea, keep=("14", "15"))
         without = plan.Reference(sea).t_star_from_s
         assert (without <= full).all(), f"{Path(path).stem}: {without} against {full}"
+
+
+def test_the_suite_files_are_what_the_script_writes(tmp_path):
+    """maps/seas/imazu/ is exactly `python maps/encounters.py DIR`'s output: 21 of Imazu's 22
+    cases (case 3, overtaking only, cannot be written at one speed)."""
+    encounters.main([str(tmp_path)])
+    written = sorted(p.name for p in tmp_path.iterdir())
+    assert written == [Path(p).name for p in SUITE] and len(written) == 21
+    assert not any(name.startswith("03_") for name in written)
+    for name in written:
+        assert (tmp_path / name).read_text() == (ROOT / "maps/seas/imazu" / name).read_text(), name
+
+
+def run(*args, cwd=ROOT):
+    return subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+
+
+def test_generate_draws_held_out_encounters_with_a_compliant_route():
+    """maps/generate.py --encounters K: the same sea for the same seed, K vessels, a compliant
+    route from every start phase that has a route; a bad K is refused in one line."""
+    first, again = (run("maps/generate.py", "--encounters", "3", "--seed", "7") for _ in range(2))
+    assert first.returncode == 0 and first.stdout == again.stdout
+    assert first.stdout.count("\nlane ") == 3
+    ref = Sea(first.stdout, rules="colreg").reference()
+    assert list(ref.s_phases) == list(ref.free_phases)
+    bad = run("maps/generate.py", "--encounters", "5")
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
+    assert "--encounters must be 1-4" in bad.stderr
+
+
+def test_train_with_the_rules_reports_and_records_them(tmp_path):
+    """train.py --rules colreg on a suite case: the run prints the rules' line and what
+    compliance costs, summary.json's sea holds the violations per start phase, and a checkpoint
+    brings the rules back with --load."""
+    case = "maps/seas/imazu/02_crossing_from_starboard.txt"
+    out, ckpt = tmp_path / "run", tmp_path / "a.npz"
+    proc = run("train.py", "--map", case, "--rules", "colreg", "--steps", "300", "--out", str(out),
+               "--save", str(ckpt), "--quiet")  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "rules of the road: compliant from" in proc.stdout and "T*_COLREG" in proc.stdout
+    sea = json.loads((out / "summary.json").read_text())["sea"]
+    assert sea["rules"] == "colreg" and len(sea["violations"]) == sea["phases"] == 12
+    assert set(sea["violations"][0]) == set(RULE_NAMES) and len(sea["t_star_free"]) == 12
+    again = run("train.py", "--load", str(ckpt), "--map", case, "--steps", "1", "--out",
+                str(tmp_path / "again"), "--quiet")  # fmt: skip
+    assert again.returncode == 0 and "rules of the road" in again.stdout, again.stderr
+    static = run("train.py", "--map", "2", "--rules", "colreg")
+    assert static.returncode == 2 and "applies only to a dynamic sea" in static.stderr

@@ -31,7 +31,8 @@ LAYERS = {
     "study.cli": 1,  # flags made from settings fields: a helper the study's modules share
     "env": 1,
     "agent": 2,
-    "beyond.sea": 2,
+    "beyond.colreg": 2,  # the rules of the road: encounters on env's grid, rules per move
+    "beyond.sea": 3,
     "beyond.charts": 2,  # many charts, one agent: builds on env and the map generator
     "loop": 3,  # asks the env to judge: it never imports a kind of env
     "plots": 3,  # draws what the env says it holds (env.marks, env.episode_frames)
