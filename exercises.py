@@ -58,8 +58,7 @@ COPY = ["EXERCISES.md", "requirements.txt", "pytest.ini", ".gitignore", "study",
 BEYOND = {
     10: ["beyond/__init__.py", "beyond/sea.py", "beyond/plan.py", "beyond/colreg.py"],  # a sea
     11: ["beyond/__init__.py", "beyond/charts.py", "beyond/navigate.py", "maps/generate.py"],
-    12: ["beyond/__init__.py", "beyond/sea.py", "beyond/plan.py", "beyond/colreg.py",
-         "maps/encounters.py"],  # the rules of the road, on a sea
+    12: ["beyond/__init__.py", "beyond/sea.py", "beyond/plan.py", "beyond/colreg.py"],  # COLREG
 }
 # A fresh copy of the teacher's repository, as grade and the mistake catalogue use it.
 TEACHER = ["pytest.ini", "study", "beyond", "tests", "maps"]

@@ -339,8 +339,11 @@ def main(argv=None):
 
 def encounter_main(p, args):
     """--encounters K: a drawn encounter sea (maps/encounters.py) on stdout."""
-    import encounters  # maps/encounters.py, beside this file
-    from beyond.sea import Sea
+    try:
+        import encounters  # maps/encounters.py, beside this file
+        from beyond.sea import Sea
+    except ImportError as e:  # a student copy holds neither
+        p.exit(2, f"{p.prog}: error: --encounters needs maps/encounters.py and beyond/ ({e})\n")
 
     size = 9 if args.size is None else args.size
     if not 1 <= args.encounters <= 4 or not 7 <= size <= 11 or size % 2 == 0:

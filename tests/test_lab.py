@@ -96,7 +96,8 @@ def test_the_check_sees_a_line_pasted_into_a_hint_a_string_or_a_code_span(tmp_pa
 
 def test_the_copy_is_lean_and_brings_beyond_only_with_its_exercise(tmp_path):
     """Only the paper's modules, what train.py needs, the lab's tests and data, EXERCISES.md and
-    the maps it uses; the sea with exercise 10, many charts with exercise 11; never the
+    the maps it uses; the sea with exercise 10, many charts with exercise 11, the rules of the
+    road (and the sea they need) with exercise 12; never the
     catalogue of mistakes, the research scripts or the docs of results."""
     lean = exercises.make(tmp_path / "lean", only=[1, 2, 3])
     names = {p.relative_to(lean).as_posix() for p in lean.rglob("*") if p.is_file()}
@@ -112,6 +113,10 @@ def test_the_copy_is_lean_and_brings_beyond_only_with_its_exercise(tmp_path):
     assert not (sea / "beyond/charts.py").exists()
     charts = exercises.make(tmp_path / "charts", only=[11])
     assert (charts / "beyond/charts.py").exists() and not (charts / "beyond/sea.py").exists()
+    road = exercises.make(tmp_path / "colreg", only=[12])
+    assert (road / "beyond/colreg.py").exists() and (road / "beyond/sea.py").exists()
+    assert (road / "maps/seas/imazu/01_head-on.txt").exists(), "the sea EXERCISES.md runs"
+    assert "NotImplementedError" in (road / "beyond/colreg.py").read_text()
 
 
 def test_a_copy_without_the_sea_refuses_a_sea_in_one_line(tmp_path):
