@@ -32,7 +32,7 @@ allowed. A violation is a move the rules forbid when an allowed one exists; it c
 REWARD_VIOLATION.
 
     rules = Rules(sea)                      # the broken rules of every (cell, phase, heading, move)
-    encounter((7, 4), UP, (4, 7), LEFT)     # 'give-way': a crossing vessel on the USV's starboard
+    encounter((7, 4), (-1, 0), (4, 7), (0, -1))  # 'give-way': heading up, a vessel from starboard
 """
 
 import numpy as np
@@ -51,7 +51,7 @@ RULES = {"head-on": "14", "give-way": "15", "stand-on": "17"}  # the rule each k
 RULE_NAMES = tuple(RULES.values())  # the bits of Rules.breaks, in this order
 REWARD_VIOLATION = -10.0  # the least penalty that makes every route with a violation worse than
 # every compliant arrival at any gamma < 1: a violation at step k costs -10 gamma^k, more than
-# G's 10 gamma^(T - 1) at the end of the same route can bring back (docs/colreg.md)
+# G's 10 gamma^(T - 1) at the end of the same route can bring back
 
 
 def starboard(heading):

@@ -246,6 +246,7 @@ def run(*args, cwd=ROOT):
                           timeout=120)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_generate_draws_held_out_encounters_with_a_compliant_route():
     """maps/generate.py --encounters K: the same sea for the same seed, K vessels, a compliant
     route from every start phase that has a route; a bad K is refused in one line."""
@@ -259,6 +260,7 @@ def test_generate_draws_held_out_encounters_with_a_compliant_route():
     assert "--encounters must be 1-4" in bad.stderr
 
 
+@pytest.mark.slow
 def test_train_with_the_rules_reports_and_records_them(tmp_path):
     """train.py --rules colreg on a suite case: the run prints the rules' line and what
     compliance costs, summary.json's sea holds the violations per start phase, and a checkpoint
