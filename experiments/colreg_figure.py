@@ -67,7 +67,7 @@ def suite_figure(path):
 
 
 def encounters_figure(path, seed=0):
-    fig, axes = plt.subplots(1, 3, figsize=(13, 4.8))
+    fig, axes = plt.subplots(1, 3, figsize=(13, 5.6))
     for ax, (title, name) in zip(axes, ONE_OF_EACH.items()):
         run = build_run(f"{SUITE}/{name}", {"rules": "colreg"}, "dueling", seed)
         train(run.env, run.agent, run.steps)
@@ -76,19 +76,22 @@ def encounters_figure(path, seed=0):
         route = [cell for cell, _, _ in frames]
         draw_map(ax, sea, route=route, reached=frames[-1][2] == "reached G")
         lanes(ax, sea)
+        steps_at = {"usv": {}, "vessel": {}}  # cell -> the steps at which it is there
         for k, (cell, phase, _) in enumerate(frames):
-            ax.text(cell[1] + 0.18, cell[0] - 0.18, str(k), color="C0", fontsize=7)
+            steps_at["usv"].setdefault(tuple(cell), []).append(k)
             for r, c in sea.marks(phase)["vessels"]:
                 ax.plot(c, r, "s", color="C4", ms=9, alpha=0.25)
-                ax.text(c - 0.35, r + 0.35, str(k), color="C4", fontsize=7)
+                steps_at["vessel"].setdefault((int(r), int(c)), []).append(k)
+        for who, color, (dx, dy) in (("usv", "C0", (0.18, -0.18)), ("vessel", "C4", (-0.45, 0.4))):
+            for (r, c), ks in steps_at[who].items():
+                ax.text(c + dx, r + dy, ",".join(map(str, ks)), color=color, fontsize=7)
         m = sea.judge(run.agent)["sea"]
         broken = sum(sum(v.values()) for v in m["violations"])
-        ax.set_title(f"{title}\nfrom phase 0: {len(route) - 1} moves, T*_COLREG "
-                     f"{m['t_star'][0]}; {broken} violations from all {m['phases']} phases",
-                     fontsize=9)  # fmt: skip
-    fig.suptitle("Learned routes with the rules on (seed 0): the USV's step k beside its cell, "
-                 "the vessel's step k beside its square")  # fmt: skip
-    fig.tight_layout()
+        ax.set_title(f"{title}\nfrom phase 0: {len(route) - 1} moves (T*_COLREG {m['t_star'][0]});\n"
+                     f"{broken} violations from all {m['phases']} start phases", fontsize=9)  # fmt: skip
+    fig.suptitle("Learned routes with the rules on (seed 0): the USV's steps beside its cells "
+                 "(blue), the vessel's beside its squares (purple)")  # fmt: skip
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

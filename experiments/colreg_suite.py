@@ -21,13 +21,14 @@ import os
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from beyond.colreg import RULE_NAMES  # noqa: E402
-from loop import PATIENCE, train  # noqa: E402
+from loop import PATIENCE, converged_at, train  # noqa: E402
 from study.recipe import build_run  # noqa: E402
 
 COLUMNS = ["map", "seed", "success", "compliant", "solved", "time_spl", "t_star", "t_star_free",
@@ -43,11 +44,8 @@ def run_one(task):
     wall = time.perf_counter() - t0
     m = run.env.judge(run.agent)["sea"]
     broken = [sum(v[r] for v in m["violations"]) for r in RULE_NAMES]
-    streak, converged = 0, ""
-    for step, optimal in evals:  # the first step of PATIENCE solved evaluations in a row
-        streak = streak + 1 if optimal else 0
-        if streak == PATIENCE and converged == "":
-            converged = step
+    converged = converged_at(evals, PATIENCE)
+    converged = "" if converged is None else converged
     return [spec, seed, m["success"], m["compliant"], m["solved"], m["time_spl"],
             float(np.mean(m["t_star"])), float(np.mean(m["t_star_free"])), *broken, converged,
             f"{wall:.1f}"]  # fmt: skip
@@ -62,43 +60,60 @@ def write_csv(path, rows):
 
 def table(rows):
     """The markdown table: per sea, seeds compliant and on time, violations by rule (all seeds
-    and start phases), the mean T*_COLREG and T* over the start phases, the median wall time."""
+    and start phases), the mean T*_COLREG and T* over the start phases, the median and the
+    longest wall time of a run."""
     per_map = {}
     for row in rows:
         per_map.setdefault(row["map"], []).append(row)
     rules = " | ".join(f"Rule {r}" for r in RULE_NAMES)
-    lines = [f"| sea | compliant | on time | {rules} | T*_COLREG | T* | train |",
+    lines = [f"| sea | compliant | on time | {rules} | T*_COLREG | T* | train (longest) |",
              "|---|---|---|" + "---|" * len(RULE_NAMES) + "---|---|---|"]  # fmt: skip
     for spec in sorted(per_map):
         runs, n = per_map[spec], len(per_map[spec])
         ok = [float(r["success"]) == 1 and float(r["compliant"]) == 1 for r in runs]
         on_time = [r["solved"] == "True" for r in runs]
         broken = " | ".join(str(sum(int(r[f"rule_{x}"]) for r in runs)) for x in RULE_NAMES)
-        wall = np.median([float(r["wall_s"]) for r in runs])
+        walls = [float(r["wall_s"]) for r in runs]
         lines.append(f"| {Path(spec).stem} | {sum(ok)}/{n} | {sum(on_time)}/{n} | {broken} | "
                      f"{float(runs[0]['t_star']):.2f} | {float(runs[0]['t_star_free']):.2f} | "
-                     f"{wall:.0f} s |")  # fmt: skip
+                     f"{np.median(walls):.0f} s ({max(walls):.0f} s) |")  # fmt: skip
     return "\n".join(lines)
+
+
+class Table:
+    """Greedy on a given action per state, asked as plan.judge asks an agent."""
+
+    def __init__(self, actions, n_actions, gamma=0.95):
+        self.q, self.config = np.eye(n_actions)[actions], SimpleNamespace(gamma=gamma)
+
+    def q_values(self, obs):
+        return self.q
 
 
 def costs(specs):
     """The table of what compliance costs, exactly (no training): per sea, the mean over the start
-    phases of T*, T*_COLREG, and T*_COLREG with one rule left out (what that rule costs)."""
-    from beyond.colreg import Rules
-    from beyond.plan import Reference
+    phases of T*, T*_COLREG, and T*_COLREG with one rule left out (what that rule costs); and
+    what the fastest route that ignores the rules breaks (greedy on Q* of the sea without them,
+    ties to the first action): the start phases it breaks a rule from, and its violations."""
+    from beyond.colreg import HEADINGS, Rules
+    from beyond.plan import Reference, judge
     from beyond.sea import Sea
 
     left_out = " | ".join(f"without Rule {r}" for r in RULE_NAMES)
-    lines = [f"| sea | start phases | T* | T*_COLREG | {left_out} |",
-             "|---|---|---|---|" + "---|" * len(RULE_NAMES)]  # fmt: skip
+    lines = [f"| sea | start phases | T* | T*_COLREG | {left_out} | fastest route ignoring them |",
+             "|---|---|---|---|" + "---|" * len(RULE_NAMES) + "---|"]  # fmt: skip
     for spec in specs:
         sea = Sea.from_file(spec, rules="colreg")
         ref = sea.reference()
         phases = ref.s_phases
         cells = [f"{ref.t_free_from_s[phases].mean():.2f}", f"{ref.t_star_from_s[phases].mean():.2f}"]
+        _, q_free = Sea.from_file(spec).reference().value_iteration(0.95)
+        fastest = judge(sea, Table(np.repeat(np.argmax(q_free, axis=1), HEADINGS), sea.n_actions))
+        broken = [sum(v.values()) for v in fastest["violations"]]
         for rule in RULE_NAMES:
             sea.rules = Rules(sea, keep=[r for r in RULE_NAMES if r != rule])
             cells.append(f"{Reference(sea).t_star_from_s[phases].mean():.2f}")
+        cells.append(f"{sum(b > 0 for b in broken)} phases, {sum(broken)} violations")
         lines.append(f"| {Path(spec).stem} | {len(phases)} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

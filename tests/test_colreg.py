@@ -279,3 +279,18 @@ def test_train_with_the_rules_reports_and_records_them(tmp_path):
     assert again.returncode == 0 and "rules of the road" in again.stdout, again.stderr
     static = run("train.py", "--map", "2", "--rules", "colreg")
     assert static.returncode == 2 and "applies only to a dynamic sea" in static.stderr
+
+
+@pytest.mark.slow
+def test_the_chapters_sample_output_is_what_the_command_prints(tmp_path):
+    """docs/colreg.md quotes two lines of its command's run (seed 0, the rules' line and the
+    verdict): train.py prints both on this code."""
+    doc = (ROOT / "docs" / "colreg.md").read_text()
+    quoted = [line for line in doc.splitlines() if line.startswith(("rules of the road:", "solved ("))]
+    assert len(quoted) == 2, "docs/colreg.md no longer quotes the run's two lines"
+    proc = run("train.py", "--map", "maps/seas/imazu/02_crossing_from_starboard.txt", "--rules",
+               "colreg", "--quiet", "--out", str(tmp_path / "run"))  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    printed = proc.stdout.splitlines()
+    for line in quoted:
+        assert line in printed, f"docs/colreg.md quotes {line!r}; the run printed {printed[-8:]}"
