@@ -256,7 +256,8 @@ def sea_report(m, moves):
     if "rules" in m:  # the rules of the road: violations, and what compliance costs
         broken = {rule: sum(v[rule] for v in m["violations"]) for rule in m["violations"][0]}
         words = ", ".join(f"Rule {rule} {n}" for rule, n in broken.items())
-        line += f"\nrules of the road: compliant from {m['compliant']:.0%} of the start phases "
+        over = "rollouts" if m["stochastic"] else "start phases"
+        line += f"\nrules of the road: compliant from {m['compliant']:.0%} of the {over} "
         line += f"(violations: {words}); " + compliance_cost(m)
     verdict = f"{'solved' if m['solved'] else 'not solved'} (the bar: {m['bar']})"
     return f"greedy route from S in start phase {phase}: {moves} ({best})\n{line}\n{verdict}"
@@ -268,10 +269,9 @@ def compliance_cost(m):
     pairs = [(c, f) for c, f in zip(m["t_star"], m["t_star_free"]) if c is not None and f is not None]
     if not pairs:
         return "chance decides: no T*"
-    costlier = sum(c > f for c, f in pairs)
-    mean = lambda values: sum(values) / len(values)  # noqa: E731
-    return (f"T*_COLREG {mean([c for c, _ in pairs]):.2f} against T* {mean([f for _, f in pairs]):.2f} "
-            f"steps (mean over the phases; longer from {costlier} of {len(pairs)})")
+    colreg, free = np.array(pairs).T
+    return (f"T*_COLREG {colreg.mean():.2f} against T* {free.mean():.2f} steps (mean over the "
+            f"phases; longer from {int((colreg > free).sum())} of {len(pairs)})")
 
 
 def plural(n, noun):
