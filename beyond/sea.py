@@ -466,7 +466,9 @@ class Sea(GridWorld):
         """The greedy policy of `agent` from S at every start phase against the exact optimum
         (plan.judge): {"optimal": plan.judge's "solved", "route" and "reached" from S in the
         first start phase, "sea": plan.judge's metrics with the start phases, T*(S) at each
-        (None where no route is certain: chance decides), the period and the bar judged by}."""
+        (None where no route is certain: chance decides), the period and the bar judged by; with
+        the rules on, T*(S) is T*_COLREG, and "rules" and "t_star_free" (T* without them) join
+        plan.judge's "violations" and "compliant"}."""
         from beyond.plan import judge, solved_bar  # plan builds on sea: imported when first asked
 
         metrics, ref = judge(self, agent), self.reference()
