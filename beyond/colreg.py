@@ -113,7 +113,8 @@ def forbidden(usv, heading, action, vessels, hold_collides):
     for cell, course in vessels:
         kind = encounter(usv, h, cell, course)
         if kind == "give-way":
-            bow = {(cell[0] + k * course[0], cell[1] + k * course[1]) for k in range(1, BOW_REACH + 1)}
+            bow = {(cell[0] + k * course[0], cell[1] + k * course[1])
+                   for k in range(1, BOW_REACH + 1)}  # fmt: skip
             if to in bow:
                 broken.add(RULES[kind])
         elif kind == "head-on":
@@ -160,7 +161,7 @@ class Rules:
     def __init__(self, sea, keep=RULE_NAMES):
         H, W, P, A = sea.height, sea.width, sea.period, sea.n_actions
         self.breaks = np.zeros((H, W, P, HEADINGS, A), dtype=np.int64)
-        headings = vessel_headings(sea)
+        headings, keep = vessel_headings(sea), set(keep)
         for r in range(H):
             for c in range(W):
                 if sea.grid[r, c] or (r, c) == sea.goal:
@@ -171,7 +172,7 @@ class Rules:
                             if max(abs(v[0] - r), abs(v[1] - c)) <= RANGE]  # fmt: skip
                     for heading in range(HEADINGS):
                         hold = heading < len(MOVES) and collides[heading]
-                        bits = [_bits(forbidden((r, c), heading, a, near, hold) & set(keep))
+                        bits = [_bits(forbidden((r, c), heading, a, near, hold) & keep)
                                 for a in range(A)]  # fmt: skip
                         allowed = [not b and not x for b, x in zip(bits, collides)]
                         if not any(allowed):  # Rule 17 yields first: (a)(ii) lets it act

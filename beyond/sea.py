@@ -236,13 +236,14 @@ class Sea(GridWorld):
         window = (2 * RADAR + 1) ** 2
         self.obs_dim += {"onehot": self.period, "radar": self.period + 2 * window, "none": 0}[phase]
         self.rules = Rules(self) if self.settings.rules == "colreg" else None
-        if self.rules is None:
-            rows, cols, phases = np.indices((H, W, self.period))
-            self._state_obs = self.encode(rows, cols, phases)  # (H, W, P, obs_dim)
-        else:  # the heading is part of the state, and of what the USV observes
+        rows, cols, phases = np.indices((H, W, self.period))
+        self._state_obs = self.encode(rows, cols, phases)  # (H, W, P, obs_dim)
+        if self.rules is not None:  # the heading is part of the state; its one-hot ends the input
+            one_hot = np.broadcast_to(np.eye(HEADINGS), (H, W, self.period, HEADINGS, HEADINGS))
+            each = np.broadcast_to(self._state_obs[..., None, :], (H, W, self.period, HEADINGS,
+                                                                   self.obs_dim))  # fmt: skip
+            self._state_obs = np.concatenate([each, one_hot], axis=-1)  # (H, W, P, 5, obs_dim + 5)
             self.obs_dim += HEADINGS
-            rows, cols, phases, headings = np.indices((H, W, self.period, HEADINGS))
-            self._state_obs = self.encode(rows, cols, phases, headings)  # (H, W, P, 5, obs_dim)
         self.phase, self.heading, self._reference = None, NO_HEADING, None
         self.reference()  # the exact optimum, at once: it refuses a sea whose S is doomed
 
@@ -324,16 +325,15 @@ class Sea(GridWorld):
             raise ValueError(f"{path}: cannot read sea file ({e})") from None
         return cls(text, source=str(path), **settings)
 
-    def encode(self, row, col, phase=None, heading=None):
-        """Observation of (row, col) in phase, with the USV's heading; arrays give (..., obs_dim).
+    def encode(self, row, col, phase=None):
+        """Observation of (row, col) in phase; arrays give (..., obs_dim).
 
         The map's location encoding, then with phase="onehot" a one-hot phase, and with
         phase="radar" also the vessels in the (2 RADAR + 1)^2 window around the USV, now and one
-        step ahead (1 = a vessel's cell; a function of the state, so the input stays Markov);
-        with the rules on, last a one-hot heading (colreg.HEADINGS: four moves and none yet).
+        step ahead (1 = a vessel's cell; a function of the state, so the input stays Markov).
+        With the rules on, the observation of a state adds a one-hot heading after these
+        (colreg.HEADINGS: the four moves and none yet; see __init__).
         """
-        if heading is not None:
-            return np.concatenate([self.encode(row, col, phase), np.eye(HEADINGS)[heading]], -1)
         location = super().encode(row, col)
         if phase is None or self.phase_obs == "none":
             return location
