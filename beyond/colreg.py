@@ -1,38 +1,60 @@
-"""The rules of the road on a sea (sea.py): COLREG encounters on the grid, and the rules as
-forbidden moves, so that the fastest compliant route stays an exact search (plan.py).
+"""The rules of the road on a sea (sea.py): COLREG encounters held as obligations of the route,
+so that the fastest compliant route stays an exact search (plan.py) over what the rules remember.
 
 The International Regulations for Preventing Collisions at Sea (COLREGs) say who keeps out of
-whose way. Three of their steering rules can be written on a grid of one speed:
-- Rule 14, head-on: both vessels turn to starboard and pass port to port;
-- Rule 15, crossing: the vessel that has the other on its own starboard side keeps out of the way
-  and avoids crossing ahead of it (Rule 16: early and substantially);
-- Rule 17, standing on: the other keeps its course and speed, and acts on its own only when the
-  give-way vessel alone can no longer avoid a collision.
-Rule 13 (the overtaking vessel keeps out of the way) cannot arise here: every vessel and the USV
-move one cell a step, so no vessel ever closes on another from astern. The sea's vessels never
-give way: they are scripted, so the USV is always the one whose moves are judged.
+whose way, and a seaman judges them on the whole passage, not on one move: an encounter, once it
+has begun, binds until the other vessel is past and clear. Here, on a grid of four moves:
+- Rule 8(d), a safe distance: every pass keeps at least `safe` cells (Chebyshev) from a vessel;
+- Rule 13, overtaking: the USV coming up on a slower vessel keeps out of its way;
+- Rule 14, head-on: alter to starboard, never to port, and pass port to port;
+- Rules 15-16, crossing, the vessel on the USV's starboard side: the USV gives way and never
+  crosses ahead of it;
+- Rule 17, crossing, the vessel on the USV's port side: the USV stands on (keeps course and
+  speed) until it is apparent that the other does not give way, and then never turns to port.
+The sea's vessels are scripted and never give way, so the USV is always the one judged.
 
-Headings. A vessel's heading in a phase is its move to the next phase; the USV's heading is its
-last move (UP, DOWN, LEFT, RIGHT as env.py's actions; STAY keeps it; before its first move it
-has none, and no encounter is classified). A heading is a (row, col) step, rows growing downward.
+Geometry (rows grow downward). A heading h is a (row, col) step; its starboard side is
+(h[1], -h[0]) (facing up (-1, 0), starboard is (0, 1)). With d = vessel - USV, the vessel is
+`ahead` by d . h cells and to starboard by d . starboard(h) (negative: to port). A vessel's
+course c is read from its track: the sign, row and column, of its move over its next three
+cells (a straight lane gives an axis; a staircase lane, 45 degrees or steeper up to 2:1, a
+diagonal such as (-1, -1)), or over its last three where it is about to leave the chart.
+The USV has a heading from the start (the sea's `heading` line, or toward G); STAY keeps it.
 
-The rules as forbidden moves, a condition on (cell, phase, heading, action) (`forbidden`):
-- give-way (the USV gives way, Rule 15/16): never move into the cells ahead of the vessel's bow on
-  its course, within BOW_REACH cells (as far as the encounter's range): entering one is crossing
-  ahead of it while the two are in an encounter, so the USV passes astern of it, or waits;
-- head-on (Rule 14): never turn to port; and never hold the course (or stop) while the vessel is
-  dead ahead or to starboard, which would meet it bow to bow or pass starboard to starboard;
-- stand-on (Rule 17): keep course and speed (the heading's move), unless that move collides: then
-  Rule 17's last resort frees the USV of this rule.
-Where the rules conflict, or leave only moves that collide, they yield in this order (`Rules`):
-first Rule 17 (its (a)(ii): the stand-on vessel may act when the other does not keep out of the
-way, and these vessels never do); then every rule, for the moves that do not collide (Rule 2(b),
-departing from the rules to avoid immediate danger); where every move collides, every move is
-allowed. A violation is a move the rules forbid when an allowed one exists; it costs
-REWARD_VIOLATION.
+An encounter begins when a vessel with no obligation in force is within RANGE cells and, both
+held on course (the USV one cell a step along its heading, the vessel along its scripted track),
+they come within `safe` cells of each other within HORIZON steps: the same warning in time for
+every kind (a head-on pair closes two cells a step, so it is met twice as far off as a crossing). It is classified once, then:
+- overtaking: the vessel ahead on the USV's own course (it is slower: it is being closed on);
+- head-on: the vessel ahead on the reciprocal course, at most one column to either side;
+- give-way: any other course, the vessel on the starboard side (or dead ahead and crossing
+  from starboard to port); stand-on: any other course, the vessel on the port side.
+(A reciprocal course two or more columns aside is no encounter: only the safe distance binds.)
 
-    rules = Rules(sea)                      # the broken rules of every (cell, phase, heading, move)
-    encounter((7, 4), (-1, 0), (4, 7), (0, -1))  # 'give-way': heading up, a vessel from starboard
+The obligation remembers h0, the USV's heading when it began, and binds whatever the USV's
+heading does afterwards (`forbidden`):
+- head-on: a move to port of h0 breaks Rule 14; and when the vessel first comes abeam or astern
+  of h0 (d . h0 <= 0) it must be on the port side (d . starboard(h0) < 0): port to port;
+- give-way, overtaking: entering the vessel's track ahead of its bow, its next BOW_REACH cells,
+  breaks Rule 15 (13): crossing ahead of it, at any heading. "Early": the encounter begins
+  HORIZON steps before the two would come within the safe distance, and binds from then;
+  "substantial" has no grid reading finer than a whole move (a 90 degree turn or a stop);
+- stand-on: the first move of the encounter must be h0's (course and speed kept: a turn or a
+  stop breaks Rule 17), unless that move would collide or come within `safe` cells (17(b));
+  after it the USV is freed (17(a)(ii)): the vessel has had a step to give way "early and
+  substantially" and, scripted, has not, so it never will. Freed, the USV may act, but a move
+  to port of h0, toward a vessel on its port side, still breaks Rule 17 (17(c)).
+An obligation ends when the vessel is past and clear: head-on when it is abeam or astern of h0
+(after the side is judged); give-way and stand-on when the USV is abaft the vessel's beam
+((USV - vessel) . c < 0: it has crossed astern of it, or the vessel has crossed ahead) and no
+longer at risk (on its heading, it would not come within `safe` cells within HORIZON steps);
+overtaking when the vessel is `safe` cells or more astern of the USV on its course and no longer
+at risk; any of them when the vessel leaves the chart or is more than RANGE cells away. Only head-on and stand-on
+remember h0 (-1 in the others: what they ask does not depend on it). A move that ends within `safe` cells of a vessel
+(and does not collide: that is a collision) breaks Rule 8. A violation costs REWARD_VIOLATION.
+
+    rules = Rules(sea)                       # the traffic read once; obligations as state
+    encounter((7, 4), (-1, 0), (4, 7), (0, -1), [(4, 6), (4, 5), (4, 4)], safe=2)  # 'give-way'
 """
 
 import numpy as np
@@ -40,15 +62,17 @@ import numpy as np
 from env import MOVES
 
 UP, DOWN, LEFT, RIGHT = 0, 1, 2, 3  # env.py's actions, which are the USV's headings too
-NO_HEADING = 4  # before the USV's first move
-HEADINGS = 5  # UP, DOWN, LEFT, RIGHT and NO_HEADING: the heading part of a state
-RANGE = 4  # an encounter is a vessel at most this many cells away (in rows or in columns) ...
-HORIZON = 3  # ... whose course and the USV's come within one cell within this many steps: at one
-# speed, a vessel RANGE cells away that comes within a cell at all does so within RANGE - 1 steps
-BOW_REACH = RANGE  # give-way: its course ahead of the bow is closed as far as the range reaches
-KINDS = ("head-on", "give-way", "stand-on", "none")
-RULES = {"head-on": "14", "give-way": "15", "stand-on": "17"}  # the rule each kind binds by
-RULE_NAMES = tuple(RULES.values())  # the bits of Rules.breaks, in this order
+HEADINGS = 4  # the heading part of a state: UP, DOWN, LEFT, RIGHT
+HEADING_NAMES = ("up", "down", "left", "right")
+HORIZON = 4  # an encounter begins when, both on course, the two come within `safe` cells within
+# this many steps: a crossing pair starts four cells off, a head-on pair eight (it closes two a step)
+RANGE = 2 * HORIZON  # ... and the vessel is at most this many cells away (Chebyshev)
+BOW_REACH = HORIZON  # give-way, overtaking: the cells of the vessel's track ahead of its bow closed
+COURSE_CELLS = 3  # a vessel's course is read over this many cells of its track
+STEPS = tuple(tuple(int(v) for v in m) for m in MOVES)  # each heading's (dr, dc)
+KINDS = ("head-on", "give-way", "stand-on", "overtaking")
+RULES = {"head-on": "14", "give-way": "15", "stand-on": "17", "overtaking": "13"}
+RULE_NAMES = ("8", "13", "14", "15", "17")  # the bits of a move's broken rules, in this order
 REWARD_VIOLATION = -10.0  # the least penalty that makes every route with a violation worse than
 # every compliant arrival at any gamma < 1: a violation at step k costs -10 gamma^k, more than
 # G's 10 gamma^(T - 1) at the end of the same route can bring back
@@ -61,135 +85,243 @@ def starboard(heading):
     return (dc, -dr)
 
 
-def encounter(usv, heading, vessel, vessel_heading):
-    """The kind of encounter the USV at cell `usv` with `heading` is in with a vessel at
-    `vessel` with `vessel_heading` (headings as (dr, dc) steps; heading None: the USV has not
-    moved yet, and nothing is classified). One of KINDS.
+def dot(a, b):
+    return a[0] * b[0] + a[1] * b[1]
 
-    The geometry, rows growing downward: d = vessel - usv; the vessel is `ahead` by d . heading
-    cells and to `side` = d . starboard(heading) cells to starboard (negative: to port).
-    An encounter: the vessel is within RANGE cells (max(|dr|, |dc|) <= RANGE) and, both held on
-    course, max(|dr|, |dc|) between them is at most 1 at some step k = 0 .. HORIZON.
-    - head-on: reciprocal headings and the vessel ahead (ahead > 0);
-    - give-way: crossing headings (at right angles) and the vessel on the USV's starboard side
-      (side > 0), or dead ahead or astern (side = 0) and coming from starboard (heading to port);
-    - stand-on: crossing headings and the vessel on the port side otherwise;
-    - none: no encounter, the same heading (one speed: no overtaking), or reciprocal headings
-      with the vessel abeam or astern (passing or gone).
+
+def cheb(a, b):
+    """Chebyshev distance of two cells: the larger of the row and column gaps."""
+    return max(abs(a[0] - b[0]), abs(a[1] - b[1]))
+
+
+def encounter(usv, heading, vessel, course, path, safe):
+    """The kind of encounter that begins between the USV at cell `usv` with `heading` and a
+    vessel at `vessel` on `course` (both (dr, dc) steps), or "none". path: the vessel's cells
+    in the next steps (path[k - 1] after k steps; None once it has left the chart).
+
+    An encounter: the vessel within RANGE cells and, the USV held on course (usv + k heading),
+    the two within `safe` cells at some step k = 0 .. min(HORIZON, len(path)). Its kind: see
+    the module docstring (overtaking, head-on, give-way, stand-on).
     """
-    # EXERCISE 12: classify an encounter on the grid (COLREG Rules 14, 15 and 17)
-    if heading is None:
+    # EXERCISE 12: classify an encounter on the grid (COLREG Rules 13, 14, 15 and 17)
+    (ur, uc), (hr, hc) = usv, heading
+    if cheb(usv, vessel) > RANGE or not at_risk(usv, heading, vessel, path, safe):
         return "none"
-    (ur, uc), (vr, vc), (hr, hc), (wr, wc) = usv, vessel, heading, vessel_heading
-    if max(abs(vr - ur), abs(vc - uc)) > RANGE:
-        return "none"
-    close = any(max(abs(vr + k * wr - ur - k * hr), abs(vc + k * wc - uc - k * hc)) <= 1
-                for k in range(HORIZON + 1))  # fmt: skip
-    if not close:
-        return "none"
-    sr, sc = starboard(heading)
-    ahead, side = (vr - ur) * hr + (vc - uc) * hc, (vr - ur) * sr + (vc - uc) * sc
-    if (wr, wc) == (-hr, -hc):
-        return "head-on" if ahead > 0 else "none"
-    if (wr, wc) == (hr, hc):
-        return "none"
-    from_starboard = side > 0 or (side == 0 and (wr, wc) == (-sr, -sc))
+    d = (vessel[0] - ur, vessel[1] - uc)
+    ahead, side = dot(d, heading), dot(d, starboard(heading))
+    if tuple(course) == (hr, hc):
+        return "overtaking" if ahead > 0 else "none"
+    if tuple(course) == (-hr, -hc):
+        return "head-on" if ahead > 0 and abs(side) <= 1 else "none"
+    from_starboard = side > 0 or (side == 0 and dot(course, starboard(heading)) < 0)
     return "give-way" if from_starboard else "stand-on"
     # END EXERCISE
 
 
-def forbidden(usv, heading, action, vessels, hold_collides):
-    """The rules that forbid `action` to the USV at `usv` with `heading` (an action 0-3 or
-    NO_HEADING) among `vessels` [(cell, heading as (dr, dc))]: a set of RULE_NAMES.
-    hold_collides: whether the heading's own move collides (Rule 17's last resort)."""
-    # EXERCISE 12: the moves each encounter's rule forbids (COLREG Rules 14, 15 and 17)
-    if heading == NO_HEADING:
-        return set()
-    h = tuple(MOVES[heading])
-    step = tuple(MOVES[action]) if action < len(MOVES) else (0, 0)  # STAY: no move
-    to = (usv[0] + step[0], usv[1] + step[1])
-    sr, sc = starboard(h)
-    broken = set()
-    for cell, course in vessels:
-        kind = encounter(usv, h, cell, course)
-        if kind == "give-way":
-            bow = {(cell[0] + k * course[0], cell[1] + k * course[1])
-                   for k in range(1, BOW_REACH + 1)}  # fmt: skip
-            if to in bow:
-                broken.add(RULES[kind])
-        elif kind == "head-on":
-            side = (cell[0] - usv[0]) * sr + (cell[1] - usv[1]) * sc  # > 0: to starboard
-            if step == (-sr, -sc) or (step in (h, (0, 0)) and side >= 0):  # a turn to port
-                broken.add(RULES[kind])
-        elif kind == "stand-on" and step != h and not hold_collides:
-            broken.add(RULES[kind])
-    return broken
+def at_risk(usv, heading, vessel, path, safe):
+    """Whether, the USV held on course (usv + k heading) and the vessel on its path, the two
+    come within `safe` cells at some step k = 0 .. HORIZON (path[k - 1] after k steps)."""
+    cells = [vessel] + list(path[:HORIZON])
+    return any(v is not None and cheb((usv[0] + k * heading[0], usv[1] + k * heading[1]), v) <= safe
+               for k, v in enumerate(cells))  # fmt: skip
+
+
+def forbidden(kind, h0, freed, step, to, vessel_after, bow, hold_unsafe):
+    """The rule one obligation says the USV's move breaks ("13", "14", "15", "17"), or None.
+
+    kind, h0, freed: the obligation (its kind, the USV's heading when it began, and for
+    stand-on whether the USV has been freed to act). step: the move (dr, dc), (0, 0) for STAY;
+    to: the USV's cell after it; vessel_after: the vessel's cell after the step (None if it has
+    left the chart); bow: the cells of the vessel's track ahead of its bow (a set);
+    hold_unsafe: whether h0's own move would collide or come within the safe distance (17(b)).
+    """
+    # EXERCISE 12: the moves an obligation forbids (COLREG Rules 13, 14, 15 and 17)
+    if kind in ("give-way", "overtaking"):
+        return RULES[kind] if to in bow else None
+    port = (-starboard(h0)[0], -starboard(h0)[1])
+    if kind == "head-on":
+        if step == port:
+            return "14"
+        if vessel_after is not None:
+            d = (vessel_after[0] - to[0], vessel_after[1] - to[1])
+            if dot(d, h0) <= 0 and dot(d, starboard(h0)) >= 0:  # abeam on the wrong side
+                return "14"
+        return None
+    if step == port or not (freed or hold_unsafe or step == tuple(h0)):
+        return "17"
+    return None
     # END EXERCISE
 
 
-def vessel_headings(sea):
-    """[{a vessel's cell in phase t: its heading (dr, dc)}] for every phase t: its move to the
-    next phase, or, for a vessel that leaves its one-way lane after this phase, its last move."""
-    P, headings = sea.period, []
-    for t in range(P):
-        after = {before: cell for cell, before in sea.came_from[(t + 1) % P].items() if before}
-        phase = {}
-        for cell in sea.occupied[t]:
-            nxt = after.get(cell) or _leaving(cell, sea.came_from[t][cell])
-            phase[cell] = (nxt[0] - cell[0], nxt[1] - cell[1])
-        headings.append(phase)
-    return headings
+def over(kind, h0, usv, vessel, course, risk, safe):
+    """Whether an obligation has ended: the vessel (at `vessel`, None once it left the chart) is
+    past and clear of the USV at `usv` (module docstring); risk: whether, the USV held on its
+    heading, the two would still come within `safe` cells within HORIZON steps."""
+    if vessel is None or cheb(usv, vessel) > RANGE:
+        return True
+    d = (vessel[0] - usv[0], vessel[1] - usv[1])
+    if kind == "head-on":
+        return dot(d, h0) <= 0
+    if kind == "overtaking":  # the vessel `safe` cells or more astern on its course, and clear
+        return dot(d, course) <= -safe and not risk
+    return dot(d, course) > 0 and not risk  # the USV abaft the vessel's beam, and clear
 
 
-def _leaving(cell, before):
-    """The cell a vessel leaving its lane would sail to next: on along its last move."""
-    return (2 * cell[0] - before[0], 2 * cell[1] - before[1])
+class Traffic:
+    """The sea's vessels read once, each known by its cell in a phase: for phase t and a vessel
+    at cell x, succ[t][x] its cell in phase t + 1 (None: it leaves the chart), course[t][x] its
+    course, path[t][x] its next HORIZON cells, bow[t][x] its track's next BOW_REACH cells."""
+
+    def __init__(self, sea):
+        P = self.period = sea.period
+        self.succ = [{} for _ in range(P)]
+        for t in range(P):
+            for y, x in sea.came_from[(t + 1) % P].items():
+                if x is not None:
+                    self.succ[t][x] = y
+            for x in sea.occupied[t]:
+                self.succ[t].setdefault(x, None)  # no cell in the next phase: it leaves
+        self.occupied = sea.occupied
+        self.path = [{x: self._path(t, x, HORIZON) for x in sea.occupied[t]} for t in range(P)]
+        self.bow, self.course = [{} for _ in range(P)], [{} for _ in range(P)]
+        for t in range(P):
+            for x in sea.occupied[t]:
+                ahead = self._track(t, x)
+                self.bow[t][x] = frozenset(ahead[:BOW_REACH])
+                behind = self._behind(sea, t, x)
+                if len(ahead) >= COURSE_CELLS or not behind:
+                    far = ahead[min(COURSE_CELLS, len(ahead)) - 1]
+                    self.course[t][x] = _sign(far[0] - x[0], far[1] - x[1])
+                else:
+                    self.course[t][x] = _sign(x[0] - behind[0], x[1] - behind[1])
+
+    def _path(self, t, x, steps):
+        path, cell = [], x
+        for k in range(steps):
+            cell = None if cell is None else self.succ[(t + k) % self.period][cell]
+            path.append(cell)
+        return path
+
+    def _track(self, t, x):
+        """The distinct cells the vessel sails through after x, as far as BOW_REACH cells."""
+        cells, cell, k = [], x, 0
+        while len(cells) < BOW_REACH and k < 4 * BOW_REACH * self.period:
+            cell = self.succ[(t + k) % self.period][cell]
+            if cell is None:
+                break
+            if cell != (cells[-1] if cells else x):
+                cells.append(cell)
+            k += 1
+        return cells
+
+    @staticmethod
+    def _behind(sea, t, x):
+        """The distinct cell the vessel came from COURSE_CELLS cells back (or fewer), or None."""
+        cells, cell, k, P = [], x, 0, sea.period
+        while len(cells) < COURSE_CELLS and k < 4 * P:
+            cell = sea.came_from[(t - k) % P].get(cell)
+            if cell is None:
+                break
+            if cell != (cells[-1] if cells else x):
+                cells.append(cell)
+            k += 1
+        return cells[-1] if cells else None
+
+
+def _sign(dr, dc):
+    return (int(np.sign(dr)), int(np.sign(dc)))
 
 
 class Rules:
-    """Which rules each move breaks, for every state of a sea with the rules on.
+    """The rules of the road as a function of the state (cell, phase, heading, obligations).
 
-    breaks: (H, W, P, HEADINGS, A) int, bit i set where the move breaks RULE_NAMES[i] and is not
-    allowed; 0 where the move is allowed (no rule forbids it, or Rule 2(b) frees it: see the
-    module docstring). A move that collides is never a violation unless a rule also forbids it.
-    keep: the rules that bind (default all; fewer to measure what one rule costs). What plan.py
-    needs of the rules it reads from here: names, headings, no_heading, reward, next_heading.
+    An obligation is (the vessel's cell in this phase, kind, h0 as a heading 0-3, freed); the
+    obligations of a state are a sorted tuple of them. `fresh` gives the obligations that begin
+    in a state, `advance` what one move breaks and the obligations after it; plan.py searches
+    over the states these make, and sea.py steps through them. keep: the rules that count
+    (default all; fewer to measure what one rule costs). What plan.py needs of the rules it
+    reads from here: names, reward, advance, fresh.
     """
 
-    names, headings, no_heading, reward = RULE_NAMES, HEADINGS, NO_HEADING, REWARD_VIOLATION
+    names, reward = RULE_NAMES, REWARD_VIOLATION
 
-    def __init__(self, sea, keep=RULE_NAMES):
-        H, W, P, A = sea.height, sea.width, sea.period, sea.n_actions
-        self.breaks = np.zeros((H, W, P, HEADINGS, A), dtype=np.int64)
-        headings, keep = vessel_headings(sea), set(keep)
-        for r in range(H):
-            for c in range(W):
-                if sea.grid[r, c] or (r, c) == sea.goal:
-                    continue
-                for t in range(P):
-                    collides = [any(o[2] < 0 for o in sea.outcomes((r, c), t, a)) for a in range(A)]
-                    near = [(v, h) for v, h in headings[t].items()
-                            if max(abs(v[0] - r), abs(v[1] - c)) <= RANGE]  # fmt: skip
-                    for heading in range(HEADINGS):
-                        hold = heading < len(MOVES) and collides[heading]
-                        bits = [_bits(forbidden((r, c), heading, a, near, hold) & keep)
-                                for a in range(A)]  # fmt: skip
-                        allowed = [not b and not x for b, x in zip(bits, collides)]
-                        if not any(allowed):  # Rule 17 yields first: (a)(ii) lets it act
-                            allowed = [not b & ~STAND_ON and not x for b, x in zip(bits, collides)]
-                        if not any(allowed):  # Rule 2(b): moves that do not collide, or any
-                            allowed = [not x for x in collides] if not all(collides) else [True] * A
-                        for a in range(A):
-                            self.breaks[r, c, t, heading, a] = 0 if allowed[a] else bits[a]
+    def __init__(self, sea, safe, keep=RULE_NAMES):
+        self.sea, self.safe, self.traffic = sea, safe, Traffic(sea)
+        self.mask = sum(1 << i for i, name in enumerate(RULE_NAMES) if name in set(keep))
+        self._begin, self._unsafe_moves, self._near = {}, {}, {}  # what a state alone decides
 
-    @staticmethod
-    def next_heading(heading, action):
-        """The USV's heading after `action`: the move's direction; STAY keeps the heading."""
-        return action if action < len(MOVES) else heading
+    def fresh(self, cell, phase, heading, taken=()):
+        """The obligations that begin at (cell, phase, heading) with the vessels not in `taken`."""
+        key = (cell, phase, heading)
+        if key not in self._begin:  # a function of (cell, phase, heading): worked out once
+            tr, h = self.traffic, STEPS[heading]
+            kinds = [(x, encounter(cell, h, x, tr.course[phase][x], tr.path[phase][x], self.safe))
+                     for x in sorted(tr.occupied[phase])]  # fmt: skip
+            self._begin[key] = [(x, kind, heading if kind in ("head-on", "stand-on") else -1, False)
+                                for x, kind in kinds if kind != "none"]  # fmt: skip
+        return [o for o in self._begin[key] if o[0] not in taken]
+
+    def advance(self, cell, phase, heading, obligations, action, to):
+        """One move: action from (cell, phase, heading, obligations) ending in cell `to`.
+        Returns (next heading, next obligations, broken): broken the bits of RULE_NAMES."""
+        sea, tr, safe = self.sea, self.traffic, self.safe
+        nxt = (phase + 1) % sea.period
+        step = STEPS[action] if action < len(STEPS) else (0, 0)  # STAY: no move
+        heading2 = action if action < len(MOVES) else heading
+        broken, kept = set(), []
+        for x, kind, h0_index, freed in obligations:
+            h0 = STEPS[h0_index] if h0_index >= 0 else None
+            y = tr.succ[phase][x]
+            hold_unsafe = kind == "stand-on" and self._unsafe(cell, phase, h0_index)
+            rule = forbidden(kind, h0, freed, step, to, y, tr.bow[phase][x], hold_unsafe)
+            if rule:
+                broken.add(rule)
+            risk = y is not None and at_risk(to, STEPS[heading2], y, tr.path[nxt][y], safe)
+            if not over(kind, h0, to, y, tr.course[nxt].get(y), risk, safe):
+                kept.append((y, kind, h0_index, kind == "stand-on"))  # freed after one step
+        if (to, nxt) not in self._near:
+            self._near[(to, nxt)] = min((cheb(to, v) for v in tr.occupied[nxt]), default=RANGE + 1)
+        if 0 < self._near[(to, nxt)] < safe:
+            broken.add("8")
+        kept += self.fresh(to, nxt, heading2, taken={o[0] for o in kept})
+        bits = sum(1 << i for i, name in enumerate(RULE_NAMES) if name in broken) & self.mask
+        return heading2, tuple(sorted(kept)), bits
+
+    def _unsafe(self, cell, phase, action):
+        """Whether the move `action` from (cell, phase) collides or ends within `safe` cells of
+        a vessel: Rule 17(b) then frees the stand-on USV."""
+        key = (cell, phase, action)
+        if key not in self._unsafe_moves:
+            self._unsafe_moves[key] = self._unsafe_now(cell, phase, action)
+        return self._unsafe_moves[key]
+
+    def _unsafe_now(self, cell, phase, action):
+        for _, to, reward, _, hit in self.sea.outcomes(cell, phase, action):
+            if reward < 0 or hit:
+                return True
+            nxt = (phase + 1) % self.sea.period
+            if any(cheb(to, v) < self.safe for v in self.traffic.occupied[nxt]):
+                return True
+        return False
+
+    def features(self, cell, heading, obligations):
+        """What the agent observes of the rules: the heading one-hot, then for each kind of
+        KINDS a flag, the nearest such vessel's offset / RANGE, h0 one-hot and freed: (4 + 32,)."""
+        out = np.zeros(HEADINGS + len(KINDS) * 8)
+        out[heading] = 1.0
+        for k, kind in enumerate(KINDS):
+            mine = [o for o in obligations if o[1] == kind]
+            if not mine:
+                continue
+            x, _, h0, freed = min(mine, key=lambda o: cheb(cell, o[0]))
+            base = HEADINGS + 8 * k
+            out[base] = 1.0
+            out[base + 1] = (x[0] - cell[0]) / RANGE
+            out[base + 2] = (x[1] - cell[1]) / RANGE
+            if h0 >= 0:
+                out[base + 3 + h0] = 1.0
+            out[base + 7] = float(freed)
+        return out
 
 
-STAND_ON = 1 << RULE_NAMES.index("17")  # Rule 17's bit
-
-
-def _bits(rules):
-    return sum(1 << i for i, name in enumerate(RULE_NAMES) if name in rules)
+N_FEATURES = HEADINGS + len(KINDS) * 8  # Rules.features' length

@@ -15,9 +15,11 @@ from it without a collision (with a probability above 0), and T* counts the step
 route that is certain; on a deterministic sea, viable is T* < inf. The episode limit
 (max_steps) is left out: it truncates, it is not part of the MDP.
 
-With the rules of the road on (colreg.py) the states are (cell, phase, heading) and a move that
-breaks a rule is rewarded -10, so the same search gives T*_COLREG, the fastest compliant route
-(T* without the rules is kept beside it), and the same value iteration the shaped V*.
+With the rules of the road on (colreg.py) the states are (cell, phase, heading, the encounters in
+force), those reachable from the starts (S in every phase, or every open state with
+start="random"), and a move that breaks a rule is rewarded -10, so the same search gives
+T*_COLREG, the fastest compliant route (T* without the rules is kept beside it), and the same
+value iteration the shaped V*.
 
 judge(sea, agent) follows the greedy policy from S at every viable start phase and reports how
 each rollout ends (success: G without a collision on the way; a vessel collision; a land or edge
@@ -31,6 +33,7 @@ a sea where chance decides it judges the policy against the optimal policy on th
 import numpy as np
 
 ROLLOUTS = 50  # greedy rollouts per start phase on a sea with stochastic currents
+CLEAR = 99  # the gap to the nearest vessel recorded where there is none
 SOLVED_SPL = 0.95  # a deterministic sea is solved at success 1, time-SPL >= this, and ...
 SOLVED_OPTIMAL_SHARE = 0.8  # ... T = T* on at least this share of the start phases
 # A sea where chance decides: on the same draws as the optimal policy (greedy on Q*), success
@@ -52,7 +55,7 @@ class Reference:
     def __init__(self, sea):
         H, W, P, A = sea.height, sea.width, sea.period, sea.n_actions
         self.sea, self.n_states = sea, H * W * P
-        self.breaks = None  # with the rules on: (S, A) the rules each move breaks (colreg.Rules)
+        self.breaks = None  # with the rules on: (S, A, 2) the rules each outcome breaks
         S = self.n_states
         self.next = np.zeros((S, A, 2), dtype=np.int64)
         self.prob = np.zeros((S, A, 2))
@@ -62,6 +65,7 @@ class Reference:
         self.vessel = np.zeros((S, A, 2), dtype=bool)  # the outcome is a collision with a vessel
         self.land = np.zeros((S, A, 2), dtype=bool)  # ... with an obstacle or the edge
         self.open = np.zeros(S, dtype=bool)  # a state the USV can be in: open water, no vessel
+        self.gap = np.full((S, A, 2), CLEAR, dtype=np.int64)  # the nearest vessel after it
         for r in range(H):
             for c in range(W):
                 if sea.grid[r, c] or (r, c) == sea.goal:
@@ -77,12 +81,15 @@ class Reference:
                             self.done[s, a, k], self.vessel[s, a, k] = done, hit
                             self.arrive[s, a, k] = done and rew > 0  # G's +10, the one reward > 0
                             self.land[s, a, k] = rew < 0 and not hit
+                            self.gap[s, a, k] = min((max(abs(cell[0] - v[0]), abs(cell[1] - v[1]))
+                                                     for v in sea.occupied[(phase + 1) % P]),
+                                                    default=CLEAR)  # fmt: skip
         self._values, self._optimal = {}, {}  # gamma -> (V*, Q*); judge's optimal rollouts
         if sea.rules is not None:
             s_free = self.index(*sea.start, np.arange(P))
             self.t_free_from_s = self.time_expanded_bfs(certain=True)[s_free]  # T*, rules or not
             self.free_phases = np.flatnonzero(np.isfinite(self.time_expanded_bfs(False)[s_free]))
-            self._with_headings(sea)
+            self._with_rules(sea)
         self.T = self.time_expanded_bfs(certain=True)
         self.viable = np.isfinite(self.time_expanded_bfs(certain=False)) & self.open
         s_states = self.index(*sea.start, np.arange(P))
@@ -94,40 +101,86 @@ class Reference:
             )
         self.t_star_from_s = self.T[s_states]  # (P,) T*(S, phi0); inf at phases not viable
         viable = np.flatnonzero(self.viable)
-        self.starts = np.stack(self.state_of(viable), axis=1)  # (n, 3), or (n, 4) with headings
+        self.starts = np.stack(self.state_of(viable), axis=1)  # (n, 3): row, col, phase
+        if self.breaks is not None:  # (n, 4): and the state's number
+            self.starts = np.column_stack([self.starts[:, :3], viable])
 
-    def _with_headings(self, sea):
-        """The states with the USV's heading, s = ((r * W + c) * P + phase) * HEADINGS + heading:
-        every array repeated per heading, the next heading the move's (sea.rules.next_heading), and
-        a move that breaks a rule rewarded REWARD_VIOLATION (a collision's -10 stays -10). The
+    def _with_rules(self, sea):
+        """The states with what the rules remember: (base, heading, obligations), base the
+        (cell, phase) number of the arrays above, those reachable from the starts, numbered in
+        the order they are found (states, and ids the other way). Every array is re-indexed by
+        these states, the next state is what colreg.Rules.advance makes of the move (an outcome
+        that ends the episode points back at its own state: nothing follows it), and an outcome
+        that breaks a rule is rewarded REWARD_VIOLATION (a collision's -10 stays -10). The
         searches below then find the fastest compliant route: they use no outcome below 0."""
-        A, rules = sea.n_actions, sea.rules
-        NH = self.headings = rules.headings
-        turn = np.array([[rules.next_heading(h, a) for a in range(A)] for h in range(NH)])  # (NH, A)
-        self.next = (self.next[:, None] * NH + turn[None, :, :, None]).reshape(-1, A, 2)
-        for name in ("prob", "reward", "done", "arrive", "vessel", "land"):
-            setattr(self, name, np.repeat(getattr(self, name), NH, axis=0))  # (S, A, 2)
-        self.open = np.repeat(self.open, NH)
-        self.breaks = rules.breaks.reshape(-1, A)  # (S, A), in the same order of states
-        self.reward = np.where(self.breaks[..., None] > 0, np.minimum(self.reward, rules.reward),
-                               self.reward)  # fmt: skip
-        self.rule_names, self.n_states = rules.names, len(self.open)
+        A, P, W, rules = sea.n_actions, sea.period, sea.width, sea.rules
+        self.states, self.ids = [], {}
+
+        def number(base, heading, obligations):
+            key = (int(base), int(heading), obligations)
+            if key not in self.ids:
+                self.ids[key] = len(self.states)
+                self.states.append(key)
+            return self.ids[key]
+
+        def fresh(base, heading):
+            cell, phase = (base // P // W, base // P % W), base % P
+            return number(base, heading, tuple(sorted(rules.fresh(cell, phase, heading))))
+
+        h0 = sea.start_heading
+        self.start_ids = np.array([fresh(self.index(*sea.start, t), h0) for t in range(P)])
+        if sea.random_start:
+            for base in np.flatnonzero(self.open):
+                for heading in range(4):
+                    fresh(base, heading)
+        nxt, breaks, i = [], [], 0
+        while i < len(self.states):
+            base, heading, obligations = self.states[i]
+            cell, phase = (base // P // W, base // P % W), base % P
+            row_next, row_breaks = np.full((A, 2), i), np.zeros((A, 2), dtype=np.int64)
+            for a in range(A):
+                for k in range(2):
+                    if self.prob[base, a, k] == 0:
+                        continue
+                    to = self.next[base, a, k]
+                    h2, obl2, bits = rules.advance(cell, phase, heading, obligations, a,
+                                                   (to // P // W, to // P % W))  # fmt: skip
+                    row_breaks[a, k] = bits
+                    if not self.done[base, a, k]:
+                        row_next[a, k] = number(to, h2, obl2)
+            nxt.append(row_next)
+            breaks.append(row_breaks)
+            i += 1
+        bases = np.array([b for b, _, _ in self.states])
+        for name in ("prob", "reward", "done", "arrive", "vessel", "land", "gap"):
+            setattr(self, name, getattr(self, name)[bases])  # (S, A, 2)
+        self.open, self.bases = self.open[bases], bases
+        self.next, self.breaks = np.array(nxt), np.array(breaks)  # (S, A, 2) each
+        self.reward = np.where(self.breaks > 0, np.minimum(self.reward, rules.reward), self.reward)
+        self.rule_names, self.n_states = rules.names, len(self.states)
 
     def index(self, r, c, phase, heading=None):
-        """The state's number (the heading counts only with the rules on; default: none yet)."""
+        """The state's number. With the rules on: the state of a start at (r, c) in `phase`
+        (at S with the sea's start heading, elsewhere with `heading`) and the encounters that
+        begin there; arrays of phases give arrays."""
         s = (r * self.sea.width + c) * self.sea.period + phase
         if self.breaks is None:
             return s
-        return s * self.headings + (self.sea.rules.no_heading if heading is None else heading)
+        if (r, c) == self.sea.start and heading is None:
+            return self.start_ids[phase]
+        rules, P, W = self.sea.rules, self.sea.period, self.sea.width
+        begin = tuple(sorted(rules.fresh((r, c), int(phase), int(heading))))
+        return self.ids[(int(s), int(heading), begin)]
 
     def state_of(self, s):
         """(row, col, phase) of state numbers s, and the heading with the rules on."""
         s = np.asarray(s)
-        heading = s % self.headings if self.breaks is not None else None
-        s = s // self.headings if self.breaks is not None else s
         P, W = self.sea.period, self.sea.width
-        cell_phase = [s // P // W, s // P % W, s % P]
-        return cell_phase if heading is None else cell_phase + [heading]
+        if self.breaks is None:
+            return [s // P // W, s // P % W, s % P]
+        base = self.bases[s]
+        heading = np.array([h for _, h, _ in self.states])[s]
+        return [base // P // W, base // P % W, base % P, heading]
 
     def time_expanded_bfs(self, certain=True):
         """T(s), steps to G, one BFS layer per sweep; inf where G is never reached.
@@ -170,11 +223,12 @@ def greedy_actions(sea, agent):
 def rollouts(ref, actions, starts, rng, max_steps):
     """Follow `actions` (S,) from each state of `starts` (n,) until done or max_steps.
 
-    Returns (outcome, steps, rewards, broken): outcome (n,) how each rollout ended, one of
+    Returns (outcome, steps, rewards, broken, closest): outcome (n,) how each rollout ended, one of
     OUTCOMES (a vessel hit counts before a bump earlier on; a bump before reaching G makes it no
     success); steps (n,); rewards (T, n), the reward of every rollout at every step (0 once
     it has ended), which judge discounts; broken (n, rules), how many moves of each rollout broke
-    each of the sea's rules (no columns with the rules off). A deterministic rollout that
+    each of the sea's rules (no columns with the rules off); closest (n,), the closest approach
+    to a vessel (Chebyshev cells; CLEAR if none came near). A deterministic rollout that
     returns to a state it has visited loops for ever and is stopped there (a timeout, or a land
     collision if it bumped on the way).
     """
@@ -182,6 +236,7 @@ def rollouts(ref, actions, starts, rng, max_steps):
     s, alive = starts.copy(), np.ones(n, dtype=bool)
     arrived, vessel, land = (np.zeros(n, dtype=bool) for _ in range(3))
     steps, rewards = np.zeros(n, dtype=np.int64), []
+    closest = np.full(n, CLEAR, dtype=np.int64)
     names = ref.rule_names if ref.breaks is not None else ()
     broken, bit = np.zeros((n, len(names)), dtype=np.int64), np.arange(len(names))
     seen = np.zeros((n, ref.n_states), dtype=bool) if not ref.sea.stochastic else None
@@ -200,12 +255,13 @@ def rollouts(ref, actions, starts, rng, max_steps):
         arrived |= alive & ref.arrive[s, a, k]
         vessel |= alive & ref.vessel[s, a, k]
         land |= alive & ref.land[s, a, k]
+        closest = np.where(alive, np.minimum(closest, ref.gap[s, a, k]), closest)
         if ref.breaks is not None:
-            broken += alive[:, None] & (ref.breaks[s, a][:, None] >> bit & 1).astype(bool)
+            broken += alive[:, None] & (ref.breaks[s, a, k][:, None] >> bit & 1).astype(bool)
         s = np.where(alive, ref.next[s, a, k], s)
         alive &= ~done
     outcome = np.select([vessel, land, arrived], [1, 2, 0], default=3)
-    return outcome, steps, np.array(rewards).reshape(-1, n), broken
+    return outcome, steps, np.array(rewards).reshape(-1, n), broken, closest
 
 
 OUTCOMES = ("success", "vessel_collision", "land_collision", "timeout")  # rollouts' codes 0-3
@@ -220,8 +276,10 @@ def judge(sea, agent, gamma=None):
     phases of success * T* / max(T, T*) (None on a stochastic sea); "return", "v_star": mean
     discounted return and mean V*(S, phi0); on a stochastic sea also "optimal_success" and
     "optimal_return", the optimal policy's on the same draws; "solved": the bars of SOLVED_*;
-    with the rules on also "violations" (per start phase, {rule: moves that broke it}) and
-    "compliant" (the share of rollouts that broke none), and "solved" asks for no violation;
+    with the rules on also "violations" (per start phase, {rule: moves that broke it}),
+    "compliant" (the share of rollouts that broke none) and "closest" (per start phase, the
+    closest approach to a vessel in cells, None if none came near), and "solved" asks for no
+    violation (the safe distance, Rule 8, among them);
     "route": the greedy route from S in the first start phase}. No value is NaN or infinite.
     """
     ref = sea.reference()
@@ -233,12 +291,13 @@ def judge(sea, agent, gamma=None):
 
     def play(actions):
         rng = np.random.default_rng(0)  # the same draws at every evaluation, for every policy
-        outcome, steps, rewards, broken = rollouts(ref, actions, starts, rng, sea.max_steps)
+        outcome, steps, rewards, broken, closest = rollouts(ref, actions, starts, rng,
+                                                            sea.max_steps)  # fmt: skip
         ret = ((gamma ** np.arange(len(rewards)))[:, None] * rewards).sum(axis=0)
-        return outcome, steps, float(ret.mean()), broken
+        return outcome, steps, float(ret.mean()), broken, closest
 
     actions = greedy_actions(sea, agent)
-    outcome, steps, mean_return, broken = play(actions)
+    outcome, steps, mean_return, broken, closest = play(actions)
     metrics = {"phases": len(phases)}
     metrics.update({name: float((outcome == code).mean()) for code, name in enumerate(OUTCOMES)})
     metrics.update({"return": mean_return, "v_star": float(V[ref.index(*sea.start, phases)].mean()),
@@ -246,7 +305,7 @@ def judge(sea, agent, gamma=None):
     if sea.stochastic:
         key = (gamma, sea.max_steps)
         if key not in ref._optimal:  # greedy on Q*: what the best policy achieves on these draws
-            best, _, best_return, _ = play(np.argmax(Q, axis=1))
+            best, _, best_return, _, _ = play(np.argmax(Q, axis=1))
             ref._optimal[key] = float((best == 0).mean()), best_return
         metrics["optimal_success"], metrics["optimal_return"] = ref._optimal[key]
         metrics["solved"] = bool(
@@ -267,6 +326,8 @@ def judge(sea, agent, gamma=None):
         per_phase = broken.reshape(len(phases), n, -1).sum(axis=1)  # (phases, rules)
         metrics["violations"] = [dict(zip(ref.rule_names, map(int, row))) for row in per_phase]
         metrics["compliant"] = float((broken.sum(axis=1) == 0).mean())
+        near = closest.reshape(len(phases), n).min(axis=1)  # (phases,)
+        metrics["closest"] = [int(g) if g < CLEAR else None for g in near]
         metrics["solved"] = metrics["solved"] and metrics["compliant"] == 1.0
     metrics["route"], metrics["reached"] = route_of_actions(sea, actions, phases[0])
     return metrics

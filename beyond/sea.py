@@ -9,8 +9,9 @@ ocean environment". A Sea is a GridWorld (env.py) with two additions:
 - currents: cells where, after its own move, the USV is set one more cell in the current's
   direction with probability p (p = 1: deterministic); never onto land, off the map or off G.
 and an optional fifth action, STAY (stay="yes"; the paper's four moves remain the default), and
-optional rules of the road (rules="colreg", colreg.py): the USV's heading joins the state, and a
-move that breaks COLREG Rule 14, 15 or 17 costs colreg.REWARD_VIOLATION (the episode goes on).
+optional rules of the road (rules="colreg", colreg.py): the USV's heading and the encounters in
+force join the state, and a move that breaks a rule of the road (COLREG Rules 8, 13, 14, 15, 17)
+costs colreg.REWARD_VIOLATION (the episode goes on).
 
 One step from (cell u0, phase phi), in this order:
   1. own move: GridWorld.move (the static rules: obstacles, the edge, reaching G ends it; no
@@ -45,9 +46,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from beyond.colreg import HEADINGS, NO_HEADING, REWARD_VIOLATION, RULE_NAMES, Rules
+from beyond.colreg import HEADING_NAMES, N_FEATURES, REWARD_VIOLATION, RULE_NAMES, Rules
 from env import MOVES, REWARD_COLLISION, REWARD_GOAL, EnvConfig, GridWorld
-from settings import names, setting
+from settings import AT_LEAST_1, names, setting
 
 STAY = 4  # the fifth action, with stay="yes"
 MAX_PERIOD = 24  # the longest period of the traffic: P phases, so H * W * P states
@@ -64,12 +65,14 @@ class SeaConfig(EnvConfig):
     phase: str = setting("radar", "the input beside the location: the phase one-hot, the "
                          "phase and a radar of nearby vessels, or none", choices=PHASE_OBS)  # fmt: skip
     stay: str = setting("no", "a fifth action, STAY (dynamic seas only)", choices=("no", "yes"))
-    rules: str = setting("off", "the rules of the road: COLREG Rules 14, 15 and 17 as forbidden "
-                         "moves, each violation costing -10 (dynamic seas only; beyond/colreg.py)",
-                         choices=("off", "colreg"))  # fmt: skip
+    rules: str = setting("off", "the rules of the road: COLREG Rules 8, 13, 14, 15 and 17 judged on "
+                         "the whole route, each violation costing -10 (dynamic seas only; "
+                         "beyond/colreg.py)", choices=("off", "colreg"))  # fmt: skip
+    safe: int = setting(2, "with the rules of the road: the closest approach in cells (Chebyshev) "
+                        "a compliant pass keeps to a vessel (Rule 8)", AT_LEAST_1)  # fmt: skip
 
 
-SEA_SETTINGS = tuple(n for n in names(SeaConfig) if n not in names(EnvConfig))  # phase, stay, rules
+SEA_SETTINGS = tuple(n for n in names(SeaConfig) if n not in names(EnvConfig))  # phase ... safe
 
 
 # ------------------------------------------------------------------------- the text format
@@ -89,12 +92,21 @@ def parse_sea(text, source="sea"):
             first waypoint at every phase J (mod K; default 0), moves one cell a step along
             the track and leaves after its last cell; the lane's period is K, 1 <= K <= 24,
             0 <= J < K. A vessel entering or leaving swaps with no one.
+        ... pace N   (after any lane)
+            slower vessels: each holds every cell of its track N steps (default 1), so the
+            period of a back or loop lane is N times as long. Two waypoints that share no row
+            or column are joined by a staircase of row and column steps, the nearest the grid
+            has to the straight line (at 45 degrees: a row step, then a column step).
+        heading up|down|left|right
+            the USV's heading at S, which the rules of the road read (default: toward G, along
+            the axis on which G is farther, rows first on a tie).
         current R,C R,C up|down|left|right [p]
             the rectangle between two corners sets the USV one cell per step with probability
             p (default 1).
-    Returns (map text, lanes, currents): lanes a list of (line, cells, kind, period, offsets)
-    (cells: one period of the vessel for back and loop, the stream's track for oneway), currents
-    a list of (line, (r0, c0, r1, c1), direction, p). Raises ValueError naming the line.
+    Returns (map text, lanes, currents, heading): lanes a list of (line, cells, kind, period,
+    offsets) (cells: one period of the vessel for back and loop, the stream's track for oneway,
+    each cell repeated `pace` times), currents a list of (line, (r0, c0, r1, c1), direction, p),
+    heading the USV's (an action 0-3) or None. Raises ValueError naming the line.
     """
     lines = text.splitlines()
     first = next(
@@ -105,7 +117,7 @@ def parse_sea(text, source="sea"):
         ),
         len(lines),
     )
-    lanes, currents = [], []
+    lanes, currents, heading = [], [], None
     for i in range(first, len(lines)):
         words = re.split(r"#(\s|$)", lines[i])[0].split()
         where = f"{source}, line {i + 1}"
@@ -115,10 +127,15 @@ def parse_sea(text, source="sea"):
             lanes.append((i + 1, *_parse_lane(words[1:], where)))
         elif words[0] == "current":
             currents.append((i + 1, *_parse_current(words[1:], where)))
+        elif words[0] == "heading":
+            if len(words) != 2 or words[1] not in HEADING_NAMES or heading is not None:
+                raise ValueError(f"{where}: the USV's heading is one line 'heading "
+                                 f"{'|'.join(HEADING_NAMES)}'")  # fmt: skip
+            heading = HEADING_NAMES.index(words[1])
         else:
             raise ValueError(f"{where}: {words[0]!r} is neither a map row ('S', 'G', '#', '.') nor "
-                             "a sea item (lane, current, '# ' comment)")  # fmt: skip
-    return "\n".join(lines[:first]), lanes, currents
+                             "a sea item (lane, current, heading, '# ' comment)")  # fmt: skip
+    return "\n".join(lines[:first]), lanes, currents, heading
 
 
 def _cell(word, where):
@@ -129,7 +146,8 @@ def _cell(word, where):
 
 
 def _parse_lane(words, where):
-    form = "'lane R,C R,C ... back|loop [at K ...]' or 'lane R,C R,C ... oneway every K [at J ...]'"
+    form = ("'lane R,C R,C ... back|loop [at K ...] [pace N]' or 'lane R,C R,C ... oneway every K "
+            "[at J ...] [pace N]'")
     kinds = [k for k, w in enumerate(words) if w in ("back", "loop", "oneway")]
     if len(kinds) != 1:
         raise ValueError(f"{where}: a lane is {form}")
@@ -137,6 +155,12 @@ def _parse_lane(words, where):
     waypoints, kind, rest = [_cell(w, where) for w in words[:k]], words[k], words[k + 1 :]
     if len(waypoints) < 2:
         raise ValueError(f"{where}: a lane needs at least two waypoints")
+    pace = 1
+    if "pace" in rest:
+        at = rest.index("pace")
+        if at != len(rest) - 2 or not rest[-1].isdigit() or int(rest[-1]) < 1:
+            raise ValueError(f"{where}: 'pace N' ends a lane, N a whole number 1 or more")
+        pace, rest = int(rest[-1]), rest[:at]
     every = None
     if kind == "oneway":
         if len(rest) < 2 or rest[0] != "every" or not re.fullmatch(r"-?\d+", rest[1]):
@@ -155,15 +179,13 @@ def _parse_lane(words, where):
     stops = waypoints + ([waypoints[0]] if kind == "loop" else [])
     track = [waypoints[0]]
     for (r0, c0), (r1, c1) in zip(stops, stops[1:]):
-        if r0 != r1 and c0 != c1:
-            raise ValueError(f"{where}: waypoints {r0},{c0} and {r1},{c1} share no row or column")
-        n = max(abs(r1 - r0), abs(c1 - c0))
-        track += [(r0 + (r1 - r0) * s // n, c0 + (c1 - c0) * s // n) for s in range(1, n + 1)]
+        track += _staircase((r0, c0), (r1, c1))
     if kind == "loop":
         track.pop()  # the last cell is the first again
     cycle = track + track[-2:0:-1] if kind == "back" else track  # one period, or the stream
     if len(set(track)) < len(track) or len(cycle) < 2:
         raise ValueError(f"{where}: a lane's track must not cross itself or stand still")
+    cycle = [cell for cell in cycle for _ in range(pace)]  # a slower vessel holds each cell
     period = every or len(cycle)
     for k in offsets:
         if k >= period:
@@ -174,6 +196,23 @@ def _parse_lane(words, where):
         raise ValueError(f"{where}: 'at {twice}' is given twice: two vessels of the lane would "
                          "meet in every cell of it")  # fmt: skip
     return cycle, kind, period, offsets
+
+
+def _staircase(a, b):
+    """The cells after `a` up to `b`, one row or column step at a time: along a row or column a
+    straight run; otherwise the staircase nearest the straight line, the step whose midpoint the
+    line reaches first (a row step on a tie: at 45 degrees, a row step and then a column step)."""
+    (r, c), (r1, c1) = a, b
+    n_r, n_c = abs(r1 - r), abs(c1 - c)
+    dr, dc = (r1 > r) - (r1 < r), (c1 > c) - (c1 < c)
+    cells, rows, cols = [], 0, 0
+    while rows < n_r or cols < n_c:
+        if cols == n_c or (rows < n_r and (rows + 0.5) * n_c <= (cols + 0.5) * n_r):
+            rows, r = rows + 1, r + dr
+        else:
+            cols, c = cols + 1, c + dc
+        cells.append((r, c))
+    return cells
 
 
 def _parse_current(words, where):
@@ -226,7 +265,7 @@ class Sea(GridWorld):
 
     def __init__(self, text, *, source=None, **settings):
         self.source = source = source or "sea"
-        map_text, lanes, currents = parse_sea(text, source)
+        map_text, lanes, currents, heading = parse_sea(text, source)
         super().__init__(map_text, source=source, **settings)
         phase = self.settings.phase
         self.phase_obs, self.n_actions = phase, 5 if self.settings.stay == "yes" else 4
@@ -235,17 +274,37 @@ class Sea(GridWorld):
         self._lay_currents(currents, source)
         window = (2 * RADAR + 1) ** 2
         self.obs_dim += {"onehot": self.period, "radar": self.period + 2 * window, "none": 0}[phase]
-        self.rules = Rules(self) if self.settings.rules == "colreg" else None
+        self.start_heading = self._toward_goal() if heading is None else heading
+        if self.settings.rules == "off" and self.settings.safe != SeaConfig.safe:
+            raise ValueError(f"safe={self.settings.safe}: the safe distance is a rule of the road; "
+                             "give rules='colreg' (--rules colreg) too")  # fmt: skip
+        self.rules = Rules(self, self.settings.safe) if self.settings.rules == "colreg" else None
         rows, cols, phases = np.indices((H, W, self.period))
         self._state_obs = self.encode(rows, cols, phases)  # (H, W, P, obs_dim)
-        if self.rules is not None:  # the heading is part of the state; its one-hot ends the input
-            one_hot = np.broadcast_to(np.eye(HEADINGS), (H, W, self.period, HEADINGS, HEADINGS))
-            each = np.broadcast_to(self._state_obs[..., None, :], (H, W, self.period, HEADINGS,
-                                                                   self.obs_dim))  # fmt: skip
-            self._state_obs = np.concatenate([each, one_hot], axis=-1)  # (H, W, P, 5, obs_dim + 5)
-            self.obs_dim += HEADINGS
-        self.phase, self.heading, self._reference = None, NO_HEADING, None
+        self.phase, self.heading, self._reference = None, self.start_heading, None
         self.reference()  # the exact optimum, at once: it refuses a sea whose S is doomed
+        if self.rules is not None:  # the heading and the encounters in force join the state
+            self._base_obs = self._state_obs
+            ref = self.reference()
+            self.obs_dim += N_FEATURES
+            self._state_obs = np.stack([self.observe(*ref.states[s]) for s in range(ref.n_states)])
+            # (S, obs_dim): one row per state of plan.Reference, in its order
+
+    def _toward_goal(self):
+        """The default heading at S: toward G along the axis on which G is farther (rows on a
+        tie), as an action 0-3."""
+        dr, dc = self.goal[0] - self.start[0], self.goal[1] - self.start[1]
+        if abs(dr) >= abs(dc):
+            return 0 if dr < 0 else 1
+        return 2 if dc < 0 else 3
+
+    def observe(self, base, heading, obligations):
+        """The observation of a state with the rules on: the sea's for (cell, phase), then the
+        rules' features (colreg.Rules.features: the heading, the encounters in force)."""
+        P, W = self.period, self.width
+        cell, phase = (base // P // W, base // P % W), base % P
+        rules = self.rules.features(cell, heading, obligations)
+        return np.concatenate([self._base_obs[cell + (phase,)], rules])
 
     def _lay_traffic(self, lanes, source):
         """occupied[phase]: the vessels' cells in that phase; came_from[phase]: {a vessel's cell
@@ -292,7 +351,7 @@ class Sea(GridWorld):
         self.vessels = np.array(slots, dtype=np.int64).reshape(-1, P, 2)  # (n, P, 2)
         for t in range(P):  # two vessels must not pass through each other either
             for cell, before in self.came_from[t].items():
-                if before is not None and self.came_from[t].get(before) == cell:
+                if before not in (None, cell) and self.came_from[t].get(before) == cell:
                     raise ValueError(
                         f"{_lines(source, line_of[t][before], line_of[t][cell])}: two vessels "
                         f"pass through each other between {before[0]},{before[1]} and "
@@ -331,8 +390,8 @@ class Sea(GridWorld):
         The map's location encoding, then with phase="onehot" a one-hot phase, and with
         phase="radar" also the vessels in the (2 RADAR + 1)^2 window around the USV, now and one
         step ahead (1 = a vessel's cell; a function of the state, so the input stays Markov).
-        With the rules on, the observation of a state adds a one-hot heading after these
-        (colreg.HEADINGS: the four moves and none yet; see __init__).
+        With the rules on, the observation of a state adds the rules' features after these
+        (`observe`).
         """
         location = super().encode(row, col)
         if phase is None or self.phase_obs == "none":
@@ -405,23 +464,26 @@ class Sea(GridWorld):
         options={"phase": k}: at S in phase k (an evaluation's start)."""
         if seed is not None:
             self.rng = np.random.default_rng(seed)
-        starts = self.reference().starts if self.random_start else self.reference().s_phases
+        ref = self.reference()
+        starts = ref.starts if self.random_start else ref.s_phases
         pick = starts[self.rng.integers(len(starts))]
-        self.heading = NO_HEADING
         if options and "phase" in options:
             self.position, self.phase = self.start, int(options["phase"]) % self.period
         elif self.random_start:
             self.position, self.phase = (int(pick[0]), int(pick[1])), int(pick[2])
-            self.heading = int(pick[3]) if self.rules is not None else NO_HEADING
         else:
             self.position, self.phase = self.start, int(pick)
+        if self.rules is not None:  # at S: the start heading; a random start: a drawn state
+            drawn = self.random_start and not (options and "phase" in options)
+            self._s = int(pick[3]) if drawn else int(ref.start_ids[self.phase])
+            self.heading, self.obligations = ref.states[self._s][1:]
         self.steps, self._done = 0, False
         return self._state_obs[self._state()].copy(), self._info(False, False)
 
     def _state(self):
-        """The index of the state in the sea's (H, W, P[, HEADINGS]) arrays."""
-        tail = (self.heading,) if self.rules is not None else ()
-        return self.position + (self.phase,) + tail
+        """The index of the state in the sea's (H, W, P) arrays, or with the rules on its
+        number among plan.Reference's states."""
+        return self._s if self.rules is not None else self.position + (self.phase,)
 
     def step(self, action):
         """Apply an action (0-3, or 0-4 with STAY); returns (obs, reward, terminated, truncated,
@@ -434,9 +496,6 @@ class Sea(GridWorld):
         if self.position is None or self._done:
             raise RuntimeError("call reset() to start an episode before step()")
         u0, broken = self.position, 0
-        if self.rules is not None:  # the rules the move breaks, judged before it is made
-            broken = int(self.rules.breaks[self._state() + (int(action),)])
-            self.heading = self.rules.next_heading(self.heading, int(action))
         moved, reward, terminated = self.own_move(u0, int(action))
         vessel = False
         if not terminated:
@@ -444,15 +503,23 @@ class Sea(GridWorld):
             if current is not None and self.rng.random() < current[1]:  # step 2: drift
                 u1 = current[0]
             moved, reward, terminated, vessel = self.settle(u0, u1, self.phase, reward, moved)
+        if self.rules is not None:  # what the move broke, and the encounters in force after it
+            self.heading, self.obligations, broken = self.rules.advance(
+                u0, self.phase, self.heading, self.obligations, int(action), moved)
         self.position, self.phase = moved, (self.phase + 1) % self.period
         self.steps += 1
         truncated = not terminated and self.steps >= self.max_steps
         self._done = terminated or truncated
         info = self._info(reward == REWARD_COLLISION, vessel)
-        if self.rules is not None:
-            info["violations"] = [name for i, name in enumerate(RULE_NAMES) if broken >> i & 1]
-            reward = min(reward, REWARD_VIOLATION) if broken else reward
-        return self._state_obs[self._state()].copy(), reward, terminated, truncated, info
+        if self.rules is None:
+            return self._state_obs[self._state()].copy(), reward, terminated, truncated, info
+        info["violations"] = [name for i, name in enumerate(RULE_NAMES) if broken >> i & 1]
+        reward = min(reward, REWARD_VIOLATION) if broken else reward
+        base = (moved[0] * self.width + moved[1]) * self.period + self.phase
+        if terminated:  # an end (G, a collision) is no state of the search: observed as it is
+            return self.observe(base, self.heading, self.obligations), reward, True, False, info
+        self._s = self.reference().ids[(base, self.heading, self.obligations)]
+        return self._state_obs[self._s].copy(), reward, terminated, truncated, info
 
     def _info(self, collision, vessel):
         info = {"position": self.position, "phase": self.phase, "collision": collision,

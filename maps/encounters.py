@@ -1,17 +1,28 @@
-"""Encounter seas for the rules of the road (beyond/colreg.py): the Imazu suite, and draws like it.
+"""Encounter seas for the rules of the road (beyond/colreg.py): Imazu's 22 encounters, and draws.
 
-Imazu (1987) set out 22 encounters of an own ship with one to four target ships, the benchmark
-of COLREG collision avoidance (Woerner et al. 2019, Sawada et al. 2021). Here each is a sea in
-beyond/sea.py's format: open water, the USV crossing the chart from S (the bottom row's middle)
-to G (the top row's middle), and each target vessel on a one-way lane that, both held on
-course, brings it to the USV's track in the step the USV gets there from S in phase 0:
-- head-on: southbound down the USV's column, or one column to either side;
-- give-way: a westbound lane across the track, the vessel coming from the USV's starboard;
-- stand-on: an eastbound lane across the track, the vessel coming from the USV's port side.
-Overtaking cannot be written: every vessel moves one cell a step, as the USV does, so no one
-closes from astern. The cases of Imazu's set whose targets overtake or are overtaken keep their
-other targets here, and the one whose only target is overtaken is left out (docs/colreg.md).
-Every lane has one vessel every PERIOD steps, so the USV meets it in some start phases only.
+Imazu (1987) set out 22 encounters of an own ship with one to three target ships, the benchmark
+of COLREG collision avoidance; the table here is the one Sawada et al. (2021) give, as public
+implementations transcribe it (for example MarWaltz/TUD_RL, tud_rl/envs/_envs/MMG_Imazu.py):
+each target's course in degrees (0 north, clockwise), the own ship heading north, and every
+target reaching the own ship's closest point of approach at one point at one time.
+
+On the grid (SIZE x SIZE cells, S the bottom row's middle, G the top row's, the USV heading up,
+one cell a step) the meeting point is the chart's centre, reached in SIZE // 2 steps from S in
+phase 0, and each target is a one-way lane from the chart's edge to its edge:
+- a course the grid can sail: 90 and 270 along a row; 45, -45, -135 as a 45 degree staircase;
+  a course within 30 degrees of north (10, 15, 30, and their negatives) as 45 degrees too: a
+  course nearer north would never meet a vessel of the own ship's speed sailing beside it, and
+  a steeper staircase through the centre of a 9 x 9 chart passes within a cell of S or G;
+- head-on (180) and overtaken (0, a slower vessel: `pace 2`, a cell every two steps) on the
+  own ship's line itself, which holds S and G: the lane enters at the chart's edge AWAY columns
+  to one side, steps onto the line AWAY rows from S or G, sails it, and steps off to the other
+  side AWAY rows from the other end, so that no vessel comes nearer S or G than AWAY cells;
+- all targets at one point at one time is one cell for several vessels, which the grid does
+  not allow: each target after the first meets the own ship at the nearest cell and step to
+  the centre (one cell or one step off) at which no two vessels ever meet or pass through
+  each other, and no vessel comes within AWAY cells of S or G.
+Every lane has one vessel every PERIOD steps, so the USV meets the encounter as published when
+it sets out in phase 0, and other encounters of the same vessels in the other phases.
 
     python maps/encounters.py maps/seas/imazu              # writes the suite's files
     python maps/generate.py --encounters 2 --seed 1        # a held-out encounter sea (2 vessels)
@@ -21,86 +32,159 @@ import sys
 from pathlib import Path
 
 SIZE = 9  # cells per side of the suite's charts
-PERIOD = 12  # a lane's vessel enters every PERIOD steps: the sea's period
-# Imazu's 22 cases as kinds of encounter: (name, [(kind, the row where it meets the USV's
-# track, its column offset for head-on)]). "overtaking" cannot be written on the grid (above).
+PERIOD = 24  # a lane's vessel enters every PERIOD steps (the sea's period): at most one at a time
+SLOW = "0 slow"  # an overtaken target: course 0, slower than the own ship
+AWAY = 2  # head-on and overtaken lanes step onto the own ship's line this far from S and G
+# Imazu's 22 encounters (Sawada et al. 2021): (name, each target's course in degrees).
 IMAZU = [
-    ("head-on", [("head-on", 4, 0)]),
-    ("crossing from starboard", [("give-way", 4, 0)]),
-    ("overtaking", [("overtaking", 4, 0)]),
-    ("crossing from port", [("stand-on", 4, 0)]),
-    ("head-on and crossing from starboard", [("head-on", 3, 0), ("give-way", 5, 0)]),
-    ("head-on and crossing from port", [("head-on", 3, 0), ("stand-on", 5, 0)]),
-    ("crossing from both sides", [("give-way", 4, 0), ("stand-on", 2, 0)]),
-    ("two crossing from starboard", [("give-way", 5, 0), ("give-way", 3, 0)]),
-    ("two crossing from port", [("stand-on", 5, 0), ("stand-on", 3, 0)]),
-    ("overtaking and crossing from starboard", [("overtaking", 4, 0), ("give-way", 4, 0)]),
-    ("overtaking and crossing from port", [("overtaking", 4, 0), ("stand-on", 4, 0)]),
-    ("head-on to starboard and crossing from port", [("head-on", 4, 1), ("stand-on", 2, 0)]),
-    ("head-on and two crossing from starboard",
-     [("head-on", 2, 0), ("give-way", 5, 0), ("give-way", 3, 0)]),
-    ("head-on and crossing from both sides",
-     [("head-on", 2, 0), ("give-way", 5, 0), ("stand-on", 4, 0)]),
-    ("three crossing from starboard", [("give-way", 6, 0), ("give-way", 4, 0), ("give-way", 2, 0)]),
-    ("three crossing from port", [("stand-on", 6, 0), ("stand-on", 4, 0), ("stand-on", 2, 0)]),
-    ("two from starboard and one from port",
-     [("give-way", 6, 0), ("stand-on", 4, 0), ("give-way", 2, 0)]),
-    ("one from starboard and two from port",
-     [("stand-on", 6, 0), ("give-way", 4, 0), ("stand-on", 2, 0)]),
-    ("head-on to port and two crossing",
-     [("head-on", 3, -1), ("give-way", 5, 0), ("stand-on", 2, 0)]),
-    ("overtaking, head-on and crossing from starboard",
-     [("overtaking", 4, 0), ("head-on", 3, 0), ("give-way", 5, 0)]),
-    ("overtaking and crossing from both sides",
-     [("overtaking", 4, 0), ("give-way", 5, 0), ("stand-on", 3, 0)]),
-    ("head-on and three crossing",
-     [("head-on", 2, 0), ("give-way", 6, 0), ("stand-on", 4, 0), ("give-way", 3, 0)]),
-]  # fmt: skip
-KINDS = ("head-on", "give-way", "stand-on")  # what a grid of one speed can write
+    ("head-on", [180]),
+    ("crossing from starboard", [-90]),
+    ("overtaking", [SLOW]),
+    ("crossing from port", [45]),
+    ("head-on and crossing from starboard", [180, -90]),
+    ("two crossing from starboard", [-10, -45]),
+    ("overtaking and crossing from starboard", [SLOW, -45]),
+    ("head-on and crossing from starboard, again", [180, -90]),
+    ("two crossing from starboard, fine and broad", [-30, -90]),
+    ("crossing from starboard and from port", [-90, 15]),
+    ("crossing from port and from starboard", [90, -30]),
+    ("head-on and two crossing from starboard", [180, -45, -10]),
+    ("head-on and two crossing from port", [180, 10, 45]),
+    ("three crossing from starboard", [-10, -45, -90]),
+    ("overtaking and two crossing from starboard", [SLOW, -45, -90]),
+    ("two crossing from port and one from starboard", [45, 90, -90]),
+    ("overtaking, crossing from port and from starboard", [SLOW, 10, -45]),
+    ("three crossing from starboard, one from ahead", [-135, -15, -30]),
+    ("crossing from port and two from starboard", [15, -15, -135]),
+    ("overtaking and two crossing from starboard, fine", [SLOW, -15, -90]),
+    ("crossing from starboard, port and starboard", [-15, 15, -90]),
+    ("overtaking and two crossing from starboard, again", [SLOW, -45, -90]),
+]
+# The published kind of each course, the own ship heading north (COLREG Rules 13-15).
+PUBLISHED = {180: "head-on", SLOW: "overtaking"}
+# The grid's course for each published one: (row step, column step) per unit of the line.
+GRID_COURSE = {90: (0, 1), -90: (0, -1), 45: (-1, 1), -45: (-1, -1), -135: (1, -1)}
+GRID_COURSE.update({d: (-1, 1) for d in (10, 15, 30)})  # the finest course that meets, below
+GRID_COURSE.update({d: (-1, -1) for d in (-10, -15, -30)})
+GRID_DEGREES = {(0, 1): "90", (0, -1): "270", (-1, 1): "45", (-1, -1): "315", (1, -1): "225"}
 
 
-def lane(kind, row, offset, size=SIZE, period=PERIOD):
-    """The lane line of one target vessel that meets the USV at (row, the middle column) if both
-    hold course from phase 0; offset: a head-on vessel's column, from the USV's (+ = starboard)."""
+def published_kind(course):
+    """A target's COLREG kind as published: head-on, overtaking, or crossing from the side its
+    course comes from (a course to the east comes from port)."""
+    if course in PUBLISHED:
+        return PUBLISHED[course]
+    return "crossing from port" if 0 < course < 180 else "crossing from starboard"
+
+
+def _edge_line(m, step, size):
+    """Waypoints of a straight or staircase lane along `step` through cell m, from the chart's
+    edge to its edge: as far back and on as whole steps stay on the chart, and one clipped
+    step more where that stops short of the edge."""
+
+    def far(sign):
+        k = 0
+        while all(0 <= m[i] + sign * (k + 1) * step[i] < size for i in (0, 1)):
+            k += 1
+        end = tuple(m[i] + sign * k * step[i] for i in (0, 1))
+        if any(v in (0, size - 1) for v in end):
+            return [end]
+        return [end, tuple(min(max(end[i] + sign * step[i], 0), size - 1) for i in (0, 1))]
+
+    back, on = far(-1), far(1)
+    return list(reversed(back)) + [m] + on
+
+
+def _line_lane(m, course, size, pace=1):
+    """The waypoints of a target's lane meeting the own ship's line at cell m (index of m in
+    its cells) for a course on the grid; head-on and overtaken targets turn in and out along
+    the rows next to G and S."""
     mid, last = size // 2, size - 1
-    arrive = last - row  # the step at which the USV, one cell a step up from S, is at `row`
-    if kind == "give-way":  # westbound from the east edge: at the middle column at `arrive`
-        return f"lane {row},{last} {row},0 oneway every {period} at {(arrive - (last - mid)) % period}"
-    if kind == "stand-on":  # eastbound from the west edge
-        return f"lane {row},0 {row},{last} oneway every {period} at {(arrive - mid) % period}"
-    if kind == "head-on":  # southbound from row 1 (row 0 holds G)
-        return (f"lane 1,{mid + offset} {last - 1},{mid + offset} oneway every {period} at "
-                f"{(arrive - (row - 1)) % period}")  # fmt: skip
-    raise ValueError(f"a grid of one speed cannot write an encounter of kind {kind!r}")
+    a, b = m[1] - AWAY, m[1] + AWAY  # the columns it enters and leaves by, clear of S and G
+    if course == 180:  # down the line: in at the top edge, out at the bottom
+        return [(0, b), (AWAY, b), (AWAY, m[1]), (last - AWAY, m[1]), (last - AWAY, a), (last, a)]
+    if course == SLOW:  # up the line: in at the bottom edge, out at the top
+        return [(last, a), (last - AWAY, a), (last - AWAY, m[1]), (AWAY, m[1]), (AWAY, b), (0, b)]
+    return _edge_line(m, GRID_COURSE[course], size)
 
 
-def encounter_sea(name, vessels, size=SIZE, period=PERIOD):
-    """The text of an encounter sea: the chart, S and G, and one lane per writable vessel."""
+def _cells(waypoints):
+    from beyond.sea import _staircase
+
+    cells = [waypoints[0]]
+    for a, b in zip(waypoints, waypoints[1:]):
+        cells += _staircase(a, b)
+    return cells
+
+
+def lane(course, meet, when, size=SIZE, period=PERIOD):
+    """The lane line of a target on `course` that is at cell `meet` in step `when` (from phase 0)."""
+    pace = 2 if course == SLOW else 1
+    waypoints = _line_lane(meet, course, size)
+    cells = _cells(waypoints)
+    i = cells.index(meet) * pace  # the step, after entering, at which it is at `meet`
+    points = " ".join(f"{r},{c}" for r, c in waypoints)
+    tail = f" pace {pace}" if pace > 1 else ""
+    return f"lane {points} oneway every {period} at {(when - i) % period}{tail}"
+
+
+def _tries(size):
+    """(meeting cell, step) for a target, the centre first, then one cell or one step off."""
+    mid = size // 2
+    near = [(0, 0, 0)] + [(dr, dc, 0) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+    near += [(0, 0, dt) for dt in (-1, 1)] + [(dr, 0, dt) for dr in (-1, 1) for dt in (-1, 1)]
+    return [((mid + dr, mid + dc), mid + dt) for dr, dc, dt in near]
+
+
+def _nearest(sea, *cells):
+    """The closest any vessel of the sea ever comes to any of `cells` (Chebyshev)."""
+    return min(max(abs(v[0] - c[0]), abs(v[1] - c[1])) for c in cells
+               for phase in sea.occupied for v in phase)  # fmt: skip
+
+
+def encounter_sea(name, courses, size=SIZE, period=PERIOD):
+    """The text of an encounter sea: the chart, S and G, and one lane per target, each placed
+    at the first of _tries at which the sea is valid. Returns (text, placements)."""
+    from beyond.sea import Sea
+
     mid = size // 2
     rows = [["."] * size for _ in range(size)]
     rows[size - 1][mid], rows[0][mid] = "S", "G"
-    lines = ["".join(row) for row in rows]
-    lines.append(f"# {name}: the USV crosses the chart from S to G; each vessel, held on course,")
-    lines.append("# meets it on its track if it sets out in phase 0")
-    skipped = [v for v in vessels if v[0] not in KINDS]
-    if skipped:
-        lines.append(f"# {len(skipped)} overtaking vessel(s) of the case left out: one speed")
-    lines += [lane(kind, row, offset, size, period) for kind, row, offset in vessels
-              if kind in KINDS]  # fmt: skip
-    return "\n".join(lines) + "\n"
+    head = ["".join(row) for row in rows]
+    head.append(f"# {name}: the USV sails from S to G heading up; every target, held on course,")
+    head.append("# meets it at the centre, or one cell or one step off, if it sets out in phase 0")
+    lanes, placed = [], []
+    for course in courses:
+        for meet, when in _tries(size):
+            line = lane(course, meet, when, size, period)
+            try:
+                sea = Sea("\n".join(head + lanes + [line]) + "\n")
+            except ValueError:  # two vessels meet, pass through each other, or S is doomed
+                continue
+            if _nearest(sea, (size - 1, mid), (0, mid)) < AWAY:
+                continue  # a vessel would pass S or G closer than AWAY cells
+            lanes.append(line)
+            placed.append((course, meet, when))
+            break
+        else:
+            raise ValueError(f"{name}: no placement of the target on course {course} fits")
+    return "\n".join(head + lanes) + "\n", placed
 
 
 def draw(n_vessels, rng, size=SIZE, period=PERIOD):
-    """A held-out encounter sea of n_vessels drawn kinds, meeting rows and head-on offsets; at
-    most one head-on vessel, and no two vessels meeting the track in one row."""
-    kinds = list(rng.choice(KINDS, size=n_vessels))
-    while kinds.count("head-on") > 1:
-        kinds[kinds.index("head-on")] = str(rng.choice(KINDS[1:]))
-    rows = rng.choice(range(2, size - 2), size=n_vessels, replace=False)
-    vessels = [(str(k), int(r), int(rng.integers(-1, 2)) if k == "head-on" else 0)
-               for k, r in zip(kinds, rows)]  # fmt: skip
-    name = " and ".join(f"{k} (row {r})" for k, r, _ in vessels)
-    return encounter_sea(f"drawn: {name}", vessels, size, period)
+    """A held-out encounter sea of n_vessels targets with courses drawn from the suite's."""
+    courses = sorted({c for _, cs in IMAZU for c in cs}, key=str)
+    picked = [courses[i] for i in rng.choice(len(courses), size=n_vessels, replace=False)]
+    if picked.count(180) + picked.count(SLOW) > 1:  # one target on the own ship's line
+        picked = [c for c in picked if c not in (180, SLOW)][:1] + [c for c in picked
+                  if c not in (180, SLOW)][1:] + [picked[0] if picked[0] in (180, SLOW) else 180]  # fmt: skip
+        picked = picked[:n_vessels]
+    name = "drawn: " + ", ".join(str(c) for c in picked)
+    return encounter_sea(name, picked, size, period)[0]
+
+
+def slug(number, name):
+    return f"{number:02d}_" + name.replace(",", "").replace(" ", "_")
 
 
 def main(argv=None):
@@ -109,12 +193,11 @@ def main(argv=None):
         sys.exit("usage: python maps/encounters.py DIR  (writes the Imazu suite's files to DIR)")
     out = Path(argv[0])
     out.mkdir(parents=True, exist_ok=True)
-    for number, (name, vessels) in enumerate(IMAZU, start=1):
-        if not any(kind in KINDS for kind, _, _ in vessels):
-            continue  # nothing a grid of one speed can write
-        slug = name.replace(",", "").replace(" ", "_")
-        (out / f"{number:02d}_{slug}.txt").write_text(encounter_sea(f"Imazu {number}, {name}", vessels))
+    for number, (name, courses) in enumerate(IMAZU, start=1):
+        text, _ = encounter_sea(f"Imazu {number}, {name}", courses)
+        (out / f"{slug(number, name)}.txt").write_text(text)
 
 
 if __name__ == "__main__":
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
     main()
