@@ -73,6 +73,7 @@ STEPS = tuple(tuple(int(v) for v in m) for m in MOVES)  # each heading's (dr, dc
 KINDS = ("head-on", "give-way", "stand-on", "overtaking")
 RULES = {"head-on": "14", "give-way": "15", "stand-on": "17", "overtaking": "13"}
 RULE_NAMES = ("8", "13", "14", "15", "17")  # the bits of a move's broken rules, in this order
+BIT = {name: 1 << i for i, name in enumerate(RULE_NAMES)}
 REWARD_VIOLATION = -10.0  # the least penalty that makes every route with a violation worse than
 # every compliant arrival at any gamma < 1: a violation at step k costs -10 gamma^k, more than
 # G's 10 gamma^(T - 1) at the end of the same route can bring back
@@ -248,7 +249,7 @@ class Rules:
     def __init__(self, sea, safe, keep=RULE_NAMES):
         self.sea, self.safe, self.traffic = sea, safe, Traffic(sea)
         self.mask = sum(1 << i for i, name in enumerate(RULE_NAMES) if name in set(keep))
-        self._begin, self._unsafe_moves, self._near = {}, {}, {}  # what a state alone decides
+        self._begin, self._unsafe_moves, self._near, self._moves = {}, {}, {}, {}  # worked out once
 
     def fresh(self, cell, phase, heading, taken=()):
         """The obligations that begin at (cell, phase, heading) with the vessels not in `taken`."""
@@ -264,28 +265,42 @@ class Rules:
     def advance(self, cell, phase, heading, obligations, action, to):
         """One move: action from (cell, phase, heading, obligations) ending in cell `to`.
         Returns (next heading, next obligations, broken): broken the bits of RULE_NAMES."""
-        sea, tr, safe = self.sea, self.traffic, self.safe
-        nxt = (phase + 1) % sea.period
+        nxt = (phase + 1) % self.sea.period
+        heading2 = action if action < len(STEPS) else heading  # STAY keeps the heading
+        bits, kept, moves = 0, [], self._moves
+        for obligation in obligations:
+            key = (obligation, cell, phase, action, to)
+            if key not in moves:  # one obligation's verdict on one move: worked out once
+                moves[key] = self._judge(obligation, cell, phase, heading2, action, to)
+            bit, after = moves[key]
+            bits |= bit
+            if after is not None:
+                kept.append(after)
+        key = (to, nxt, heading2)
+        if key not in self._near:  # the safe distance's bit and the encounters that may begin
+            near = min((cheb(to, v) for v in self.traffic.occupied[nxt]), default=RANGE + 1)
+            self._near[key] = (BIT["8"] if 0 < near < self.safe else 0), self.fresh(*key)
+        bit, begin = self._near[key]
+        if begin:
+            taken = {o[0] for o in kept}
+            kept += [o for o in begin if o[0] not in taken]
+        if len(kept) > 1:
+            kept.sort()
+        return heading2, tuple(kept), (bits | bit) & self.mask
+
+    def _judge(self, obligation, cell, phase, heading2, action, to):
+        """(the rule's bit or 0, the obligation after the move or None if it has ended)."""
+        tr, safe, nxt = self.traffic, self.safe, (phase + 1) % self.sea.period
+        x, kind, h0_index, freed = obligation
+        h0 = STEPS[h0_index] if h0_index >= 0 else None
         step = STEPS[action] if action < len(STEPS) else (0, 0)  # STAY: no move
-        heading2 = action if action < len(MOVES) else heading
-        broken, kept = set(), []
-        for x, kind, h0_index, freed in obligations:
-            h0 = STEPS[h0_index] if h0_index >= 0 else None
-            y = tr.succ[phase][x]
-            hold_unsafe = kind == "stand-on" and self._unsafe(cell, phase, h0_index)
-            rule = forbidden(kind, h0, freed, step, to, y, tr.bow[phase][x], hold_unsafe)
-            if rule:
-                broken.add(rule)
-            risk = y is not None and at_risk(to, STEPS[heading2], y, tr.path[nxt][y], safe)
-            if not over(kind, h0, to, y, tr.course[nxt].get(y), risk, safe):
-                kept.append((y, kind, h0_index, kind == "stand-on"))  # freed after one step
-        if (to, nxt) not in self._near:
-            self._near[(to, nxt)] = min((cheb(to, v) for v in tr.occupied[nxt]), default=RANGE + 1)
-        if 0 < self._near[(to, nxt)] < safe:
-            broken.add("8")
-        kept += self.fresh(to, nxt, heading2, taken={o[0] for o in kept})
-        bits = sum(1 << i for i, name in enumerate(RULE_NAMES) if name in broken) & self.mask
-        return heading2, tuple(sorted(kept)), bits
+        y = tr.succ[phase][x]
+        hold_unsafe = kind == "stand-on" and self._unsafe(cell, phase, h0_index)
+        rule = forbidden(kind, h0, freed, step, to, y, tr.bow[phase][x], hold_unsafe)
+        risk = y is not None and at_risk(to, STEPS[heading2], y, tr.path[nxt][y], safe)
+        ended = over(kind, h0, to, y, tr.course[nxt].get(y), risk, safe)
+        after = None if ended else (y, kind, h0_index, kind == "stand-on")  # freed after a step
+        return (BIT[rule] if rule else 0), after
 
     def _unsafe(self, cell, phase, action):
         """Whether the move `action` from (cell, phase) collides or ends within `safe` cells of

@@ -480,6 +480,10 @@ class Sea(GridWorld):
         self.steps, self._done = 0, False
         return self._state_obs[self._state()].copy(), self._info(False, False)
 
+    def _base(self):
+        """The number of (position, phase) among the sea's H * W * P cells and phases."""
+        return (self.position[0] * self.width + self.position[1]) * self.period + self.phase
+
     def _state(self):
         """The index of the state in the sea's (H, W, P) arrays, or with the rules on its
         number among plan.Reference's states."""
@@ -515,7 +519,7 @@ class Sea(GridWorld):
             return self._state_obs[self._state()].copy(), reward, terminated, truncated, info
         info["violations"] = [name for i, name in enumerate(RULE_NAMES) if broken >> i & 1]
         reward = min(reward, REWARD_VIOLATION) if broken else reward
-        base = (moved[0] * self.width + moved[1]) * self.period + self.phase
+        base = self._base()
         if terminated:  # an end (G, a collision) is no state of the search: observed as it is
             return self.observe(base, self.heading, self.obligations), reward, True, False, info
         self._s = self.reference().ids[(base, self.heading, self.obligations)]
@@ -534,7 +538,7 @@ class Sea(GridWorld):
         (plan.judge): {"optimal": plan.judge's "solved", "route" and "reached" from S in the
         first start phase, "sea": plan.judge's metrics with the start phases, T*(S) at each
         (None where no route is certain: chance decides), the period and the bar judged by; with
-        the rules on, T*(S) is T*_COLREG, and "rules" and "t_star_free" (T* without them) join
+        the rules on, T*(S) is T*_COLREG, and "rules", "safe" and "t_star_free" (T* without them) join
         plan.judge's "violations" and "compliant"}."""
         from beyond.plan import judge, solved_bar  # plan builds on sea: imported when first asked
 
@@ -546,7 +550,7 @@ class Sea(GridWorld):
         sea["period"], sea["stochastic"] = self.period, self.stochastic
         sea["bar"] = solved_bar(self.stochastic, self.rules is not None)
         if self.rules is not None:  # t_star is T*_COLREG; T* of the same phases without the rules
-            sea["rules"] = self.settings.rules
+            sea["rules"], sea["safe"] = self.settings.rules, self.settings.safe
             free = ref.t_free_from_s[ref.s_phases]
             sea["t_star_free"] = [int(t) if np.isfinite(t) else None for t in free]
         return {"optimal": metrics["solved"], "route": metrics["route"],

@@ -259,6 +259,9 @@ def sea_report(m, moves):
         over = "rollouts" if m["stochastic"] else "start phases"
         line += f"\nrules of the road: compliant from {m['compliant']:.0%} of the {over} "
         line += f"(violations: {words}); " + compliance_cost(m)
+        near = [c for c in m["closest"] if c is not None]
+        line += (f"\nclosest approach to a vessel: {min(near)} cells (the safe distance "
+                 f"{m['safe']})" if near else "\nclosest approach: no vessel came near")
     verdict = f"{'solved' if m['solved'] else 'not solved'} (the bar: {m['bar']})"
     return f"greedy route from S in start phase {phase}: {moves} ({best})\n{line}\n{verdict}"
 

@@ -26,6 +26,9 @@ class World:
         find = lambda ch: next((r, row.index(ch)) for r, row in enumerate(rows) if ch in row)  # noqa: E731
         self.S, self.G = find("S"), find("G")
         self.edge, self.collision = edge, collision
+        dr, dc = self.G[0] - self.S[0], self.G[1] - self.S[1]  # the default: toward G, rows first
+        self.heading = (("up" if dr < 0 else "down") if abs(dr) >= abs(dc)
+                        else ("left" if dc < 0 else "right"))  # fmt: skip
         self.actions = [UP, DOWN, LEFT, RIGHT] + ([STAY] if stay == "yes" else [])
         lanes, currents = [], []
         for line in lines[len(rows) :]:
@@ -34,6 +37,8 @@ class World:
                 lanes.append(words[1:])
             elif words[:1] == ["current"]:
                 currents.append(words[1:])
+            elif words[:1] == ["heading"]:
+                self.heading = words[1]
         vessels = []  # per vessel: a function phase -> list of (cell, cell before or None)
         periods = []
         for words in lanes:
@@ -45,16 +50,23 @@ class World:
             cells = [points[0]]
             for (r0, c0), (r1, c1) in zip(points, points[1:]):
                 while (r0, c0) != (r1, c1):  # one cell at a time towards the next waypoint
-                    r0 += (r1 > r0) - (r1 < r0)
-                    c0 += (c1 > c0) - (c1 < c0)
-                    cells.append((r0, c0))
+                    if r0 != r1:  # a diagonal: the row first, then the column (45 degrees only)
+                        r0 += (r1 > r0) - (r1 < r0)
+                        cells.append((r0, c0))
+                    if c0 != c1:
+                        c0 += (c1 > c0) - (c1 < c0)
+                        cells.append((r0, c0))
             if kind == "loop":
                 cells.pop()
+            pace = 1
+            if "pace" in rest:
+                pace, rest = int(rest[-1]), rest[:-2]
             if kind == "oneway":
                 every, rest = int(rest[1]), rest[2:]
             starts = [int(w) for w in rest[1:]] if rest else [0]
             if kind == "back":
                 cells = cells + cells[-2:0:-1]
+            cells = [cell for cell in cells for _ in range(pace)]  # a slow vessel holds a cell
             if kind == "oneway":
                 periods.append(every)
                 for j in starts:  # a vessel is i cells along at t if it entered at t - i = j (mod K)
@@ -172,115 +184,175 @@ class World:
 
 
 # ----------------------------------------------------------------------------- rules of the road
-# The COLREG rules of beyond/colreg.py, from the words of its docstring, in (x, y) = (column, row)
-# screen coordinates (y grows downward), where the right-hand side of a direction (dx, dy) is
-# (-dy, dx). A state is (cell, phase, heading), the heading one of UP..RIGHT or None.
-REACH, WITHIN, CLOSE = 4, 3, 4  # the range, the horizon, and the give-way's cells ahead of the bow
-UNIT = {UP: (0, -1), DOWN: (0, 1), LEFT: (-1, 0), RIGHT: (1, 0)}  # (dx, dy)
+# The rules of the road of beyond/colreg.py, from the words of its docstring, judged on a whole
+# route as a seaman reads a passage. Geometry of its own: a cell (row, col) is the complex
+# number col - row * 1j (east is +1, north is +1j); a heading is a unit complex number; its
+# starboard side is the heading turned clockwise, heading * -1j; "ahead by" is the real part
+# of d * conj(heading). A vessel is followed through the route by where it came from.
+NORTH, SOUTH, WEST, EAST = 1j, -1j, -1, 1
+COMPASS = {UP: NORTH, DOWN: SOUTH, LEFT: WEST, RIGHT: EAST, STAY: 0}
+NAMED = {"up": NORTH, "down": SOUTH, "left": WEST, "right": EAST}
+WARNING, FAR, BOW = 4, 8, 4  # steps of warning, the farthest an encounter begins, cells of bow
 
 
-def right_of(d):
-    return (-d[1], d[0])
+def z(cell):
+    return complex(cell[1], -cell[0])
 
 
-def dot(a, b):
-    return a[0] * b[0] + a[1] * b[1]
+def along(d, h):
+    return (d * h.conjugate()).real
 
 
-def kind_of(usv, heading, vessel, course):
-    """Head-on, give-way, stand-on or none, from the words; usv, vessel as (row, col) cells,
-    heading and course as (dx, dy) or None."""
-    if heading is None:
-        return "none"
-    ux, uy, vx, vy = usv[1], usv[0], vessel[1], vessel[0]
-    if abs(vx - ux) > REACH or abs(vy - uy) > REACH:
-        return "none"
-    if all(max(abs(vx + k * course[0] - ux - k * heading[0]),
-               abs(vy + k * course[1] - uy - k * heading[1])) > 1 for k in range(WITHIN + 1)):
-        return "none"
-    rel = (vx - ux, vy - uy)
-    if course == (-heading[0], -heading[1]):
-        return "head-on" if dot(rel, heading) > 0 else "none"
-    if course == heading:
-        return "none"
-    side = dot(rel, right_of(heading))
-    coming_from_right = course == (-right_of(heading)[0], -right_of(heading)[1])
-    return "give-way" if side > 0 or (side == 0 and coming_from_right) else "stand-on"
+def apart(a, b):
+    """Chebyshev distance of two points."""
+    return max(abs((a - b).real), abs((a - b).imag))
 
 
-class Colreg(World):
-    """World with the rules of the road: which rules each move breaks, and T*_COLREG."""
+def sign(d):
+    return complex((d.real > 0) - (d.real < 0), (d.imag > 0) - (d.imag < 0))
 
-    def __init__(self, text, **settings):
+
+class Seaman(World):
+    """A whole route judged against the rules of the road: `judge(phase, actions)`."""
+
+    def __init__(self, text, safe, **settings):
         super().__init__(text, **settings)
-        self.courses = []  # per phase {vessel cell: its (dx, dy) to the next phase}
-        for t in range(self.P):
-            later = self.vessels[(t + 1) % self.P]
-            phase = {}
-            for cell, before in self.vessels[t].items():
-                nxt = [c for c, b in later.items() if b == cell]
-                d = ((nxt[0][0] - cell[0], nxt[0][1] - cell[1]) if nxt
-                     else (cell[0] - before[0], cell[1] - before[1]))  # leaving: on as before
-                phase[cell] = (d[1], d[0])
-            self.courses.append(phase)
+        self.safe, self._fleets = safe, {}
 
-    def collides(self, u, t, a):
-        return any(reward < 0 for (_, reward, _, _) in self.outcomes(u, t, a))
-
-    def rules_against(self, u, t, heading, a):
-        """The rules (names '14', '15', '17') that forbid action a, before Rule 2(b)."""
-        if heading is None:
-            return set()
-        h, move = UNIT[heading], UNIT.get(a, (0, 0))
-        dest = (u[0] + move[1], u[1] + move[0])
-        out = set()
-        for v, course in self.courses[t].items():
-            kind = kind_of(u, h, v, course)
-            if kind == "give-way":
-                ahead = [(v[0] + k * course[1], v[1] + k * course[0]) for k in range(1, CLOSE + 1)]
-                if dest in ahead:
-                    out.add("15")
-            elif kind == "head-on":
-                to_port = move == (-right_of(h)[0], -right_of(h)[1])
-                rel = (v[1] - u[1], v[0] - u[0])
-                holding = move in (h, (0, 0))
-                if to_port or (holding and dot(rel, right_of(h)) >= 0):
-                    out.add("14")
-            elif kind == "stand-on" and move != h and not self.collides(u, t, heading):
-                out.add("17")
+    def fleet(self, phase, steps):
+        """The vessels over the route: a list per step of {name: cell}, a vessel keeping its
+        name from step to step by the cell it came from (a new name when it enters)."""
+        names, out, count = {}, [], 0
+        for k in range(steps + 1):
+            now = self.vessels[(phase + k) % self.P]
+            mine = {}
+            for cell, before in now.items():
+                name = names.get(before) if k and before is not None else None
+                if name is None:
+                    name, count = count, count + 1
+                mine[cell] = name
+            names = mine
+            out.append({name: cell for cell, name in mine.items()})
         return out
 
-    def broken(self, u, t, heading):
-        """{action: the rules it breaks}, after the rules yield: where no move is both lawful and
-        free of collision, Rule 17 is let go; if still none, the moves free of collision are
-        lawful (Rule 2(b)), or, if none is, every move."""
-        against = {a: self.rules_against(u, t, heading, a) for a in self.actions}
-        safe = {a: not self.collides(u, t, a) for a in self.actions}
-        lawful = {a for a in self.actions if safe[a] and not against[a]}
-        if not lawful:  # standing on yields first
-            lawful = {a for a in self.actions if safe[a] and not against[a] - {"17"}}
-        if not lawful:
-            lawful = {a for a in self.actions if safe[a]} or set(self.actions)
-        return {a: (set() if a in lawful else against[a]) for a in self.actions}
+    def judge(self, phase, actions):
+        """(violations, closest): violations a list of (step, rule) of the route `actions` from
+        S in `phase` (a deterministic sea), closest the nearest it came to any vessel."""
+        steps = len(actions) + 4 * WARNING * self.P
+        if self._fleets.get(phase, ((), 0))[1] < steps:  # followed once per start phase
+            self._fleets[phase] = self.fleet(phase, 2 * steps), 2 * steps
+        fleet = self._fleets[phase][0]
+        u, h = z(self.S), NAMED[self.heading]
+        cell = self.S
+        duties = self._begin({}, u, h, fleet, 0)
+        out, closest = [], math.inf
+        for k, a in enumerate(actions):
+            t = (phase + k) % self.P
+            (nxt_cell, reward, ended, hit), = self.outcomes(cell, t, a).keys()
+            step = COMPASS[a]
+            u2, h2 = z(nxt_cell), (step if a != STAY else h)
+            kept = {}
+            for name, (kind, h0, first) in duties.items():
+                rule = self._against(kind, h0, first, name, fleet, k, cell, t, step, u2)
+                if rule:
+                    out.append((k, rule))
+                if not self._clear(kind, h0, name, fleet, k + 1, u2, h2):
+                    kept[name] = (kind, h0, False)
+            for name, v in fleet[k + 1].items():
+                gap = apart(u2, z(v))
+                closest = min(closest, gap)
+                if not hit and gap < self.safe:
+                    out.append((k, "8"))
+            if ended:
+                break
+            duties = self._begin(kept, u2, h2, fleet, k + 1)
+            cell, u, h = nxt_cell, u2, h2
+        return out, closest
 
-    def t_star_colreg(self, cell, phase):
-        """Fewest steps from (cell, phase, no heading) to G by certain moves that neither collide
-        nor break a rule, or None."""
-        start = (cell, phase, None)
-        seen, queue = {start}, deque([(*start, 0)])
-        while queue:
-            u, t, h, d = queue.popleft()
-            bad = self.broken(u, t, h)
-            for a in self.actions:
-                if bad[a]:
-                    continue
-                for (v, reward, ended, _), prob in self.outcomes(u, t, a).items():
-                    if prob < 1.0 or reward < 0:
-                        continue
-                    if ended:
-                        return d + 1
-                    nxt = (v, (t + 1) % self.P, h if a == STAY else a)
-                    if nxt not in seen:
-                        seen.add(nxt)
-                        queue.append((*nxt, d + 1))
+    # -- what a vessel is doing
+    def _future(self, name, fleet, k, n):
+        """Its points at steps k + 1 .. k + n (None once it has gone)."""
+        return [z(f[name]) if name in f else None for f in fleet[k + 1 : k + 1 + n]]
+
+    def _track(self, name, fleet, k):
+        """The distinct points it sails through after its point at step k."""
+        here, seen = z(fleet[k][name]), []
+        for f in fleet[k + 1 :]:
+            if name not in f:
+                break
+            p = z(f[name])
+            if p != (seen[-1] if seen else here):
+                seen.append(p)
+        return seen
+
+    def _course(self, name, fleet, k):
+        here, ahead = z(fleet[k][name]), self._track(name, fleet, k)
+        if len(ahead) >= 3 or k == 0 or name not in fleet[k - 1]:
+            return sign(ahead[min(3, len(ahead)) - 1] - here) if ahead else 0
+        back, j = [], k
+        while j > 0 and name in fleet[j - 1] and len(back) < 3:  # where it came from
+            p = z(fleet[j - 1][name])
+            if p != (back[-1] if back else here):
+                back.append(p)
+            j -= 1
+        return sign(here - back[-1]) if back else sign(ahead[-1] - here)
+
+    def _risk(self, u, h, name, fleet, k):
+        points = [z(fleet[k][name])] + self._future(name, fleet, k, WARNING)
+        return any(p is not None and apart(u + i * h, p) <= self.safe for i, p in enumerate(points))
+
+    # -- the rules
+    def _begin(self, duties, u, h, fleet, k):
+        duties = dict(duties)
+        for name, v in fleet[k].items():
+            if name in duties or apart(u, z(v)) > FAR or not self._risk(u, h, name, fleet, k):
+                continue
+            d, c = z(v) - u, self._course(name, fleet, k)
+            ahead, right = along(d, h), along(d, h * -1j)
+            if c == h:
+                kind = "overtaking" if ahead > 0 else None
+            elif c == -h:
+                kind = "head-on" if ahead > 0 and abs(right) <= 1 else None
+            elif right > 0 or (right == 0 and along(c, h * -1j) < 0):
+                kind = "give-way"
+            else:
+                kind = "stand-on"
+            if kind:
+                duties[name] = (kind, h, True)
+        return duties
+
+    def _against(self, kind, h0, first, name, fleet, k, cell, t, step, u2):
+        """The rule the move breaks for one vessel's duty, or None."""
+        port = h0 * 1j
+        if kind in ("give-way", "overtaking"):
+            bow = self._track(name, fleet, k)[:BOW]
+            return ("15" if kind == "give-way" else "13") if u2 in bow else None
+        if kind == "head-on":
+            if step == port:
+                return "14"
+            later = fleet[k + 1].get(name)
+            if later is not None:
+                d = z(later) - u2
+                if along(d, h0) <= 0 and along(d, h0 * -1j) >= 0:
+                    return "14"  # came abeam on the starboard side: not port to port
+            return None
+        # standing on: the first move keeps course and speed unless that would be unsafe
+        hold = next(a for a, h in COMPASS.items() if h == h0)
+        (to, reward, _, hit), = self.outcomes(cell, t, hold).keys()
+        unsafe = reward < 0 or hit or any(apart(z(to), z(v)) < self.safe
+                                           for v in fleet[k + 1].values())  # fmt: skip
+        if step == port or (first and not unsafe and step != h0):
+            return "17"
         return None
+
+    def _clear(self, kind, h0, name, fleet, k, u, h):
+        """Whether the duty has ended at step k: the vessel past and clear."""
+        if name not in fleet[k] or apart(u, z(fleet[k][name])) > FAR:
+            return True
+        d, c = z(fleet[k][name]) - u, self._course(name, fleet, k)
+        if kind == "head-on":
+            return along(d, h0) <= 0
+        risk = self._risk(u, h, name, fleet, k)
+        if kind == "overtaking":
+            return along(d, c) <= -self.safe and not risk
+        return along(d, c) > 0 and not risk

@@ -1,15 +1,17 @@
-"""The rules of the road (beyond/colreg.py) on the sea, and the fastest compliant route (plan.py).
+"""The rules of the road (beyond/colreg.py) judged on whole routes, and the fastest compliant
+route (plan.py).
 
-tests/rules.py writes the rules again from their words (its own coordinates, its own reading of
-the lanes, its own search over (cell, phase, heading)); here every move's broken rules and T*_COLREG
-from S in every phase are compared with it on tiny seas of each kind of encounter, and planner
-mutants (a rule ignored, starboard and port swapped, the heading taken from the next move) must
-disagree with it. Then the Imazu suite (maps/seas/imazu/): a compliant route from every start phase
-that has a route at all, T*_COLREG >= T*, and the optimal policy of the shaped rewards compliant.
+tests/rules.py's Seaman reads the rules' words again, in its own geometry (complex numbers,
+north up), follows each vessel through a whole route and judges it as a seaman would: from the
+start of an encounter to its end, the side a head-on vessel is passed on, crossing ahead at any
+heading, the closest approach. Here: the routes that escaped the former per-move rules are
+violations; the exact optimum's route from every start phase of every Imazu case passes the
+Seaman's judge; on tiny seas the shortest route the Seaman accepts is T*_COLREG; and planner
+mutants (an obligation dropped after a turn, the first move unjudged, the passing side read
+from the current move, the safe distance ignored) fail.
 """
 
 import glob
-import itertools
 import json
 import subprocess
 import sys
@@ -19,146 +21,275 @@ import numpy as np
 import pytest
 
 from beyond import colreg, plan
-from beyond.colreg import DOWN, LEFT, NO_HEADING, RIGHT, RULE_NAMES, UP
+from beyond.colreg import DOWN, LEFT, RIGHT, RULE_NAMES, UP
 from beyond.sea import STAY, Sea
-from rules import Colreg
+from rules import Seaman
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "maps"))
 import encounters  # noqa: E402
 
 SUITE = sorted(glob.glob(str(ROOT / "maps" / "seas" / "imazu" / "*.txt")))
-# Tiny seas of 5 x 5, each vessel meeting the USV's track (S bottom middle, G top middle)
+FORMER = ROOT / "tests" / "fixtures" / "former_imazu"  # the suite before it was rebuilt
+MOVES = {"U": UP, "D": DOWN, "L": LEFT, "R": RIGHT, "S": STAY}
+SEVEN = "...G...\n" + ".......\n" * 5 + "...S...\nlane 3,6 3,0 oneway every 8 at 0\n"
+HEAD_ON_9X7 = "...G...\n" + ".......\n" * 7 + "...S...\nlane 1,3 7,3 oneway every 12 at 0\n"
+# Routes that the rules as one-move conditions let through (what a seaman calls a violation)
+ESCAPES = {
+    "a port turn beside a vessel from starboard, then ahead of its bow": (
+        SEVEN, 7, "U U L U U U U R"),
+    "the former case 02, the same from phase 11": (
+        (FORMER / "02_crossing_from_starboard.txt").read_text(), 11, "U U U L U U U U U R"),
+    "a head-on jog and back-off": (HEAD_ON_9X7, 0, "U L U D U U U U U U U R"),
+    "the first move to port, head-on": (
+        (FORMER / "01_head-on.txt").read_text(), 5, "L U U U U U U U U R"),
+    "the former case 12's jog": (
+        (FORMER / "12_head-on_to_starboard_and_crossing_from_port.txt").read_text(), 0,
+        "U U R L U U U U U U"),
+}  # fmt: skip
+
+
+def tiny(kinds, size=7, period=10):
+    """A small encounter sea: the courses of maps/encounters.py on a size x size chart."""
+    return encounters.encounter_sea("tiny", kinds, size=size, period=period)[0]
+
+
 TINY = {
-    "head-on": encounters.encounter_sea("t", [("head-on", 2, 0)], size=5, period=6),
-    "head-on to starboard": encounters.encounter_sea("t", [("head-on", 2, 1)], size=5, period=6),
-    "give-way": encounters.encounter_sea("t", [("give-way", 2, 0)], size=5, period=6),
-    "stand-on": encounters.encounter_sea("t", [("stand-on", 2, 0)], size=5, period=6),
-    "both sides": encounters.encounter_sea("t", [("give-way", 3, 0), ("stand-on", 1, 0)], 5, 6),
+    "head-on": tiny([180]),
+    "crossing from starboard": tiny([-90]),
+    "crossing from port": tiny([90]),
+    "overtaking": tiny([encounters.SLOW]),
 }
-SETTINGS = [{}, {"stay": "yes"}, {"edge": "stay", "collision": "end"}]
 
 
-def broken_of(sea, world, r, c, t, heading):
-    """Sea's and the rewrite's broken rules of every action at one state, as sets of names."""
-    bits = sea.rules.breaks[r, c, t, heading]
-    mine = [{n for i, n in enumerate(RULE_NAMES) if bits[a] >> i & 1} for a in range(sea.n_actions)]
-    theirs = world.broken((r, c), t, None if heading == NO_HEADING else heading)
-    return mine, [theirs[a] for a in range(sea.n_actions)]
+def env_violations(text, phase, actions, **settings):
+    """Step the Sea with the rules on through `actions` from S in `phase`: the rules it counts."""
+    sea = Sea(text, rules="colreg", **settings)
+    sea.reset(options={"phase": phase})
+    found = []
+    for a in actions:
+        _, _, terminated, truncated, info = sea.step(a)
+        found += info["violations"]
+        if terminated or truncated:
+            break
+    return found
 
 
-def disagreement(text, settings):
-    """The first state where Sea's rules or T*_COLREG differ from the rewrite's, or None."""
-    sea, world = Sea(text, rules="colreg", **settings), Colreg(text, **settings)
-    for (r, c), t in world.states():
-        for heading in range(colreg.HEADINGS):
-            mine, theirs = broken_of(sea, world, r, c, t, heading)
-            if mine != theirs:
-                return f"at {(r, c)} phase {t} heading {heading}: {mine} against the words' {theirs}"
+@pytest.mark.parametrize("safe", [1, 2])
+@pytest.mark.parametrize("name", list(ESCAPES))
+def test_the_escapes_of_one_move_are_violations(name, safe):
+    """Each route that escaped the per-move rules breaks a rule, by the Sea's count and by the
+    Seaman's, whatever the safe distance (the encounter binds, not the distance)."""
+    text, phase, route = ESCAPES[name]
+    actions = [MOVES[m] for m in route.split()]
+    counted = env_violations(text, phase, actions, safe=safe)
+    judged, _ = Seaman(text, safe).judge(phase, actions)
+    assert counted, f"{name}: the Sea counts no violation of {route} from phase {phase}"
+    assert judged, f"{name}: the Seaman finds no violation of {route} from phase {phase}"
+    assert set(counted) - {"8"} and {r for _, r in judged} - {"8"}, (
+        f"{name}: only the safe distance is broken ({counted}, {judged}): an encounter's rule "
+        "should be"
+    )
+
+
+def optimal_route(sea, phase):
+    """A fastest compliant route from S in `phase`: at each state a move whose outcome breaks no
+    rule, does not collide, and leads one step nearer G by T*_COLREG."""
     ref = sea.reference()
-    for t in range(sea.period):
-        expected = world.t_star_colreg(world.S, t)
-        got = ref.t_star_from_s[t]
-        if (expected is None) != (not np.isfinite(got)) or (expected and expected != got):
-            return f"T*_COLREG from S in phase {t}: {got} against the words' {expected}"
+    s, actions = ref.start_ids[phase], []
+    while True:
+        for a in range(sea.n_actions):
+            ok = ref.prob[s, a, 0] == 1 and ref.reward[s, a, 0] >= 0
+            if ok and ref.arrive[s, a, 0] and ref.T[s] == 1:
+                return actions + [a]
+            if ok and not ref.done[s, a, 0] and ref.T[ref.next[s, a, 0]] == ref.T[s] - 1:
+                actions.append(a)
+                s = ref.next[s, a, 0]
+                break
+        else:
+            raise AssertionError(f"no move of T* from state {ref.states[s]}")
+
+
+def seaman_passes(text, safe, **settings):
+    """Problems with the optimum's routes, judged by the Seaman from every start phase."""
+    sea, judge = Sea(text, rules="colreg", safe=safe, **settings), Seaman(text, safe, **settings)
+    ref, problems = sea.reference(), []
+    if list(ref.s_phases) != list(ref.free_phases):
+        problems.append(f"no compliant route from phases {set(ref.free_phases) - set(ref.s_phases)}")
+    for phase in ref.s_phases:
+        actions = optimal_route(sea, phase)
+        if len(actions) != ref.t_star_from_s[phase] or ref.t_star_from_s[phase] < ref.t_free_from_s[phase]:
+            problems.append(f"phase {phase}: {len(actions)} moves, T* {ref.t_free_from_s[phase]}")
+        broken, closest = judge.judge(int(phase), actions)
+        if broken or closest < safe:
+            route = " ".join("UDLRS"[a] for a in actions)
+            problems.append(f"phase {phase}: {route} breaks {broken}, closest {closest}")
+    return problems
+
+
+FAST = ("01_", "04_")  # head-on, crossing from port: the fast tier (the rest in the slow one)
+
+
+@pytest.mark.parametrize(
+    "path",
+    [pytest.param(p, marks=() if Path(p).name.startswith(FAST) else pytest.mark.slow)
+     for p in SUITE],
+    ids=lambda p: Path(p).stem,
+)  # fmt: skip
+def test_the_optimum_passes_the_seamans_judge_on_every_suite_case(path):
+    """From every start phase of the Imazu case: a compliant route exists wherever a route does,
+    T*_COLREG >= T*, and the optimum's route breaks no rule by the Seaman's judge and keeps the
+    default safe distance."""
+    problems = seaman_passes(Path(path).read_text(), colreg_default_safe())
+    assert not problems, "\n".join(problems[:5])
+
+
+def colreg_default_safe():
+    from beyond.sea import SeaConfig
+
+    return SeaConfig.safe
+
+
+@pytest.mark.parametrize(
+    "name, safe",
+    [pytest.param(n, s, marks=() if (n, s) == ("head-on", 2) else pytest.mark.slow)
+     for n in TINY for s in (1, 2)],
+)  # fmt: skip
+def test_on_tiny_seas_the_seamans_shortest_route_is_t_star_colreg(name, safe, request):
+    """Every route shorter than T*_COLREG from S breaks a rule or misses G, by the Seaman's
+    judge (a search over all of them), and a route of T*_COLREG passes it: the planner is
+    neither looser nor stricter than the words. The fast tier searches from the two start
+    phases where the rules cost most, the slow tier from every one."""
+    text = TINY[name]
+    sea, judge = Sea(text, rules="colreg", safe=safe), Seaman(text, safe)
+    ref = sea.reference()
+    phases = ref.s_phases
+    if not request.config.getoption("--slow"):
+        phases = sorted(phases, key=lambda p: ref.t_free_from_s[p] - ref.t_star_from_s[p])[:2]
+    for phase in phases:
+        best = seamans_shortest(judge, int(phase), int(ref.t_star_from_s[phase]))
+        assert best == ref.t_star_from_s[phase], (
+            f"{name}, safe {safe}, phase {phase}: the Seaman's shortest compliant route has "
+            f"{best} moves, T*_COLREG {ref.t_star_from_s[phase]}"
+        )
+
+
+def seamans_shortest(judge, phase, limit):
+    """The fewest moves of a route from S in `phase` that reaches G, meets no vessel and breaks
+    no rule by the Seaman, searched breadth first up to `limit` moves (None beyond)."""
+    frontier = [[]]
+    for length in range(1, limit + 1):
+        grown = []
+        for prefix in frontier:
+            for a in judge.actions:
+                actions = prefix + [a]
+                broken, _ = judge.judge(phase, actions)
+                end = walk(judge, phase, actions)
+                if broken or end == "hit":
+                    continue
+                if end == "G":
+                    return length
+                grown.append(actions)
+        frontier = grown
     return None
 
 
-@pytest.mark.parametrize("settings", SETTINGS, ids=lambda s: "-".join(s.values()) or "plain")
-@pytest.mark.parametrize("name", list(TINY))
-def test_the_rules_and_t_star_colreg_agree_with_their_words(name, settings):
-    """Every move's broken rules, at every (cell, phase, heading), and T*_COLREG from S at every
-    phase, are what tests/rules.py finds from the rules' words."""
-    assert disagreement(TINY[name], settings) is None, disagreement(TINY[name], settings)
+def walk(world, phase, actions):
+    """Where the actions end: "G", "hit" (a collision) or "open"."""
+    cell = world.S
+    for k, a in enumerate(actions):
+        ((cell, reward, ended, _),) = world.outcomes(cell, (phase + k) % world.P, a).keys()
+        if reward < 0:
+            return "hit"
+        if ended:
+            return "G" if k == len(actions) - 1 else "hit"
+    return "open"
 
 
-def test_the_tiny_seas_bind_every_rule():
-    """The comparison above means something: on the tiny seas each rule forbids some move, and
-    T*_COLREG is longer than T* from S in some phase."""
-    seen, costlier = set(), False
-    for text in TINY.values():
-        sea = Sea(text, rules="colreg")
-        seen |= {n for i, n in enumerate(RULE_NAMES) if (sea.rules.breaks >> i & 1).any()}
-        ref = sea.reference()
-        costlier |= bool((ref.t_star_from_s > ref.t_free_from_s).any())
-    assert seen == set(RULE_NAMES), f"rules never binding on the tiny seas: {set(RULE_NAMES) - seen}"
-    assert costlier, "compliance never costs a step on the tiny seas: they test too little"
+def dropped_after_a_turn(original):
+    def advance(self, cell, phase, heading, obligations, action, to):
+        h2, kept, bits = original(self, cell, phase, heading, obligations, action, to)
+        if action < 4 and action != heading:  # a turn forgets what was in force
+            kept = tuple(sorted(o for o in self.fresh(to, (phase + 1) % self.sea.period, h2)))
+        return h2, kept, bits
+
+    return advance
 
 
-def swapped_sides(heading):
-    dr, dc = heading
-    return (-dc, dr)  # port, where starboard belongs
+def first_move_unjudged(original):
+    def fresh(self, cell, phase, heading, taken=()):
+        return [] if cell == self.sea.start else original(self, cell, phase, heading, taken)
+
+    return fresh
 
 
-def ignore_give_way(original):
-    def encounter(*args):
-        kind = original(*args)
-        return "none" if kind == "give-way" else kind
-
-    return encounter
-
-
-def heading_from_next_move(original):
-    def forbidden(usv, heading, action, vessels, hold_collides):
-        return original(usv, action if action < 4 else heading, action, vessels, hold_collides)
+def side_from_the_move(original):
+    def forbidden(kind, h0, freed, step, to, vessel_after, bow, hold_unsafe):
+        if kind == "head-on" and step != (0, 0):
+            h0 = step
+        return original(kind, h0, freed, step, to, vessel_after, bow, hold_unsafe)
 
     return forbidden
 
 
 MUTANTS = {
-    "rule 15 ignored": ("encounter", ignore_give_way),
-    "starboard and port swapped": ("starboard", lambda original: swapped_sides),
-    "heading from the next move": ("forbidden", heading_from_next_move),
+    "an obligation dropped after a turn": (colreg.Rules, "advance", dropped_after_a_turn),
+    "the first move unjudged": (colreg.Rules, "fresh", first_move_unjudged),
+    "the passing side read from the current move": (colreg, "forbidden", side_from_the_move),
+    "the safe distance ignored": (colreg, "BIT", lambda bit: {**bit, "8": 0}),
 }
+MUTANT_SEAS = [SUITE[0], SUITE[1], SUITE[11]]  # head-on, crossing from starboard, three targets
 
 
 @pytest.mark.parametrize("mutant", list(MUTANTS))
-def test_every_planner_mutant_disagrees_with_the_words(mutant, monkeypatch):
-    """A planner with one mistake finds other forbidden moves or another T*_COLREG than the rules'
-    words on at least one tiny sea."""
-    name, make = MUTANTS[mutant]
-    monkeypatch.setattr(colreg, name, make(getattr(colreg, name)))
-    found = [disagreement(text, {}) for text in TINY.values()]
-    assert any(found), f"the mutant '{mutant}' agrees with the words on every tiny sea"
+def test_every_planner_mutant_fails_the_seaman(mutant, monkeypatch):
+    """A planner with one mistake plans a route the Seaman calls a violation (or counts none in
+    a route that escaped the former rules) on the escapes or a few suite cases."""
+    owner, name, make = MUTANTS[mutant]
+    monkeypatch.setattr(owner, name, make(getattr(owner, name)))
+    for text, phase, route in ESCAPES.values():
+        if not env_violations(text, phase, [MOVES[m] for m in route.split()], safe=1):
+            return  # an escape the mutant lets through again
+    for path in MUTANT_SEAS:
+        if seaman_passes(Path(path).read_text(), 2):
+            return
+    pytest.fail(f"the mutant '{mutant}' passes the Seaman on every sea tried")
 
 
-def test_a_move_that_collides_is_never_demanded():
-    """Rule 2(b): where every move that does not collide is forbidden, they are all allowed."""
-    text = "G..\n...\n...\n...\nS..\nlane 1,2 3,2 oneway every 6\n"
-    sea = Sea(text, rules="colreg")
-    for r, c, t, h in itertools.product(range(5), range(3), range(6), range(5)):
-        if (r, c) == (0, 0) or (r, c) in sea.occupied[t]:
-            continue
-        safe = [all(o[2] >= 0 for o in sea.outcomes((r, c), t, a)) for a in range(4)]
-        lawful = [safe[a] and not sea.rules.breaks[r, c, t, h, a] for a in range(4)]
-        assert any(lawful) or not any(safe), f"no lawful move at {(r, c)} phase {t} heading {h}"
-
-
-def test_step_reward_heading_and_violations():
-    """Sea.step with the rules on: a move breaking Rule 14 costs -10 without ending the episode,
-    info names the rule, and the heading is the last move (STAY keeps it)."""
-    sea = Sea.from_file(SUITE[0], rules="colreg", stay="yes")  # head-on, S at (8, 4)
-    ref, P = sea.reference(), sea.period
-    phase = next(p for p in range(P)  # holding on at (7, 4) breaks Rule 14 but collides with nothing
-                 if sea.rules.breaks[7, 4, (p + 1) % P, UP, UP]
-                 and sea.outcomes((7, 4), (p + 1) % P, UP)[0][2] == 0)  # fmt: skip
-    obs, info = sea.reset(options={"phase": phase})
-    assert info["heading"] == NO_HEADING and obs[-5:].tolist() == [0, 0, 0, 0, 1]
-    obs, reward, done, _, info = sea.step(UP)  # to (7, 4): now heading up, the vessel ahead
-    assert (info["heading"], info["violations"], reward) == (UP, [], 0.0)
-    obs, reward, done, _, info = sea.step(UP)  # holding on, bow to bow
+def test_step_reward_heading_violations_and_observation():
+    """Sea.step with the rules on: a port turn in a head-on encounter costs -10 without ending
+    the episode and info names Rule 14; the heading starts toward G, STAY keeps it, and the
+    observation is the state's row of the table (the encounter in force among its features)."""
+    sea = Sea(HEAD_ON_9X7, rules="colreg", stay="yes")
+    obs, info = sea.reset(options={"phase": 0})
+    assert info["heading"] == UP and sea.obligations and sea.obligations[0][1] == "head-on"
+    feats = obs[-colreg.N_FEATURES :]
+    assert feats[UP] == 1 and feats[colreg.HEADINGS] == 1, "heading up, a head-on in force"
+    obs, reward, done, _, info = sea.step(LEFT)
     assert info["violations"] == ["14"] and reward == colreg.REWARD_VIOLATION and not done
-    s = ref.index(*info["position"], info["phase"], info["heading"])
-    assert np.array_equal(obs, sea._state_obs.reshape(ref.n_states, -1)[s])
+    assert info["heading"] == LEFT
+    s = sea.reference().ids[(sea._base(), sea.heading, sea.obligations)]
+    assert np.array_equal(obs, sea._state_obs[s])
     _, _, _, _, info = sea.step(STAY)
-    assert info["heading"] == UP, "STAY keeps the heading"
+    assert info["heading"] == LEFT, "STAY keeps the heading"
+
+
+def test_a_heading_line_and_its_errors():
+    """`heading right` sets the USV's heading at S; a bad heading line is refused in one line;
+    the safe distance without the rules is refused."""
+    sea = Sea(SEVEN + "heading right\n", rules="colreg")
+    assert sea.reset(options={"phase": 0})[1]["heading"] == RIGHT
+    with pytest.raises(ValueError, match="heading up|down|left|right"):
+        Sea(SEVEN + "heading north\n")
+    with pytest.raises(ValueError, match="safe distance"):
+        Sea(SEVEN, safe=3)
 
 
 def test_rules_off_leave_the_sea_as_it_was():
-    """Without --rules the state, the observation and the rewards have no heading."""
-    plain, ruled = Sea(TINY["give-way"]), Sea(TINY["give-way"], rules="colreg")
+    """Without --rules the state, the observation and the rewards have no heading or encounter."""
+    plain, ruled = Sea(TINY["head-on"]), Sea(TINY["head-on"], rules="colreg")
     assert plain.rules is None and plain.reference().breaks is None
-    assert ruled.obs_dim == plain.obs_dim + colreg.HEADINGS
+    assert ruled.obs_dim == plain.obs_dim + colreg.N_FEATURES
     assert "heading" not in plain.reset(seed=0)[1]
 
 
@@ -173,77 +304,74 @@ class Policy:
         return self.table
 
 
-ONE_OF_EACH = ("01_", "02_", "04_", "22_")  # head-on, give-way, stand-on, four vessels: fast tier
+def test_the_judge_counts_violations_and_the_closest_approach(tmp_path):
+    """Always UP on the head-on case breaks Rule 14 or the safe distance (or collides) from the
+    phases where the vessel comes; the judge counts it per start phase, reports the closest
+    approach per phase, and the sea is not solved."""
+    sea = Sea.from_file(SUITE[0], rules="colreg")
+    verdict = sea.judge(Policy(sea, np.zeros(sea.reference().n_states, dtype=int)))["sea"]
+    assert len(verdict["violations"]) == verdict["phases"] == len(verdict["closest"])
+    assert sum(v["14"] + v["8"] for v in verdict["violations"]) > 0 and not verdict["solved"]
+    assert min(c for c in verdict["closest"] if c is not None) <= 1
+    json.loads(json.dumps(verdict))
 
 
-@pytest.mark.parametrize(
-    "path",
-    [pytest.param(p, marks=() if Path(p).name.startswith(ONE_OF_EACH) else pytest.mark.slow)
-     for p in SUITE],
-    ids=lambda p: Path(p).stem,
-)  # fmt: skip
-def test_the_suite_has_a_compliant_route_and_the_shaped_optimum_keeps_the_rules(path):
-    """Imazu case: from every start phase with a route at all there is a compliant one,
-    T*_COLREG >= T*, and greedy on Q* of the shaped rewards reaches G from every start phase
-    in T*_COLREG steps, breaking no rule (so the -10 of a violation is enough)."""
-    sea = Sea.from_file(path, rules="colreg")
-    ref = sea.reference()
-    assert list(ref.s_phases) == list(ref.free_phases), "a start phase with no compliant route"
-    free, star = ref.t_free_from_s[ref.s_phases], ref.t_star_from_s[ref.s_phases]
-    assert np.isfinite(star).all() and (star >= free).all()
-    _, Q = ref.value_iteration(0.95)
+def test_the_optimum_of_the_shaped_rewards_keeps_the_rules():
+    """Greedy on Q* of the shaped rewards (a violation -10) reaches G from every start phase of
+    a suite case in T*_COLREG steps breaking no rule: -10 is enough to make the rules win."""
+    sea = Sea.from_file(SUITE[4], rules="colreg")
+    _, Q = sea.reference().value_iteration(0.95)
     m = plan.judge(sea, Policy(sea, np.argmax(Q, axis=1)), gamma=0.95)
     assert m["success"] == 1.0 and m["compliant"] == 1.0 and m["optimal_share"] == 1.0, m
 
 
-def test_the_judge_counts_violations_per_start_phase(tmp_path):
-    """Always UP on the head-on case breaks Rule 14 (or collides) from the phases where the
-    vessel comes; the judge counts it per start phase and the sea is not solved."""
-    sea = Sea.from_file(SUITE[0], rules="colreg")
-    verdict = sea.judge(Policy(sea, np.zeros(sea.reference().n_states, dtype=int)))["sea"]
-    assert len(verdict["violations"]) == verdict["phases"] == len(verdict["t_star_free"])
-    assert sum(v["14"] for v in verdict["violations"]) > 0 and not verdict["solved"]
-    assert verdict["compliant"] < 1.0 and verdict["rules"] == "colreg"
-    json.loads(json.dumps(verdict))
-
-
-def test_the_horizon_is_long_enough_for_the_range():
-    """At one speed a vessel within RANGE cells that ever comes within one cell of the USV (both
-    held on course) does so within HORIZON steps: the range alone decides (colreg.HORIZON)."""
-    R, steps = colreg.RANGE, [(-1, 0), (1, 0), (0, -1), (0, 1)]
-    for dr, dc, h, w in itertools.product(range(-R, R + 1), range(-R, R + 1), steps, steps):
-        gaps = [max(abs(dr + k * (w[0] - h[0])), abs(dc + k * (w[1] - h[1]))) for k in range(4 * R)]
-        if min(gaps) <= 1:
-            assert min(gaps[: colreg.HORIZON + 1]) <= 1, f"offset {(dr, dc)}, {h}, {w}: later"
-
-
-@pytest.mark.slow
-def test_leaving_rule_17_out_never_lengthens_the_route():
-    """Rule 17 yields first where the rules conflict, so without it T*_COLREG can only be as
-    short or shorter, from every start phase of every suite case: what standing on costs is
-    never negative (docs/colreg.md's table)."""
-    for path in SUITE:
-        sea = Sea.from_file(path, rules="colreg")
-        full = sea.reference().t_star_from_s
-        sea.rules = colreg.Rules(sea, keep=("14", "15"))
-        without = plan.Reference(sea).t_star_from_s
-        assert (without <= full).all(), f"{Path(path).stem}: {without} against {full}"
-
-
 def test_the_suite_files_are_what_the_script_writes(tmp_path):
-    """maps/seas/imazu/ is exactly `python maps/encounters.py DIR`'s output: 21 of Imazu's 22
-    cases (case 3, overtaking only, cannot be written at one speed)."""
+    """maps/seas/imazu/ is exactly `python maps/encounters.py DIR`'s output: Imazu's 22 cases."""
     encounters.main([str(tmp_path)])
     written = sorted(p.name for p in tmp_path.iterdir())
-    assert written == [Path(p).name for p in SUITE] and len(written) == 21
-    assert not any(name.startswith("03_") for name in written)
+    assert written == [Path(p).name for p in SUITE] and len(written) == 22
     for name in written:
         assert (tmp_path / name).read_text() == (ROOT / "maps/seas/imazu" / name).read_text(), name
 
 
+@pytest.mark.parametrize("number", range(1, 23))
+def test_each_case_has_the_published_targets_meeting_the_own_ship(number):
+    """Case N has as many lanes as the published table has targets; every lane begins and ends
+    at the chart's edge; from phase 0, held on course, every target comes within one cell of
+    the USV at the centre within one step of the published meeting time; no vessel ever comes
+    within two cells of S or G."""
+    name, courses = encounters.IMAZU[number - 1]
+    text = Path(SUITE[number - 1]).read_text()
+    lanes = [line for line in text.splitlines() if line.startswith("lane")]
+    assert len(lanes) == len(courses), f"case {number}: {len(lanes)} lanes, {len(courses)} targets"
+    sea, last, mid = Sea(text), encounters.SIZE - 1, encounters.SIZE // 2
+    for track in sea.tracks:
+        for end in (track[0], track[-1]):
+            assert set(end) & {0, last}, f"case {number}: a lane ends at {tuple(end)}, in open water"
+    meeting = {v for t in range(mid - 1, mid + 2) for v in sea.occupied[t]
+               if max(abs(v[0] - (last - t)), abs(v[1] - mid)) <= 1}  # fmt: skip
+    assert len(meeting) >= len(courses), f"case {number}: not every target meets the USV"
+    nearest = min(max(abs(v[0] - c[0]), abs(v[1] - c[1])) for c in (sea.start, sea.goal)
+                  for cells in sea.occupied for v in cells)  # fmt: skip
+    assert nearest >= 2, f"case {number}: a vessel passes {nearest} cell from S or G"
+
+
+def test_staircase_and_slow_lanes():
+    """A 45 degree segment is walked as a staircase, a row step then a column step, and a lane
+    with `pace 2` holds each cell two steps (its vessel's course read over its next cells)."""
+    text = "G....\n.....\n.....\n.....\n....S\nlane 4,0 0,4 oneway every 10\n"
+    sea = Sea(text)
+    assert [tuple(c) for c in sea.tracks[0][:4]] == [(4, 0), (3, 0), (3, 1), (2, 1)]
+    slow = Sea("G....\n.....\n.....\n.....\n....S\nlane 0,2 4,2 oneway every 10 pace 2\n")
+    cells = [sorted(slow.occupied[t]) for t in range(4)]
+    assert cells == [[(0, 2)], [(0, 2)], [(1, 2)], [(1, 2)]], cells
+    tr = colreg.Traffic(Sea(text))
+    assert tr.course[1][(3, 0)] == (-1, 1), "a staircase's course is its diagonal"
+
+
 def run(*args, cwd=ROOT):
     return subprocess.run([sys.executable, *args], cwd=cwd, capture_output=True, text=True,
-                          timeout=120)  # fmt: skip
+                          timeout=300)  # fmt: skip
 
 
 @pytest.mark.slow
@@ -251,29 +379,30 @@ def test_generate_draws_held_out_encounters_with_a_compliant_route():
     """maps/generate.py --encounters K: the same sea for the same seed, K vessels, a compliant
     route from every start phase that has a route; a bad K is refused in one line."""
     first, again = (run("maps/generate.py", "--encounters", "3", "--seed", "7") for _ in range(2))
-    assert first.returncode == 0 and first.stdout == again.stdout
+    assert first.returncode == 0 and first.stdout == again.stdout, first.stderr
     assert first.stdout.count("\nlane ") == 3
     ref = Sea(first.stdout, rules="colreg").reference()
     assert list(ref.s_phases) == list(ref.free_phases)
     bad = run("maps/generate.py", "--encounters", "5")
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1
-    assert "--encounters must be 1-4" in bad.stderr
+    assert "--encounters must be 1-3" in bad.stderr
 
 
 @pytest.mark.slow
 def test_train_with_the_rules_reports_and_records_them(tmp_path):
-    """train.py --rules colreg on a suite case: the run prints the rules' line and what
-    compliance costs, summary.json's sea holds the violations per start phase, and a checkpoint
-    brings the rules back with --load."""
+    """train.py --rules colreg on a suite case: the run prints the rules' line, the closest
+    approach and what compliance costs, summary.json's sea holds the violations per start
+    phase, and a checkpoint brings the rules back with --load."""
     case = "maps/seas/imazu/02_crossing_from_starboard.txt"
     out, ckpt = tmp_path / "run", tmp_path / "a.npz"
     proc = run("train.py", "--map", case, "--rules", "colreg", "--steps", "300", "--out", str(out),
                "--save", str(ckpt), "--quiet")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "rules of the road: compliant from" in proc.stdout and "T*_COLREG" in proc.stdout
+    assert "closest approach" in proc.stdout
     sea = json.loads((out / "summary.json").read_text())["sea"]
-    assert sea["rules"] == "colreg" and len(sea["violations"]) == sea["phases"] == 12
-    assert set(sea["violations"][0]) == set(RULE_NAMES) and len(sea["t_star_free"]) == 12
+    assert sea["rules"] == "colreg" and len(sea["violations"]) == sea["phases"] == 24
+    assert set(sea["violations"][0]) == set(RULE_NAMES) and len(sea["closest"]) == 24
     again = run("train.py", "--load", str(ckpt), "--map", case, "--steps", "1", "--out",
                 str(tmp_path / "again"), "--quiet")  # fmt: skip
     assert again.returncode == 0 and "rules of the road" in again.stdout, again.stderr

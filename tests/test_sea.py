@@ -48,7 +48,7 @@ def test_loop_lane_and_offsets():
 
 def test_the_sea_part_leaves_the_map_rows_to_env():
     """Map rows come first and are env.parse_layout's; comments may stand on their own line."""
-    text, lanes, currents = parse_sea(LANE + "# a comment\ncurrent 0,0 0,4 down 0.5 # east\n")
+    text, lanes, currents, _ = parse_sea(LANE + "# a comment\ncurrent 0,0 0,4 down 0.5 # east\n")
     assert text == "S....\n.....\n....G"
     assert len(lanes) == 1 and currents == [(6, (0, 0, 0, 4), DOWN, 0.5)]
 
