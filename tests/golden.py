@@ -3,6 +3,7 @@ solution, with the outputs the solution gives them, stored as data in tests/gold
 
     python tests/golden.py          # regenerate every file from the solution
     python tests/golden.py 3 5      # only exercises 3 and 5
+    python tests/golden.py --hidden # the teacher's hidden cases (another seed), which grade runs
 
 The hand-computed tests in tests/test_exercises.py teach one case each; the golden cases try the
 paths they do not take: several parameters, every edge of non-square maps, n-step targets,
@@ -41,6 +42,8 @@ from standins import StandInTree, Traffic, tree_with  # noqa: E402
 from sumtree import PrioritizedReplayBuffer, SumTree  # noqa: E402
 
 DATA = HERE / "golden"
+HIDDEN = HERE / "golden_hidden"  # the teacher's: more cases, drawn with another seed, never copied
+HIDDEN_EXERCISES = tuple(range(1, 12))  # the rules of the road get theirs once they settle
 SEED = 2023  # the golden cases' own seed (rng = default_rng([SEED, n]) for exercise n)
 RTOL, ATOL = 1e-9, 1e-12
 
@@ -783,19 +786,19 @@ def describe_ex12(case):
 
 
 # ------------------------------------------------------------------ storing and comparing
-def save(n, cases, outputs):
-    """tests/golden/exN.npz: case i's inputs as 'i:in:name', its outputs as 'i:out:name'."""
+def save(n, cases, outputs, data=DATA):
+    """data/exN.npz: case i's inputs as 'i:in:name', its outputs as 'i:out:name'."""
     arrays = {"n_cases": np.array(len(cases)), "numpy": np.array(np.__version__)}
     for i, (case, out) in enumerate(zip(cases, outputs)):
         arrays.update({f"{i}:in:{k}": np.asarray(v) for k, v in case.items()})
         arrays.update({f"{i}:out:{k}": np.asarray(v) for k, v in out.items()})
-    DATA.mkdir(exist_ok=True)
-    np.savez_compressed(DATA / f"ex{n}.npz", **arrays)
+    data.mkdir(exist_ok=True)
+    np.savez_compressed(data / f"ex{n}.npz", **arrays)
 
 
-def load(n):
+def load(n, data=DATA):
     """[(inputs, expected outputs)] of exercise n's golden cases, in their stored order."""
-    with np.load(DATA / f"ex{n}.npz", allow_pickle=False) as data:
+    with np.load(Path(data) / f"ex{n}.npz", allow_pickle=False) as data:
         cases = [({}, {}) for _ in range(int(data["n_cases"]))]
         for key in data.files:
             if key not in ("n_cases", "numpy"):
@@ -839,12 +842,12 @@ def difference(expected, got, row=None):
     return first
 
 
-def first_mismatch(n):
-    """'' if the code gives every golden case of exercise n its stored outputs, else the first
-    case that differs, in words."""
+def first_mismatch(n, data=DATA):
+    """'' if the code gives every golden case of exercise n its stored outputs (in `data`), else
+    the first case that differs, in words."""
     run, describe = globals()[f"run_ex{n}"], globals()[f"describe_ex{n}"]
     row = globals().get(f"row_ex{n}")
-    cases = load(n)
+    cases = load(n, data)
     for i, (case, expected) in enumerate(cases):
         where = f"golden case {i + 1} of {len(cases)} for exercise {n}: {describe(case)}"
         try:
@@ -869,12 +872,16 @@ def main(argv=None):
     argv = sys.argv[1:] if argv is None else argv
     if (HERE.parent / ".student-copy").exists():
         sys.exit("tests/golden.py: a student copy: golden cases come from the solution only")
-    todo = [int(a) for a in argv] or list(EXERCISES)
+    hidden = "--hidden" in argv
+    todo = [int(a) for a in argv if a != "--hidden"] or list(
+        HIDDEN_EXERCISES if hidden else EXERCISES
+    )
     for n in todo:
-        cases = globals()[f"make_ex{n}"](np.random.default_rng([SEED, n]))
+        seed, data = ([SEED, n, 1], HIDDEN) if hidden else ([SEED, n], DATA)
+        cases = globals()[f"make_ex{n}"](np.random.default_rng(seed))
         outputs = [globals()[f"run_ex{n}"](case) for case in cases]
-        save(n, cases, outputs)
-        print(f"exercise {n}: {len(cases)} golden cases -> {DATA / f'ex{n}.npz'}")
+        save(n, cases, outputs, data)
+        print(f"exercise {n}: {len(cases)} golden cases -> {data / f'ex{n}.npz'}")
 
 
 if __name__ == "__main__":
