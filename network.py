@@ -45,7 +45,8 @@ def relu_forward(x):
 
 
 def relu_backward(dout, cache):
-    """dx = dout where x > 0, else 0 (a new array: dout is left untouched)."""
+    """dx: dout where the input x was positive, 0 elsewhere and at 0 (a new array: dout is left
+    untouched)."""
     # EXERCISE 4: affine and ReLU backward (paper section II-A, Eq. 2; cs231n)
     x = cache
     return dout * (x > 0)
@@ -53,7 +54,10 @@ def relu_backward(dout, cache):
 
 
 def dueling_forward(v, a):
-    """Q = V + (A - mean_a A) (Wang et al. 2016, Eq. 9).  v: (B, 1), a: (B, n) -> q: (B, n)."""
+    """Q = V + (A - mean_a A) (Wang et al. 2016, Eq. 9).
+
+    v: (B, 1), a: (B, n) -> (q, cache): q (B, n), and the cache dueling_backward needs.
+    """
     # EXERCISE 5: dueling aggregation, forward and backward (Wang et al. 2016 Eq. 9; paper Eq. 4)
     n = a.shape[1]
     q = v + (a - a.mean(axis=1, keepdims=True))  # (B, n)

@@ -21,6 +21,7 @@ SIZES a side or a range of sides ("12-24"), each episode's side and density draw
 import glob
 import re
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -102,9 +103,22 @@ class Memory:
 
 
 def around(values, cell, radius, beyond):
-    """values (H, W) in the (2 radius + 1)^2 window centred on `cell`, `beyond` off the map."""
-    padded = np.pad(values, radius, constant_values=beyond)
-    return padded[cell[0] : cell[0] + 2 * radius + 1, cell[1] : cell[1] + 2 * radius + 1]
+    """values (H, W) in the (2 radius + 1)^2 window centred on `cell`, `beyond` off the map.
+
+    Read through the USV's own window, GridWorld.window (1 on land and off the map), one level
+    of the values at a time, so that the memory's windows and the sensed one cannot disagree
+    (and a student copy's charts use the student's window)."""
+    height, width = values.shape
+
+    def window(land):  # land: (H, W) bool
+        chart = SimpleNamespace(grid=land, height=height, width=width, shape=land.shape,
+                                settings=SimpleNamespace(window=radius))  # fmt: skip
+        return GridWorld.window(chart, cell[0], cell[1])
+
+    view = beyond * window(np.zeros((height, width), dtype=bool))  # beyond off the map, else 0
+    for level in np.unique(values[values != 0]):
+        view = view + level * (1.0 - window(values != level))  # level on the map where it is
+    return view
 
 
 def rollout(agent, task, memory="none", choose=None):

@@ -103,8 +103,10 @@ def _chain(node):
 def ingredient(node):
     """An expression the hints and docstrings may name, being no answer: a look-up (a name
     indexed by a name or a number: MOVES[action], a.shape[1]), a function called on names alone
-    (self.q_values(obs)), or size arithmetic on one name (2 * R + 1, the shape a docstring
-    states)."""
+    (self.q_values(obs)), size arithmetic on one name (2 * R + 1, the shape a docstring states),
+    or a test for None."""
+    if isinstance(node, ast.Compare) and all(isinstance(o, (ast.Is, ast.IsNot)) for o in node.ops):
+        return True  # x is None: a test every function makes of its optional arguments
     if isinstance(node, ast.Subscript):
         return _chain(node.value) and (_chain(node.slice) or isinstance(node.slice, ast.Constant))
     if isinstance(node, ast.Call):

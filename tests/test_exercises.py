@@ -164,14 +164,16 @@ def test_ex2_find_by_hand():
 
 
 @pytest.mark.ex2
-def test_ex2_find_matches_a_prefix_search_on_a_deep_tree():
+def test_ex2_every_value_lands_in_its_leaf_s_interval_on_a_deep_tree():
     rng = np.random.default_rng(1)
     p = rng.random(3000) * (rng.random(3000) > 0.1)  # some priorities are 0
     tree = tree_with(p)
     values = rng.random(2000) * tree.total
-    expected = np.searchsorted(np.cumsum(p), values, side="right")
-    got = tree.find(values)
-    wrong = np.flatnonzero(got != expected)
+    got = np.asarray(tree.find(values))
+    assert got.shape == values.shape, f"one leaf per value: shape {values.shape}, got {got.shape}"
+    before = np.concatenate([[0.0], np.cumsum(p)])[np.clip(got, 0, 3000)]  # prefix(i) of each leaf
+    after = before + p[np.clip(got, 0, 2999)]
+    wrong = np.flatnonzero((got < 0) | (got >= 3000) | (values < before) | (values >= after))
     assert wrong.size == 0, (
         f"find(v) must return the leaf i with prefix(i) <= v < prefix(i) + p_i; {wrong.size} of "
         f"2000 values land elsewhere (first: v = {values[wrong[0]] if wrong.size else ''})"
@@ -192,9 +194,9 @@ def per_buffer(capacity, **kwargs):
 def test_ex3_priorities_from_td_errors():
     buffer = per_buffer(3, alpha=0.6, priority_eps=0.01)
     buffer.update_priorities(np.array([0, 1, 2]), np.array([-1.0, 0.0, 2.0]))
-    expected = (np.abs([-1.0, 0.0, 2.0]) + 0.01) ** 0.6
+    expected = np.array([1.005988, 0.063096, 1.520259])  # by hand: 1.01^0.6, 0.01^0.6, 2.01^0.6
     got = buffer.tree.get([0, 1, 2])
-    assert np.allclose(got, expected), (
+    assert np.allclose(got, expected, atol=1e-6), (
         "p_j = (|delta_j| + epsilon)^alpha: for delta = -1, 0, 2 with epsilon 0.01 and alpha 0.6 "
         f"the tree must hold {np.round(expected, 4).tolist()}; it holds {np.round(got, 4).tolist()}"
     )
@@ -241,7 +243,8 @@ def test_ex4_affine_backward_against_finite_differences():
     assert_gradients_match(
         {"dx": (dx, x), "dW": (dW, W), "db": (db, b)},
         lambda: np.sum(dout * (x @ W + b)),
-        "out = x @ W + b, so dx = dout @ W.T, dW = x.T @ dout",
+        "out = x @ W + b, so each entry of dx, dW and db gathers dout times what it multiplies; "
+        "a gradient has the shape of what it differentiates",
     )
 
 
@@ -259,33 +262,44 @@ def test_ex4_relu_backward_by_hand():
 
 
 # ------------------------------------------------------------------ exercise 5: dueling
+def dueling_pair(v, a):
+    """dueling_forward(v, a), which must be a pair (q, cache); the test fails if it is not."""
+    out = dueling_forward(v, a)
+    if not (isinstance(out, tuple) and len(out) == 2):
+        pytest.fail(f"dueling_forward must return a pair (q, cache), as its docstring says: q "
+                    f"(B, n) and what dueling_backward needs; it returned {str(out)[:120]}")  # fmt: skip
+    return out
+
+
 @pytest.mark.ex5
 def test_ex5_dueling_forward_by_hand():
-    q, _ = dueling_forward(np.array([[1.0]]), np.array([[1.0, 2.0, 3.0, 6.0]]))
+    q, _ = dueling_pair(np.array([[1.0]]), np.array([[1.0, 2.0, 3.0, 6.0]]))
     assert np.allclose(q, [[-1.0, 0.0, 1.0, 4.0]]), (
         "Q = V + (A - mean_a A): V = 1, A = [1, 2, 3, 6] (mean 3) gives Q = [-1, 0, 1, 4]; "
         f"got {np.asarray(q).tolist()}"
+    )
+    q, _ = dueling_pair(np.array([[0.5], [-2.0]]), np.array([[4.0, 0.0], [1.0, 1.0]]))
+    assert np.allclose(q, [[2.5, -1.5], [-2.0, -2.0]]), (
+        "a batch of two: V = 0.5, A = [4, 0] (mean 2) gives Q = [2.5, -1.5]; V = -2, A = [1, 1] "
+        f"gives Q = [-2, -2]; got {np.asarray(q).tolist()}"
     )
 
 
 @pytest.mark.ex5
 def test_ex5_dueling_backward_against_finite_differences():
-    """The backward against a centred difference of the reference forward, Q = V + A - mean A
-    (Wang et al. 2016, Eq. 9), so that a correct backward is never blamed for a wrong forward."""
+    """The backward against a centred difference of the forward, once the forward is right on
+    the hand-computed cases (so that a correct backward is never blamed for a wrong forward)."""
     rng = np.random.default_rng(0)
     v, a, dq = rng.normal(size=(3, 1)), rng.normal(size=(3, 4)), rng.normal(size=(3, 4))
-
-    def reference_forward(v, a):
-        return v + (a - a.mean(axis=1, keepdims=True))  # (B, n)
-
-    q, cache = dueling_forward(v, a)
-    if not np.allclose(q, reference_forward(v, a)):
+    q, _ = dueling_pair(np.array([[1.0]]), np.array([[1.0, 2.0, 3.0, 6.0]]))
+    if not np.allclose(q, [[-1.0, 0.0, 1.0, 4.0]]):
         pytest.fail("dueling_forward is wrong, so its cache may be too: get "
                     "test_ex5_dueling_forward_by_hand to pass first (Q = V + A - mean_a A)")  # fmt: skip
+    q, cache = dueling_pair(v, a)
     dv, da = dueling_backward(dq, cache)
     assert_gradients_match(
         {"dv": (dv, v), "da": (da, a)},
-        lambda: np.sum(dq * reference_forward(v, a)),
+        lambda: np.sum(dq * dueling_forward(v, a)[0]),
         "every Q_j contains V once, and A_k enters Q_j with weight [j = k] - 1/n",
     )
 

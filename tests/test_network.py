@@ -142,8 +142,10 @@ def test_parameter_names_and_shapes():
 def test_dueling_q_is_value_plus_centred_advantage():
     net = QNetwork(2, 4, dueling=True, rng=np.random.default_rng(4))
     x = np.random.default_rng(5).normal(size=(8, 2))
-    a = net.advantage(x)
-    np.testing.assert_allclose(net.forward(x), net.value(x) + a - a.mean(axis=1, keepdims=True))
+    q, v, a = net.forward(x), net.value(x), net.advantage(x)  # (8, 4), (8, 1), (8, 4)
+    # Q's mean over the actions is V, and Q's differences between actions are A's.
+    np.testing.assert_allclose(q.mean(axis=1), v[:, 0], err_msg="mean_a Q must be V")
+    np.testing.assert_allclose(q - q[:, :1], a - a[:, :1], err_msg="Q_j - Q_0 must be A_j - A_0")
 
 
 def test_rmsprop_follows_its_two_formulas():
