@@ -34,6 +34,7 @@ import settings  # noqa: F401  first: an older Python stops here with one line
 
 import argparse
 import csv
+import functools
 import hashlib
 import json
 import os
@@ -263,8 +264,16 @@ def leaks(dest, todo=None):
     sys.path.insert(0, str(ROOT / "tests"))
     import lab_leaks  # the teacher's: a copy has no tests/lab_leaks.py, and needs none
 
-    units = lab_leaks.answer_units(ROOT, SOURCES, find_exercises, todo)
-    return lab_leaks.leaks(dest, units)
+    return lab_leaks.leaks(dest, _answer_units(None if todo is None else frozenset(todo)))
+
+
+@functools.lru_cache(maxsize=None)
+def _answer_units(todo):
+    """The leak rule's units of the exercises in `todo`, read once per process."""
+    sys.path.insert(0, str(ROOT / "tests"))
+    import lab_leaks
+
+    return lab_leaks.answer_units(ROOT, SOURCES, find_exercises, todo)
 
 
 # ------------------------------------------------------------------------- checking a copy

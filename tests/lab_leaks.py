@@ -169,10 +169,12 @@ def leaks(dest, units):
             toks = tokens(path.read_text())
         except UnicodeDecodeError:
             continue  # the golden data: numbers, not code
-        plain, alike = joined(toks), joined(renamed(toks))
+        plain, alike, have = joined(toks), joined(renamed(toks)), set(toks) | {"?"}
         rel = path.relative_to(dest).as_posix()
         for n, kept in units.items():
             for toks_, other in kept:
-                if joined(toks_) in plain or (other and joined(other) in alike):
+                if have.issuperset(toks_) and joined(toks_) in plain or (
+                    other and have.issuperset(other) and joined(other) in alike
+                ):  # the sets first: most files lack some token of most units
                     found.append((n, rel, " ".join(toks_)))
     return found

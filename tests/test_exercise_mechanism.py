@@ -2,6 +2,7 @@
 putting a solution back makes its tests pass."""
 
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -135,22 +136,23 @@ def test_make_refuses_a_non_empty_or_inner_directory(tmp_path):
 
 @pytest.mark.slow
 def test_check_grades_a_copy_one_line_per_exercise(tmp_path):
-    """`exercises.py check` in a copy with exercise 3 cut out: exercise 3 fails with its stub's
-    message, the other nine pass (exercise 10 comes only with beyond/sea.py), exit status 1; with
-    nothing cut out, all pass, status 0."""
-    copy = exercises.make(tmp_path / "lab", only=[3])
+    """`exercises.py check` in session 3's copy: one line per exercise of the session (1, 2, 3)
+    and no other, each failing with its stub's message, exit status 1, and a last line saying
+    the grade runs more; with the session's solutions put back, all three pass, status 0."""
+    copy = exercises.make(tmp_path / "lab", session=3)
     proc = subprocess.run(
         [sys.executable, "exercises.py", "check"], cwd=copy, capture_output=True, text=True
     )
     lines = proc.stdout.strip().splitlines()
-    assert proc.returncode == 1 and lines[-1] == "9/10 exercises pass", proc.stdout  # no ex10
-    assert lines[2].startswith("exercise 3: FAILED  NotImplementedError: Exercise 3:"), lines[2]
-    assert all(line.endswith("passed") for i, line in enumerate(lines[:10]) if i != 2), lines
-    full = exercises.make(tmp_path / "full", only=[])  # nothing to do: no beyond/, no exercise 10
+    assert proc.returncode == 1 and lines[3] == "0/3 exercises pass", proc.stdout
+    for i, n in enumerate((1, 2, 3)):
+        assert lines[i].startswith(f"exercise {n}: FAILED  NotImplementedError: Exercise {n}:")
+    assert "the grade also runs tests" in lines[4], lines
+    shutil.copy(ROOT / "sumtree.py", copy / "sumtree.py")
     proc = subprocess.run(
-        [sys.executable, "exercises.py", "check"], cwd=full, capture_output=True, text=True
+        [sys.executable, "exercises.py", "check"], cwd=copy, capture_output=True, text=True
     )
-    assert proc.returncode == 0 and proc.stdout.strip().endswith("10/10 exercises pass"), proc.stdout
+    assert proc.returncode == 0 and "3/3 exercises pass" in proc.stdout, proc.stdout
 
 
 @pytest.mark.slow
