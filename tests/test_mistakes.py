@@ -50,7 +50,8 @@ def test_mistake_is_caught(tmp_path, n, file, old, new, what):
     copy = exercises.teacher_copy(tmp_path / "lab")  # the full solution and every test
     apply_mistake(copy / file, n, old, new)
     proc = subprocess.run(
-        [sys.executable, "-m", "pytest", EXERCISE_TESTS, "-m", f"ex{n}", "-q", "-x"]
+        [sys.executable, "-m", "pytest", EXERCISE_TESTS, exercises.HIDDEN_TESTS, "-m", f"ex{n}",
+         "-q", "-x"]
         + ["-p", "no:cacheprovider"],
         cwd=copy,
         capture_output=True,
@@ -94,12 +95,13 @@ def test_catalogue_has_three_mistakes_per_exercise():
 
 
 def test_every_exercise_test_is_in_the_file_the_catalogue_runs():
-    """pytest -m exN in the copy is the mechanism; the catalogue runs only EXERCISE_TESTS's
-    marked tests, which is the same set as long as no other file marks a test exN."""
+    """pytest -m exN is the mechanism; the catalogue runs only the marked tests of
+    EXERCISE_TESTS and of the hidden tests grade runs, which is the same set as grade's as long
+    as no other file marks a test exN."""
     others = [
         path.name
         for path in sorted((exercises.ROOT / "tests").glob("test_*.py"))
-        if path.name != Path(EXERCISE_TESTS).name
+        if path.name not in (Path(EXERCISE_TESTS).name, Path(exercises.HIDDEN_TESTS).name)
         and re.search(r"@pytest\.mark\.ex\d", path.read_text())
     ]
     assert not others, f"{others} mark exercise tests: run them in test_mistake_is_caught too"
