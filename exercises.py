@@ -593,8 +593,8 @@ def main(argv=None):
         if args.timeout < 1 or args.jobs < 1:
             p.exit(2, f"{p.prog}: error: --timeout and --jobs must be at least 1\n")
         try:
-            numbers = sorted(plan(args.only, args.session)[1]) if args.only or args.session \
-                else list(all_exercises())  # fmt: skip
+            given = args.only is not None or args.session is not None
+            numbers = sorted(plan(args.only, args.session)[1]) if given else list(all_exercises())
         except ValueError as e:
             p.exit(2, f"{p.prog}: error: {e}\n")
         graded = grade(args.dirs, args.timeout, args.jobs, numbers)
