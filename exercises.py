@@ -66,6 +66,9 @@ COPY = ["EXERCISES.md", "requirements.txt", "pytest.ini", ".gitignore", "study",
 # about their leaks instead of refusing the copy (the rules of the road's docstrings state the
 # comparisons their answer makes). Empty once they conform.
 CONFORMING = {12}
+# Helpers that a student copy holds in another form, being an exercise's answer as they are:
+# {file: (function, the function whose body replaces it in the copy)}.
+COPY_FORMS = {"beyond/charts.py": ("around", "around_by_window")}
 STUDENT_README = "docs/student_readme.md"  # the copy's README.md, its table cut to the copy
 TEACHER_PART = "\n## For the teacher"  # where EXERCISES.md's student part ends
 # What goes beyond the paper comes only with the exercise that needs it.
@@ -208,6 +211,14 @@ def student_readme(shown, session):
     return "".join(lines).replace("{exercises}", which + ", ".join(map(str, sorted(shown))))
 
 
+def other_form(text, helper, form):
+    """`text` with the top-level function `helper` taken out and `form` renamed to it."""
+    blocks = re.split(r"(?m)^(?=def |class |\S)", text)
+    kept = [x for x in blocks if not x.startswith(f"def {helper}(")]
+    assert len(kept) == len(blocks) - 1, f"no function {helper} to take out"
+    return re.sub(rf"(?m)^def {form}\(", f"def {helper}(", "".join(kept))
+
+
 def plan(only=None, session=None):
     """(todo, shown): the exercises a copy stubs and the ones it is for. A session's copy stubs
     its own exercises and every later session's; --only stubs just those given."""
@@ -242,6 +253,9 @@ def make(dest, only=None, session=None):
     for name in SOURCES:
         if (dest / name).exists():
             (dest / name).write_text(stub((ROOT / name).read_text(), todo, name))
+    for name, (helper, form) in COPY_FORMS.items():
+        if (dest / name).exists():
+            (dest / name).write_text(other_form((dest / name).read_text(), helper, form))
     (dest / "EXERCISES.md").write_text(student_exercises(shown))
     (dest / "README.md").write_text(student_readme(shown, session))
     (dest / MARKER).write_text(f"exercises: {' '.join(map(str, sorted(shown)))}\n")

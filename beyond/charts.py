@@ -105,9 +105,16 @@ class Memory:
 def around(values, cell, radius, beyond):
     """values (H, W) in the (2 radius + 1)^2 window centred on `cell`, `beyond` off the map.
 
-    Read through the USV's own window, GridWorld.window (1 on land and off the map), one level
-    of the values at a time, so that the memory's windows and the sensed one cannot disagree
-    (and a student copy's charts use the student's window)."""
+    A student copy holds around_by_window under this name instead (exercises.COPY_FORMS): this
+    form is exercise 11's answer for one cell."""
+    padded = np.pad(values, radius, constant_values=beyond)
+    return padded[cell[0] : cell[0] + 2 * radius + 1, cell[1] : cell[1] + 2 * radius + 1]
+
+
+def around_by_window(values, cell, radius, beyond):
+    """around, read through the USV's own window, GridWorld.window (1 on land and off the
+    map), one level of the values at a time: the same numbers, so that a student copy's
+    charts use the student's window. About twice as slow as the padded slice."""
     height, width = values.shape
 
     def window(land):  # land: (H, W) bool
@@ -115,8 +122,15 @@ def around(values, cell, radius, beyond):
                                 settings=SimpleNamespace(window=radius))  # fmt: skip
         return GridWorld.window(chart, cell[0], cell[1])
 
-    view = beyond * window(np.zeros((height, width), dtype=bool))  # beyond off the map, else 0
-    for level in np.unique(values[values != 0]):
+    levels = [x for x in np.unique(values) if x != 0 and x != beyond]
+    if beyond == 0:
+        view = np.zeros((2 * radius + 1,) * 2)
+    elif beyond == 1:
+        view = window(values == 1)  # 1 where the values are 1 and off the map
+    else:
+        view = beyond * window(np.zeros((height, width), dtype=bool))
+        levels = [x for x in np.unique(values) if x != 0]
+    for level in levels:
         view = view + level * (1.0 - window(values != level))  # level on the map where it is
     return view
 

@@ -12,6 +12,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import exercises
@@ -354,3 +355,19 @@ def test_the_runs_of_a_session_work_in_its_copy_with_its_exercises_done(tmp_path
         assert proc.returncode == 0, f"{args}: {proc.stdout[-800:]}{proc.stderr[-800:]}"
         if k == 2:
             assert "greedy route: 18 moves; BFS optimum: 18 moves" in proc.stdout, proc.stdout
+
+
+def test_the_copy_s_charts_read_their_windows_through_exercise_11(session_copies):
+    """beyond/charts.py's around (a padded slice: exercise 11's answer for one cell) stays with
+    the teacher; the copy holds around_by_window in its place, which gives the same numbers."""
+    from beyond import charts
+
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        values = rng.choice([0.0, charts.UNSEEN, 1.0], tuple(rng.integers(2, 9, 2)))
+        for beyond, radius in ((0.0, 1), (1.0, 2), (0.5, 3)):
+            for cell in np.ndindex(values.shape):
+                assert np.array_equal(charts.around_by_window(values, cell, radius, beyond),
+                                      charts.around(values, cell, radius, beyond)), cell  # fmt: skip
+    text = (session_copies[4] / "beyond/charts.py").read_text()
+    assert "np.pad" not in text and "around_by_window" not in text and "def around(" in text
