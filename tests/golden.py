@@ -807,6 +807,29 @@ def load(n, data=DATA):
     return cases
 
 
+def regenerated(n, data=DATA):
+    """'' if exercise n has at least 20 cases in `data` and the code run on their stored inputs
+    gives their stored outputs to 1e-12 (the solution, in the teacher's repository), else the
+    first case that does not, in words."""
+    stored = load(n, data)
+    if len(stored) < 20:
+        return f"exercise {n} has {len(stored)} golden cases in {data.name}, fewer than 20"
+    run = globals()[f"run_ex{n}"]
+    for i, (inputs, expected) in enumerate(stored):
+        if not (inputs and expected):
+            return f"exercise {n}, case {i + 1} is empty"
+        got = run(inputs)
+        for name, value in expected.items():
+            if value.dtype.kind in "fc":
+                same = np.allclose(np.asarray(got[name], dtype=float), value, rtol=1e-12,
+                                   atol=1e-12)  # fmt: skip
+            else:
+                same = np.array_equal(np.asarray(got[name]), value)
+            if not same:
+                return f"exercise {n}, case {i + 1} of {data.name}, {name}: run tests/golden.py"
+    return ""
+
+
 def drawn_with(n):
     """The NumPy version whose generators drew exercise n's stored inputs."""
     with np.load(DATA / f"ex{n}.npz", allow_pickle=False) as data:

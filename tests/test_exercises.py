@@ -716,17 +716,5 @@ def test_golden_data_is_what_the_solution_gives_on_the_stored_inputs():
     cases, and the solution run on the stored inputs gives the stored outputs to 1e-12. The
     inputs are stored, so no generator's stream is asked for again."""
     for n in EXERCISES:
-        stored = golden.load(n)
-        assert len(stored) >= 20, f"exercise {n} has {len(stored)} golden cases, fewer than 20"
-        run = getattr(golden, f"run_ex{n}")
-        for i, (inputs, expected) in enumerate(stored):
-            assert inputs and expected, f"exercise {n}, case {i + 1} is empty"
-            got = run(inputs)
-            for name, value in expected.items():
-                if value.dtype.kind in "fc":
-                    same = np.allclose(np.asarray(got[name], dtype=float), value, rtol=1e-12,
-                                       atol=1e-12)  # fmt: skip
-                else:
-                    same = np.array_equal(np.asarray(got[name]), value)
-                assert same, f"exercise {n}, case {i + 1}, {name}: run python tests/golden.py"
-
+        mismatch = golden.regenerated(n)
+        assert not mismatch, mismatch

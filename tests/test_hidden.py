@@ -252,15 +252,5 @@ def test_the_hidden_golden_data_is_what_the_solution_gives():
     """tests/golden_hidden/ holds at least 20 cases per exercise, and the solution run on their
     stored inputs gives their stored outputs to 1e-12 (else: python tests/golden.py --hidden)."""
     for n in golden.HIDDEN_EXERCISES:
-        stored = golden.load(n, golden.HIDDEN)
-        assert len(stored) >= 20, f"exercise {n} has {len(stored)} hidden cases, fewer than 20"
-        run = getattr(golden, f"run_ex{n}")
-        for i, (inputs, expected) in enumerate(stored):
-            got = run(inputs)
-            for name, value in expected.items():
-                if value.dtype.kind in "fc":
-                    same = np.allclose(np.asarray(got[name], dtype=float), value, rtol=1e-12,
-                                       atol=1e-12)  # fmt: skip
-                else:
-                    same = np.array_equal(np.asarray(got[name]), value)
-                assert same, f"exercise {n}, hidden case {i + 1}, {name}: python tests/golden.py --hidden"
+        mismatch = golden.regenerated(n, golden.HIDDEN)
+        assert not mismatch, f"{mismatch} --hidden" if mismatch.endswith("golden.py") else mismatch
