@@ -21,6 +21,7 @@ SIZES a side or a range of sides ("12-24"), each episode's side and density draw
 import glob
 import re
 from dataclasses import dataclass
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -102,9 +103,36 @@ class Memory:
 
 
 def around(values, cell, radius, beyond):
-    """values (H, W) in the (2 radius + 1)^2 window centred on `cell`, `beyond` off the map."""
+    """values (H, W) in the (2 radius + 1)^2 window centred on `cell`, `beyond` off the map.
+
+    A student copy holds around_by_window under this name instead (exercises.COPY_FORMS): this
+    form is exercise 11's answer for one cell."""
     padded = np.pad(values, radius, constant_values=beyond)
     return padded[cell[0] : cell[0] + 2 * radius + 1, cell[1] : cell[1] + 2 * radius + 1]
+
+
+def around_by_window(values, cell, radius, beyond):
+    """around, read through the USV's own window, GridWorld.window (1 on land and off the
+    map), one level of the values at a time: the same numbers, so that a student copy's
+    charts use the student's window. About twice as slow as the padded slice."""
+    height, width = values.shape
+
+    def window(land):  # land: (H, W) bool
+        chart = SimpleNamespace(grid=land, height=height, width=width, shape=land.shape,
+                                settings=SimpleNamespace(window=radius))  # fmt: skip
+        return GridWorld.window(chart, cell[0], cell[1])
+
+    levels = [x for x in np.unique(values) if x != 0 and x != beyond]
+    if beyond == 0:
+        view = np.zeros((2 * radius + 1,) * 2)
+    elif beyond == 1:
+        view = window(values == 1)  # 1 where the values are 1 and off the map
+    else:
+        view = beyond * window(np.zeros((height, width), dtype=bool))
+        levels = [x for x in np.unique(values) if x != 0]
+    for level in levels:
+        view = view + level * (1.0 - window(values != level))  # level on the map where it is
+    return view
 
 
 def rollout(agent, task, memory="none", choose=None):
