@@ -65,7 +65,7 @@ COPY = ["EXERCISES.md", "requirements.txt", "pytest.ini", ".gitignore", "study",
 # Exercises whose files are being rewritten and do not yet keep the token rule: make warns
 # about their leaks instead of refusing the copy (the rules of the road's docstrings state the
 # comparisons their answer makes). Empty once they conform.
-CONFORMING = {12}
+CONFORMING = set()
 # Helpers that a student copy holds in another form, being an exercise's answer as they are:
 # {file: (function, the function whose body replaces it in the copy)}.
 COPY_FORMS = {"beyond/charts.py": ("around", "around_by_window")}

@@ -51,7 +51,7 @@ longer at risk (on its heading, it would not come within `safe` cells within HOR
 overtaking when the vessel is `safe` cells or more astern of the USV on its course and no longer
 at risk; any of them when the vessel leaves the chart or is more than RANGE cells away. Only head-on and stand-on
 remember h0 (-1 in the others: what they ask does not depend on it). A move that ends within `safe` cells of a vessel
-(and does not collide: that is a collision) breaks Rule 8. A violation costs REWARD_VIOLATION.
+(and does not meet it: that is a collision) breaks Rule 8. A violation costs REWARD_VIOLATION.
 
     rules = Rules(sea)                       # the traffic read once; obligations as state
     encounter((7, 4), (-1, 0), (4, 7), (0, -1), [(4, 6), (4, 5), (4, 4)], safe=2)  # 'give-way'
@@ -161,11 +161,11 @@ def over(kind, h0, usv, vessel, course, risk, safe):
     if vessel is None or cheb(usv, vessel) > RANGE:
         return True
     d = (vessel[0] - usv[0], vessel[1] - usv[1])
-    if kind == "head-on":
-        return dot(d, h0) <= 0
+    if kind in ("give-way", "stand-on"):  # the USV abaft the vessel's beam, and clear
+        return dot(d, course) > 0 and not risk
     if kind == "overtaking":  # the vessel `safe` cells or more astern on its course, and clear
         return dot(d, course) <= -safe and not risk
-    return dot(d, course) > 0 and not risk  # the USV abaft the vessel's beam, and clear
+    return dot(d, h0) <= 0  # head-on: the vessel abeam or astern of the course held
 
 
 class Traffic:
@@ -262,9 +262,10 @@ class Rules:
                                 for x, kind in kinds if kind != "none"]  # fmt: skip
         return [o for o in self._begin[key] if o[0] not in taken]
 
-    def advance(self, cell, phase, heading, obligations, action, to):
-        """One move: action from (cell, phase, heading, obligations) ending in cell `to`.
-        Returns (next heading, next obligations, broken): broken the bits of RULE_NAMES."""
+    def advance(self, cell, phase, heading, obligations, action, to, hit=False):
+        """One move: action from (cell, phase, heading, obligations) ending in cell `to` (hit:
+        the move met a vessel: a collision, no matter of the safe distance). Returns (next heading, next
+        obligations, broken): broken the bits of RULE_NAMES."""
         nxt = (phase + 1) % self.sea.period
         heading2 = action if action < len(STEPS) else heading  # STAY keeps the heading
         bits, kept, moves = 0, [], self._moves
@@ -286,7 +287,7 @@ class Rules:
             kept += [o for o in begin if o[0] not in taken]
         if len(kept) > 1:
             kept.sort()
-        return heading2, tuple(kept), (bits | bit) & self.mask
+        return heading2, tuple(kept), (bits | (0 if hit else bit)) & self.mask
 
     def _judge(self, obligation, cell, phase, heading2, action, to):
         """(the rule's bit or 0, the obligation after the move or None if it has ended)."""

@@ -144,7 +144,8 @@ class Reference:
                         continue
                     to = self.next[base, a, k]
                     h2, obl2, bits = rules.advance(cell, phase, heading, obligations, a,
-                                                   (to // P // W, to // P % W))  # fmt: skip
+                                                   (to // P // W, to // P % W),
+                                                   self.vessel[base, a, k])  # fmt: skip
                     row_breaks[a, k] = bits
                     if not self.done[base, a, k]:
                         row_next[a, k] = number(to, h2, obl2)

@@ -509,7 +509,7 @@ class Sea(GridWorld):
             moved, reward, terminated, vessel = self.settle(u0, u1, self.phase, reward, moved)
         if self.rules is not None:  # what the move broke, and the encounters in force after it
             self.heading, self.obligations, broken = self.rules.advance(
-                u0, self.phase, self.heading, self.obligations, int(action), moved)
+                u0, self.phase, self.heading, self.obligations, int(action), moved, vessel)
         self.position, self.phase = moved, (self.phase + 1) % self.period
         self.steps += 1
         truncated = not terminated and self.steps >= self.max_steps

@@ -32,7 +32,7 @@ from loop import PATIENCE, converged_at, train  # noqa: E402
 from study.recipe import build_run  # noqa: E402
 
 COLUMNS = ["map", "seed", "success", "compliant", "solved", "time_spl", "t_star", "t_star_free",
-           *(f"rule_{r}" for r in RULE_NAMES), "converged_at", "wall_s"]  # fmt: skip
+           *(f"rule_{r}" for r in RULE_NAMES), "closest", "converged_at", "wall_s"]  # fmt: skip
 
 
 def run_one(task):
@@ -44,11 +44,12 @@ def run_one(task):
     wall = time.perf_counter() - t0
     m = run.env.judge(run.agent)["sea"]
     broken = [sum(v[r] for v in m["violations"]) for r in RULE_NAMES]
+    near = [c for c in m["closest"] if c is not None]
     converged = converged_at(evals, PATIENCE)
     converged = "" if converged is None else converged
     return [spec, seed, m["success"], m["compliant"], m["solved"], m["time_spl"],
-            float(np.mean(m["t_star"])), float(np.mean(m["t_star_free"])), *broken, converged,
-            f"{wall:.1f}"]  # fmt: skip
+            float(np.mean(m["t_star"])), float(np.mean(m["t_star_free"])), *broken,
+            min(near) if near else "", converged, f"{wall:.1f}"]  # fmt: skip
 
 
 def write_csv(path, rows):
@@ -60,21 +61,22 @@ def write_csv(path, rows):
 
 def table(rows):
     """The markdown table: per sea, seeds compliant and on time, violations by rule (all seeds
-    and start phases), the mean T*_COLREG and T* over the start phases, the median and the
-    longest wall time of a run."""
+    and start phases), the closest approach of any run, the mean T*_COLREG and T* over the
+    start phases, the median and the longest wall time of a run."""
     per_map = {}
     for row in rows:
         per_map.setdefault(row["map"], []).append(row)
     rules = " | ".join(f"Rule {r}" for r in RULE_NAMES)
-    lines = [f"| sea | compliant | on time | {rules} | T*_COLREG | T* | train (longest) |",
-             "|---|---|---|" + "---|" * len(RULE_NAMES) + "---|---|---|"]  # fmt: skip
+    lines = [f"| sea | compliant | on time | {rules} | closest | T*_COLREG | T* | train (longest) |",
+             "|---|---|---|" + "---|" * len(RULE_NAMES) + "---|---|---|---|"]  # fmt: skip
     for spec in sorted(per_map):
         runs, n = per_map[spec], len(per_map[spec])
         ok = [float(r["success"]) == 1 and float(r["compliant"]) == 1 for r in runs]
         on_time = [r["solved"] == "True" for r in runs]
         broken = " | ".join(str(sum(int(r[f"rule_{x}"]) for r in runs)) for x in RULE_NAMES)
         walls = [float(r["wall_s"]) for r in runs]
-        lines.append(f"| {Path(spec).stem} | {sum(ok)}/{n} | {sum(on_time)}/{n} | {broken} | "
+        near = min((int(r["closest"]) for r in runs if r.get("closest")), default=None)
+        lines.append(f"| {Path(spec).stem} | {sum(ok)}/{n} | {sum(on_time)}/{n} | {broken} | {near} | "
                      f"{float(runs[0]['t_star']):.2f} | {float(runs[0]['t_star_free']):.2f} | "
                      f"{np.median(walls):.0f} s ({max(walls):.0f} s) |")  # fmt: skip
     return "\n".join(lines)
@@ -90,12 +92,13 @@ class Table:
         return self.q
 
 
-def costs(specs):
+def costs(specs, safe):
     """The table of what compliance costs, exactly (no training): per sea, the mean over the start
     phases of T*, T*_COLREG, and T*_COLREG with one rule left out (what that rule costs); and
     what the fastest route that ignores the rules breaks (greedy on Q* of the sea without them,
-    ties to the first action): the start phases it breaks a rule from, and its violations."""
-    from beyond.colreg import HEADINGS, Rules
+    ties to the first action): the start phases it breaks a rule from, and its violations.
+    The mean is over the start phases that have a compliant route."""
+    from beyond.colreg import Rules
     from beyond.plan import Reference, judge
     from beyond.sea import Sea
 
@@ -103,15 +106,15 @@ def costs(specs):
     lines = [f"| sea | start phases | T* | T*_COLREG | {left_out} | fastest route ignoring them |",
              "|---|---|---|---|" + "---|" * len(RULE_NAMES) + "---|"]  # fmt: skip
     for spec in specs:
-        sea = Sea.from_file(spec, rules="colreg")
+        sea = Sea.from_file(spec, rules="colreg", safe=safe)
         ref = sea.reference()
         phases = ref.s_phases
         cells = [f"{ref.t_free_from_s[phases].mean():.2f}", f"{ref.t_star_from_s[phases].mean():.2f}"]
         _, q_free = Sea.from_file(spec).reference().value_iteration(0.95)
-        fastest = judge(sea, Table(np.repeat(np.argmax(q_free, axis=1), HEADINGS), sea.n_actions))
+        fastest = judge(sea, Table(np.argmax(q_free, axis=1)[ref.bases], sea.n_actions))
         broken = [sum(v.values()) for v in fastest["violations"]]
         for rule in RULE_NAMES:
-            sea.rules = Rules(sea, keep=[r for r in RULE_NAMES if r != rule])
+            sea.rules = Rules(sea, safe, keep=[r for r in RULE_NAMES if r != rule])
             cells.append(f"{Reference(sea).t_star_from_s[phases].mean():.2f}")
         cells.append(f"{sum(b > 0 for b in broken)} phases, {sum(broken)} violations")
         lines.append(f"| {Path(spec).stem} | {len(phases)} | " + " | ".join(cells) + " |")
@@ -126,9 +129,10 @@ def main():
     p.add_argument("--csv", help="write one row per run to this file, each run as it ends")
     p.add_argument("--table", metavar="CSV", help="print the table of a CSV written before")
     p.add_argument("--costs", action="store_true", help="print what each rule costs (no training)")
+    p.add_argument("--safe", type=int, default=2, help="--costs: the safe distance in cells")
     args = p.parse_args()
     if args.costs:
-        print(costs(args.maps))
+        print(costs(args.maps, args.safe))
         return
     if args.table:
         with open(args.table) as f:

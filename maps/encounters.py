@@ -172,13 +172,13 @@ def encounter_sea(name, courses, size=SIZE, period=PERIOD):
 
 
 def draw(n_vessels, rng, size=SIZE, period=PERIOD):
-    """A held-out encounter sea of n_vessels targets with courses drawn from the suite's."""
-    courses = sorted({c for _, cs in IMAZU for c in cs}, key=str)
-    picked = [courses[i] for i in rng.choice(len(courses), size=n_vessels, replace=False)]
-    if picked.count(180) + picked.count(SLOW) > 1:  # one target on the own ship's line
-        picked = [c for c in picked if c not in (180, SLOW)][:1] + [c for c in picked
-                  if c not in (180, SLOW)][1:] + [picked[0] if picked[0] in (180, SLOW) else 180]  # fmt: skip
-        picked = picked[:n_vessels]
+    """A held-out encounter sea of n_vessels targets with courses drawn from the suite's, at most
+    one of them on the own ship's line (head-on or overtaken)."""
+    on_line = [180, SLOW]
+    crossing = sorted({c for _, cs in IMAZU for c in cs} - set(on_line))
+    picked = [crossing[i] for i in rng.choice(len(crossing), size=n_vessels, replace=False)]
+    if rng.random() < 0.5:  # one of them meets the USV on its own line instead
+        picked[0] = on_line[rng.integers(2)]
     name = "drawn: " + ", ".join(str(c) for c in picked)
     return encounter_sea(name, picked, size, period)[0]
 

@@ -346,8 +346,8 @@ def encounter_main(p, args):
         p.exit(2, f"{p.prog}: error: --encounters needs maps/encounters.py and beyond/ ({e})\n")
 
     size = 9 if args.size is None else args.size
-    if not 1 <= args.encounters <= 4 or not 7 <= size <= 11 or size % 2 == 0:
-        p.exit(2, f"{p.prog}: error: --encounters must be 1-4 and --size odd, 7-11, got "
+    if not 1 <= args.encounters <= 3 or not 9 <= size <= 11 or size % 2 == 0:
+        p.exit(2, f"{p.prog}: error: --encounters must be 1-3 and --size 9 or 11, got "
                   f"{args.encounters} and {size}\n")  # fmt: skip
     rng = np.random.default_rng(args.seed)
     for _ in range(500):

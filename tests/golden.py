@@ -43,7 +43,7 @@ from sumtree import PrioritizedReplayBuffer, SumTree  # noqa: E402
 
 DATA = HERE / "golden"
 HIDDEN = HERE / "golden_hidden"  # the teacher's: more cases, drawn with another seed, never copied
-HIDDEN_EXERCISES = tuple(range(1, 12))  # the rules of the road get theirs once they settle
+HIDDEN_EXERCISES = tuple(range(1, 13))
 SEED = 2023  # the golden cases' own seed (rng = default_rng([SEED, n]) for exercise n)
 RTOL, ATOL = 1e-9, 1e-12
 
@@ -741,23 +741,46 @@ def describe_ex11(case):
 
 # ------------------------------------------------------------------ exercise 12: rules of the road
 STEPS = np.array([(-1, 0), (1, 0), (0, -1), (0, 1)])  # env.py's moves UP, DOWN, LEFT, RIGHT
-KIND_NAMES = ("head-on", "give-way", "stand-on", "none")
+COURSES = np.array([(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)])
+KIND_NAMES = ("head-on", "give-way", "stand-on", "overtaking", "none")
+RULE_CODES = (None, "13", "14", "15", "17")  # forbidden's answer as an index
 SCENARIOS = 30  # per golden case
 
 
+def _path(vessel, course, pace, n=8):
+    """A vessel's next n cells on `course`, `pace` steps a cell (a diagonal as a staircase)."""
+    cells, cell, k = [], tuple(vessel), 0
+    while len(cells) < n:
+        k += 1
+        if k % pace == 0:
+            dr, dc = course
+            if dr and dc:  # a staircase: the row step on odd cells, the column's on even
+                step = (dr, 0) if (k // pace) % 2 else (0, dc)
+            else:
+                step = (dr, dc)
+            cell = (cell[0] + step[0], cell[1] + step[1])
+        cells.append(cell)
+    return cells
+
+
 def make_ex12(rng):
-    """Scenarios near the USV: 1-3 vessels within 5 cells, every heading of both (and the USV
-    with none yet), every action, Rule 17's last resort on and off; the edge of the range and
-    of the horizon come up often at these distances."""
+    """Scenarios near the USV: a vessel within 5 cells on one of eight courses, at full or half
+    speed, some leaving the chart; the safe distance 1 or 2; and for `forbidden` every kind of
+    obligation with a random move, the vessel's next cell and its bow's cells (reaching the
+    move's cell in three cases of four)."""
     cases = []
     for _ in range(20):
         n = SCENARIOS
         usv = rng.integers(0, 12, size=(n, 2))
-        heading = rng.integers(0, 5, size=n)  # 4: no heading yet
-        offsets = rng.integers(-5, 6, size=(n, 3, 2))
-        offsets[np.all(offsets == 0, axis=2)] = (1, 0)  # never the USV's own cell
-        cases.append({"usv": usv, "heading": heading, "vessels": usv[:, None] + offsets,
-                      "courses": rng.integers(0, 4, size=(n, 3)), "count": rng.integers(1, 4, size=n),
+        offsets = rng.integers(-5, 6, size=(n, 2))
+        offsets[np.all(offsets == 0, axis=1)] = (2, 0)  # never the USV's own cell
+        cases.append({"usv": usv, "heading": rng.integers(0, 4, size=n), "vessel": usv + offsets,
+                      "course": rng.integers(0, 8, size=n), "pace": rng.integers(1, 3, size=n),
+                      "gone": rng.integers(1, 12, size=n), "safe": rng.integers(1, 3, size=n),
+                      "kind": rng.integers(0, 4, size=n), "h0": rng.integers(0, 4, size=n),
+                      "freed": rng.random(n) < 0.5, "step": rng.integers(0, 5, size=n),
+                      "after": usv + rng.integers(-2, 3, size=(n, 2)),
+                      "back": rng.integers(0, 4, size=n),  # 1-3: the bow reaches the move's cell
                       "hold": rng.random(n) < 0.3})  # fmt: skip
     return cases
 
@@ -765,24 +788,37 @@ def make_ex12(rng):
 def run_ex12(case):
     from beyond import colreg  # a student copy without exercise 12 has no beyond/colreg.py
 
-    kinds, forbidden = [], []
+    kinds, rules = [], []
     for i in range(len(case["usv"])):
-        usv, h, k = tuple(int(x) for x in case["usv"][i]), int(case["heading"][i]), int(case["count"][i])
-        vessels = [(tuple(int(x) for x in case["vessels"][i, j]), tuple(int(x) for x in STEPS[case["courses"][i, j]]))
-                   for j in range(k)]  # fmt: skip
-        course = None if h == 4 else tuple(int(x) for x in STEPS[h])
-        kinds.append([KIND_NAMES.index(colreg.encounter(usv, course, v, c)) for v, c in vessels]
-                     + [-1] * (3 - k))  # fmt: skip
-        bits = [sorted(colreg.forbidden(usv, h, a, vessels, bool(case["hold"][i]))) for a in range(5)]
-        forbidden.append([sum(1 << ("14", "15", "17").index(r) for r in b) for b in bits])
-    return {"kinds": np.array(kinds), "forbidden": np.array(forbidden)}
+        usv = tuple(int(x) for x in case["usv"][i])
+        heading = tuple(int(x) for x in STEPS[case["heading"][i]])
+        vessel = tuple(int(x) for x in case["vessel"][i])
+        course = tuple(int(x) for x in COURSES[case["course"][i]])
+        path = _path(vessel, course, int(case["pace"][i]))
+        path = path[: int(case["gone"][i])] + [None] * (8 - int(case["gone"][i]))
+        kind = colreg.encounter(usv, heading, vessel, course, path, int(case["safe"][i]))
+        kinds.append(KIND_NAMES.index(kind))
+        step = (0, 0) if case["step"][i] == 4 else tuple(int(x) for x in STEPS[case["step"][i]])
+        to = (usv[0] + step[0], usv[1] + step[1])
+        back = int(case["back"][i])  # a bow that reaches `to` from `back` cells astern of it
+        origin = (to[0] - back * course[0], to[1] - back * course[1]) if back else vessel
+        bow = frozenset(_path(origin, course, 1, 4))
+        after = tuple(int(x) for x in case["after"][i])
+        rule = colreg.forbidden(KIND_NAMES[case["kind"][i]],
+                                tuple(int(x) for x in STEPS[case["h0"][i]]),
+                                bool(case["freed"][i]), step, to, after, bow,
+                                bool(case["hold"][i]))  # fmt: skip
+        rules.append(RULE_CODES.index(rule))
+    return {"kinds": np.array(kinds), "rules": np.array(rules)}
 
 
 def describe_ex12(case):
     return (f"{len(case['usv'])} scenarios of the USV (cell, heading index 0-3 = UP, DOWN, LEFT, "
-            "RIGHT, 4 = none yet) among 1-3 vessels (cell, course index); outputs: each vessel's "
-            "encounter kind (0 head-on, 1 give-way, 2 stand-on, 3 none, -1 no vessel) and, per "
-            "action 0-4 (4 = STAY), the rules forbidding it as bits (1 = Rule 14, 2 = 15, 4 = 17)")  # fmt: skip
+            "RIGHT) and a vessel (cell, course index of COURSES, pace, the step it leaves at, the "
+            "safe distance); outputs: encounter's kind (0 head-on, 1 give-way, 2 stand-on, 3 "
+            "overtaking, 4 none) and forbidden's rule for an obligation (kind, h0, freed), a move "
+            "(step index, 4 = STAY), the vessel's next cell and bow (0 none, 1 Rule 13, 2 Rule 14, "
+            "3 Rule 15, 4 Rule 17)")  # fmt: skip
 
 
 # ------------------------------------------------------------------ storing and comparing

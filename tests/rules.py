@@ -235,39 +235,75 @@ class Seaman(World):
             out.append({name: cell for cell, name in mine.items()})
         return out
 
+    def _fleet_for(self, phase, steps):
+        """The fleet from `phase`, followed once per start phase, at least `steps` long."""
+        steps += 4 * WARNING * self.P
+        if self._fleets.get(phase, ((), 0))[1] < steps:
+            self._fleets[phase] = self.fleet(phase, 2 * steps), 2 * steps
+        return self._fleets[phase][0]
+
+    def start(self, phase, steps):
+        """The USV at S in `phase`: (step, cell, heading, duties), duties {vessel: (kind, the
+        heading when it began, whether its first move is still to come)}."""
+        fleet, h = self._fleet_for(phase, steps), NAMED[self.heading]
+        return 0, self.S, h, self._begin({}, z(self.S), h, fleet, 0)
+
+    def move(self, phase, state, a):
+        """One move of the route: (next state, the rules it broke, the gaps to the vessels
+        after it, ended, hit)."""
+        k, cell, h, duties = state
+        fleet = self._fleet_for(phase, k + 1)
+        t = (phase + k) % self.P
+        ((nxt_cell, reward, ended, hit),) = self.outcomes(cell, t, a).keys()
+        step = COMPASS[a]
+        u2, h2 = z(nxt_cell), (step if a != STAY else h)
+        kept, broken = {}, []
+        for name, (kind, h0, first) in duties.items():
+            rule = self._against(kind, h0, first, name, fleet, k, cell, t, step, u2)
+            if rule:
+                broken.append(rule)
+            if not self._clear(kind, h0, name, fleet, k + 1, u2, h2):
+                kept[name] = (kind, h0, False)
+        gaps = [apart(u2, z(v)) for v in fleet[k + 1].values()]
+        broken += ["8" for gap in gaps if not hit and gap < self.safe]
+        duties = self._begin(kept, u2, h2, fleet, k + 1) if not ended else kept
+        return (k + 1, nxt_cell, h2, duties), broken, gaps, ended, reward < 0 or hit
+
     def judge(self, phase, actions):
         """(violations, closest): violations a list of (step, rule) of the route `actions` from
         S in `phase` (a deterministic sea), closest the nearest it came to any vessel."""
-        steps = len(actions) + 4 * WARNING * self.P
-        if self._fleets.get(phase, ((), 0))[1] < steps:  # followed once per start phase
-            self._fleets[phase] = self.fleet(phase, 2 * steps), 2 * steps
-        fleet = self._fleets[phase][0]
-        u, h = z(self.S), NAMED[self.heading]
-        cell = self.S
-        duties = self._begin({}, u, h, fleet, 0)
-        out, closest = [], math.inf
+        state, out, closest = self.start(phase, len(actions)), [], math.inf
         for k, a in enumerate(actions):
-            t = (phase + k) % self.P
-            (nxt_cell, reward, ended, hit), = self.outcomes(cell, t, a).keys()
-            step = COMPASS[a]
-            u2, h2 = z(nxt_cell), (step if a != STAY else h)
-            kept = {}
-            for name, (kind, h0, first) in duties.items():
-                rule = self._against(kind, h0, first, name, fleet, k, cell, t, step, u2)
-                if rule:
-                    out.append((k, rule))
-                if not self._clear(kind, h0, name, fleet, k + 1, u2, h2):
-                    kept[name] = (kind, h0, False)
-            for name, v in fleet[k + 1].items():
-                gap = apart(u2, z(v))
-                closest = min(closest, gap)
-                if not hit and gap < self.safe:
-                    out.append((k, "8"))
+            state, broken, gaps, ended, _ = self.move(phase, state, a)
+            out += [(k, rule) for rule in broken]
+            closest = min([closest] + gaps)
             if ended:
                 break
-            duties = self._begin(kept, u2, h2, fleet, k + 1)
-            cell, u, h = nxt_cell, u2, h2
         return out, closest
+
+    def shortest(self, phase, limit):
+        """The fewest moves from S in `phase` to G with no collision and no rule broken, by a
+        breadth-first search over the judge's own states (None within `limit` moves)."""
+        frontier, seen = [self.start(phase, limit)], set()
+        for length in range(1, limit + 1):
+            grown = []
+            fleet = self._fleet_for(phase, length)
+            for state in frontier:
+                for a in self.actions:
+                    nxt, broken, _, ended, hit = self.move(phase, state, a)
+                    if broken or hit:
+                        continue
+                    if ended:
+                        return length
+                    k, cell, h, duties = nxt
+                    key = (cell, (phase + k) % self.P, h, tuple(sorted(
+                        (str(fleet[k][n]), kind, str(h0), first)
+                        for n, (kind, h0, first) in duties.items())))  # fmt: skip
+                    if key not in seen:
+                        seen.add(key)
+                        grown.append(nxt)
+            frontier = grown
+        return None
 
     # -- what a vessel is doing
     def _future(self, name, fleet, k, n):

@@ -59,6 +59,7 @@ TINY = {
     "crossing from starboard": tiny([-90]),
     "crossing from port": tiny([90]),
     "overtaking": tiny([encounters.SLOW]),
+    "head-on down a straight lane": HEAD_ON_9X7,
 }
 
 
@@ -150,65 +151,66 @@ def colreg_default_safe():
     return SeaConfig.safe
 
 
+@pytest.mark.parametrize("safe", [1, 2])
+@pytest.mark.parametrize("name", list(TINY))
+def test_on_tiny_seas_the_seamans_shortest_route_is_t_star_colreg(name, safe):
+    """From every start phase the Seaman's own search (over its own states: cell, step, heading,
+    duties) finds a compliant route of T*_COLREG moves and none shorter: the planner is neither
+    looser nor stricter than the words."""
+    assert not t_star_disagreements(TINY[name], safe), t_star_disagreements(TINY[name], safe)
+
+
+def t_star_disagreements(text, safe, phases=None):
+    """The start phases where the Seaman's shortest compliant route is not T*_COLREG."""
+    sea, judge = Sea(text, rules="colreg", safe=safe), Seaman(text, safe)
+    ref, out = sea.reference(), []
+    for phase in ref.s_phases if phases is None else phases:
+        best = judge.shortest(int(phase), int(ref.t_star_from_s[phase]) + 1)
+        if best != ref.t_star_from_s[phase]:
+            out.append(f"phase {phase}: the Seaman's {best}, T*_COLREG {ref.t_star_from_s[phase]}")
+    return out
+
+
+def move_disagreements(text, safe, limit=None):
+    """States of the planner where a move's broken rules differ from the Seaman's verdict on
+    that move from the same state (its duties rebuilt from the planner's obligations)."""
+    sea, judge = Sea(text, rules="colreg", safe=safe), Seaman(text, safe)
+    ref, P, W, out = sea.reference(), sea.period, sea.width, []
+    fleet = judge._fleet_for(0, 2 * P)
+    for s, (base, heading, obligations) in enumerate(ref.states[:limit]):
+        cell, k = (base // P // W, base // P % W), base % P + P  # a step of phase base % P
+        names = {v: n for n, v in fleet[k].items()}
+        duties = {names[x]: (kind, COMPASS_OF[h0 if h0 >= 0 else heading], not freed)
+                  for x, kind, h0, freed in obligations}  # fmt: skip
+        for a in range(sea.n_actions):
+            if ref.prob[s, a, 0] != 1:
+                continue
+            _, broken, _, _, _ = judge.move(0, (k, cell, COMPASS_OF[heading], duties), a)
+            mine = {n for i, n in enumerate(RULE_NAMES) if ref.breaks[s, a, 0] >> i & 1}
+            if mine != set(broken):
+                out.append(f"{ref.states[s]} move {'UDLRS'[a]}: {sorted(mine)}, the Seaman's "
+                           f"{sorted(set(broken))}")  # fmt: skip
+    return out
+
+
+COMPASS_OF = {UP: 1j, DOWN: -1j, LEFT: -1, RIGHT: 1}
+
+
 @pytest.mark.parametrize(
     "name, safe",
-    [pytest.param(n, s, marks=() if (n, s) == ("head-on", 2) else pytest.mark.slow)
+    [pytest.param(n, s, marks=() if (n, s) == ("head-on", 1) else pytest.mark.slow)
      for n in TINY for s in (1, 2)],
 )  # fmt: skip
-def test_on_tiny_seas_the_seamans_shortest_route_is_t_star_colreg(name, safe, request):
-    """Every route shorter than T*_COLREG from S breaks a rule or misses G, by the Seaman's
-    judge (a search over all of them), and a route of T*_COLREG passes it: the planner is
-    neither looser nor stricter than the words. The fast tier searches from the two start
-    phases where the rules cost most, the slow tier from every one."""
-    text = TINY[name]
-    sea, judge = Sea(text, rules="colreg", safe=safe), Seaman(text, safe)
-    ref = sea.reference()
-    phases = ref.s_phases
-    if not request.config.getoption("--slow"):
-        phases = sorted(phases, key=lambda p: ref.t_free_from_s[p] - ref.t_star_from_s[p])[:2]
-    for phase in phases:
-        best = seamans_shortest(judge, int(phase), int(ref.t_star_from_s[phase]))
-        assert best == ref.t_star_from_s[phase], (
-            f"{name}, safe {safe}, phase {phase}: the Seaman's shortest compliant route has "
-            f"{best} moves, T*_COLREG {ref.t_star_from_s[phase]}"
-        )
-
-
-def seamans_shortest(judge, phase, limit):
-    """The fewest moves of a route from S in `phase` that reaches G, meets no vessel and breaks
-    no rule by the Seaman, searched breadth first up to `limit` moves (None beyond)."""
-    frontier = [[]]
-    for length in range(1, limit + 1):
-        grown = []
-        for prefix in frontier:
-            for a in judge.actions:
-                actions = prefix + [a]
-                broken, _ = judge.judge(phase, actions)
-                end = walk(judge, phase, actions)
-                if broken or end == "hit":
-                    continue
-                if end == "G":
-                    return length
-                grown.append(actions)
-        frontier = grown
-    return None
-
-
-def walk(world, phase, actions):
-    """Where the actions end: "G", "hit" (a collision) or "open"."""
-    cell = world.S
-    for k, a in enumerate(actions):
-        ((cell, reward, ended, _),) = world.outcomes(cell, (phase + k) % world.P, a).keys()
-        if reward < 0:
-            return "hit"
-        if ended:
-            return "G" if k == len(actions) - 1 else "hit"
-    return "open"
+def test_every_move_of_every_state_is_judged_as_the_seaman_judges_it(name, safe):
+    """At every state the planner reaches on a tiny sea, each move breaks the rules the Seaman
+    says it breaks from the same state: the rules agree move by move, not only on the optimum."""
+    problems = move_disagreements(TINY[name], safe)
+    assert not problems, f"{len(problems)} moves disagree, e.g.\n" + "\n".join(problems[:5])
 
 
 def dropped_after_a_turn(original):
-    def advance(self, cell, phase, heading, obligations, action, to):
-        h2, kept, bits = original(self, cell, phase, heading, obligations, action, to)
+    def advance(self, cell, phase, heading, obligations, action, to, hit=False):
+        h2, kept, bits = original(self, cell, phase, heading, obligations, action, to, hit)
         if action < 4 and action != heading:  # a turn forgets what was in force
             kept = tuple(sorted(o for o in self.fresh(to, (phase + 1) % self.sea.period, h2)))
         return h2, kept, bits
@@ -225,9 +227,16 @@ def first_move_unjudged(original):
 
 def side_from_the_move(original):
     def forbidden(kind, h0, freed, step, to, vessel_after, bow, hold_unsafe):
-        if kind == "head-on" and step != (0, 0):
-            h0 = step
-        return original(kind, h0, freed, step, to, vessel_after, bow, hold_unsafe)
+        if kind != "head-on":
+            return original(kind, h0, freed, step, to, vessel_after, bow, hold_unsafe)
+        if step == (-colreg.starboard(h0)[0], -colreg.starboard(h0)[1]):
+            return "14"
+        h = step if step != (0, 0) else h0  # the side read from this move, not the encounter's
+        if vessel_after is not None:
+            d = (vessel_after[0] - to[0], vessel_after[1] - to[1])
+            if colreg.dot(d, h) <= 0 and colreg.dot(d, colreg.starboard(h)) >= 0:
+                return "14"
+        return None
 
     return forbidden
 
@@ -243,13 +252,21 @@ MUTANT_SEAS = [SUITE[0], SUITE[1], SUITE[11]]  # head-on, crossing from starboar
 
 @pytest.mark.parametrize("mutant", list(MUTANTS))
 def test_every_planner_mutant_fails_the_seaman(mutant, monkeypatch):
-    """A planner with one mistake plans a route the Seaman calls a violation (or counts none in
-    a route that escaped the former rules) on the escapes or a few suite cases."""
+    """A planner with one mistake lets an escape of one move through again, or plans, on a
+    tiny sea or a suite case, a route the Seaman calls a violation, or a T*_COLREG other than
+    the Seaman's shortest compliant route."""
     owner, name, make = MUTANTS[mutant]
     monkeypatch.setattr(owner, name, make(getattr(owner, name)))
     for text, phase, route in ESCAPES.values():
-        if not env_violations(text, phase, [MOVES[m] for m in route.split()], safe=1):
-            return  # an escape the mutant lets through again
+        for safe in (1, 2):
+            if not env_violations(text, phase, [MOVES[m] for m in route.split()], safe=safe):
+                return  # an escape the mutant lets through again
+    if move_disagreements(HEAD_ON_9X7, 1) or move_disagreements(TINY["crossing from port"], 1):
+        return
+    for text in TINY.values():
+        for safe in (1, 2):
+            if seaman_passes(text, safe) or t_star_disagreements(text, safe):
+                return
     for path in MUTANT_SEAS:
         if seaman_passes(Path(path).read_text(), 2):
             return

@@ -618,28 +618,51 @@ def colreg():
 UP_ = (-1, 0)  # the USV's heading in these tests: up, towards row 0
 
 
+def line(start, step, n=4, pace=1):
+    """A vessel's next n cells from `start` along `step`, `pace` steps a cell."""
+    return [(start[0] + (k // pace) * step[0], start[1] + (k // pace) * step[1])
+            for k in range(1, n + 1)]  # fmt: skip
+
+
 @pytest.mark.ex12
 @pytest.mark.parametrize(
-    "vessel, course, expected, why",
+    "vessel, course, path, safe, expected, why",
     [
-        ((4, 7), (0, -1), "give-way", "westbound from the starboard side: the USV keeps out"),
-        ((4, 1), (0, 1), "stand-on", "eastbound from the port side: the USV stands on"),
-        ((4, 4), (1, 0), "head-on", "southbound, dead ahead, on a reciprocal course"),
-        ((4, 5), (1, 0), "head-on", "reciprocal one column to starboard: they pass within a cell"),
-        ((4, 6), (1, 0), "none", "reciprocal two columns off: they pass two cells apart"),
-        ((8, 4), (1, 0), "none", "reciprocal but astern: going away"),
-        ((6, 4), (-1, 0), "none", "the same heading: one speed, so no overtaking"),
-        ((5, 4), (0, -1), "give-way", "dead ahead, crossing from starboard to port"),
-        ((5, 4), (0, 1), "stand-on", "dead ahead, crossing from port to starboard"),
-        ((3, 8), (0, -1), "give-way", "at the edge of the range: 4 rows and 4 columns away"),
-        ((2, 8), (0, -1), "none", "one row beyond the range, though held on course it would meet"),
-        ((4, 6), (0, 1), "none", "within range but going away east: the courses never close"),
+        ((4, 7), (0, -1), line((4, 7), (0, -1)), 1, "give-way",
+         "westbound from the starboard side, meeting the USV's course in 3 steps"),
+        ((4, 1), (0, 1), line((4, 1), (0, 1)), 1, "stand-on", "eastbound from the port side"),
+        ((3, 4), (1, 0), line((3, 4), (1, 0)), 1, "head-on", "southbound, dead ahead"),
+        ((3, 5), (1, 0), line((3, 5), (1, 0)), 1, "head-on",
+         "reciprocal one column to starboard: they would pass one cell apart"),
+        ((3, 6), (1, 0), line((3, 6), (1, 0)), 1, "none",
+         "reciprocal two columns off: two cells apart, beyond a safe distance of 1"),
+        ((3, 6), (1, 0), line((3, 6), (1, 0)), 2, "none",
+         "reciprocal two columns off, within a safe distance of 2: no head-on, two columns aside"),
+        ((8, 4), (1, 0), line((8, 4), (1, 0)), 1, "none", "reciprocal but astern: going away"),
+        ((5, 4), (-1, 0), line((5, 4), (-1, 0), pace=2), 1, "overtaking",
+         "ahead on the USV's own course at half its speed: the USV closes on it"),
+        ((4, 4), (-1, 0), line((4, 4), (-1, 0)), 1, "none",
+         "ahead on the same course at the same speed, three cells off: it never closes"),
+        ((5, 4), (0, -1), line((5, 4), (0, -1)), 1, "give-way",
+         "dead ahead, crossing from starboard to port"),
+        ((5, 4), (0, 1), line((5, 4), (0, 1)), 1, "stand-on",
+         "dead ahead, crossing from port to starboard"),
+        ((7, 13), (0, -1), line((7, 13), (0, -1)), 1, "none", "nine columns off: beyond the range"),
+        ((4, 6), (0, 1), line((4, 6), (0, 1)), 1, "none", "within range, going away east"),
+        ((3, 7), (1, -1), [(4, 7), (4, 6), (5, 6), (5, 5)], 1, "none",
+         "a staircase from ahead to starboard that keeps two cells off: no risk at safe 1"),
+        ((3, 7), (1, -1), [(4, 7), (4, 6), (5, 6), (5, 5)], 2, "give-way",
+         "the same staircase at safe 2: within the safe distance, from starboard"),
+        ((4, 1), (0, -1), [(4, 0), None, None, None], 1, "none", "leaving the chart westward"),
     ],
-)
-def test_ex12_encounters_of_a_usv_heading_up(vessel, course, expected, why):
+)  # fmt: skip
+def test_ex12_encounters_of_a_usv_heading_up(vessel, course, path, safe, expected, why):
     """The USV at (7, 4) heading up (rows grow downward: up is row - 1, starboard col + 1)."""
-    got = colreg().encounter((7, 4), UP_, vessel, course)
-    assert got == expected, f"a vessel at {vessel} heading {course}: {why}; expected {expected!r}, got {got!r}"
+    got = colreg().encounter((7, 4), UP_, vessel, course, path, safe)
+    assert got == expected, (
+        f"a vessel at {vessel} on course {course}, safe {safe}: {why}; expected {expected!r}, "
+        f"got {got!r}"
+    )
 
 
 @pytest.mark.ex12
@@ -648,55 +671,51 @@ def test_ex12_starboard_with_rows_growing_downward():
     the USV's starboard side (the USV gives way), one coming south from above on its port side."""
     c = colreg()
     assert c.starboard((0, 1)) == (1, 0), "facing east with rows growing downward, starboard is +row"
-    got = c.encounter((3, 3), (0, 1), (6, 5), (-1, 0))
+    got = c.encounter((3, 3), (0, 1), (6, 6), (-1, 0), line((6, 6), (-1, 0)), 1)
     assert got == "give-way", f"a vessel below, northbound, is on the starboard side: got {got!r}"
-    got = c.encounter((3, 3), (0, 1), (0, 5), (1, 0))
+    got = c.encounter((3, 3), (0, 1), (0, 6), (1, 0), line((0, 6), (1, 0)), 1)
     assert got == "stand-on", f"a vessel above, southbound, is on the port side: got {got!r}"
 
 
-@pytest.mark.ex12
-def test_ex12_no_heading_no_encounter():
-    """Before its first move the USV has no course: nothing is classified."""
-    got = colreg().encounter((7, 4), None, (6, 4), (1, 0))
-    assert got == "none", f"the USV has not moved yet, so no encounter: got {got!r}"
+UP, RIGHT, LEFT, STAY_ = (-1, 0), (0, 1), (0, -1), (0, 0)  # moves as (dr, dc), heading up
 
 
 @pytest.mark.ex12
 @pytest.mark.parametrize(
-    "usv, vessels, action, hold_collides, expected, why",
+    "kind, freed, step, to, after, bow, hold_unsafe, expected, why",
     [
-        ((5, 4), [((4, 7), (0, -1))], "UP", False, {"15"}, "give-way: (4, 4) is ahead of its bow"),
-        ((6, 4), [((5, 6), (0, -1))], "UP", False, {"15"}, "give-way: (5, 4) is ahead of its bow"),
-        ((6, 4), [((5, 6), (0, -1))], "RIGHT", False, set(), "give-way: to starboard, astern of it"),
-        ((7, 4), [((4, 4), (1, 0))], "LEFT", False, {"14"}, "head-on: a turn to port"),
-        ((7, 4), [((4, 4), (1, 0))], "UP", False, {"14"}, "head-on: holding on, bow to bow"),
-        ((7, 4), [((4, 5), (1, 0))], "UP", False, {"14"}, "head-on: holding on passes starboard to starboard"),
-        ((7, 4), [((4, 4), (1, 0))], "RIGHT", False, set(), "head-on: a turn to starboard"),
-        ((7, 4), [((4, 3), (1, 0))], "UP", False, set(), "head-on to port: holding on passes port to port"),
-        ((7, 4), [((4, 1), (0, 1))], "RIGHT", False, {"17"}, "stand-on: a turn, where it must hold on"),
-        ((7, 4), [((4, 1), (0, 1))], "UP", False, set(), "stand-on: holding on"),
-        ((7, 4), [((4, 1), (0, 1))], "DOWN", True, set(), "stand-on: holding on collides (Rule 17's last resort)"),
-        ((7, 4), [((4, 4), (1, 0)), ((4, 1), (0, 1))], "LEFT", False, {"14", "17"}, "two encounters, two rules"),
+        ("give-way", False, UP, (4, 4), (4, 6), {(4, 5), (4, 4), (4, 3)}, False, "15",
+         "the move enters the track ahead of the vessel's bow"),
+        ("give-way", False, RIGHT, (5, 5), (4, 6), {(4, 5), (4, 4), (4, 3)}, False, None,
+         "to starboard, clear of the bow's track"),
+        ("give-way", False, LEFT, (4, 3), (4, 6), {(4, 5), (4, 4), (4, 3)}, False, "15",
+         "ahead of the bow at any heading, sideways too"),
+        ("overtaking", False, LEFT, (4, 3), (5, 3), {(4, 3), (3, 3)}, False, "13",
+         "cutting across the bow of the vessel it overtakes"),
+        ("head-on", False, LEFT, (7, 3), (4, 4), set(), False, "14", "a turn to port"),
+        ("head-on", False, RIGHT, (7, 5), (5, 4), set(), False, None, "a turn to starboard"),
+        ("head-on", False, UP, (5, 4), (5, 5), set(), False, "14",
+         "the vessel comes abeam on the starboard side: starboard to starboard"),
+        ("head-on", False, UP, (5, 5), (5, 4), set(), False, None,
+         "the vessel comes abeam on the port side: port to port"),
+        ("head-on", False, UP, (6, 4), (4, 4), set(), False, None, "still ahead: nothing yet"),
+        ("stand-on", False, UP, (6, 4), (4, 2), set(), False, None, "course and speed kept"),
+        ("stand-on", False, RIGHT, (7, 5), (4, 2), set(), False, "17", "the first move turns"),
+        ("stand-on", False, STAY_, (7, 4), (4, 2), set(), False, "17", "the first move stops"),
+        ("stand-on", True, RIGHT, (7, 5), (4, 2), set(), False, None,
+         "freed after a step: it may turn to starboard"),
+        ("stand-on", True, LEFT, (7, 3), (4, 2), set(), False, "17",
+         "freed, but never to port for a vessel on the port side"),
+        ("stand-on", False, RIGHT, (7, 5), (6, 3), set(), True, None,
+         "holding on would be unsafe: it acts at once"),
     ],
 )  # fmt: skip
-def test_ex12_the_moves_the_rules_forbid(usv, vessels, action, hold_collides, expected, why):
-    """forbidden(usv, UP, action, vessels, hold_collides), each case by hand."""
-    c = colreg()
-    move = {"UP": c.UP, "DOWN": c.DOWN, "LEFT": c.LEFT, "RIGHT": c.RIGHT}[action]
-    got = c.forbidden(usv, c.UP, move, vessels, hold_collides)
-    assert got == expected, f"{why}: expected the rules {expected or '{}'}, got {got or '{}'}"
-
-
-@pytest.mark.ex12
-def test_ex12_the_heading_is_the_last_move_not_the_next():
-    """The rules judge a move by the heading the USV has (its last move): heading up with a
-    vessel crossing from port, a turn to the right breaks Rule 17; judged as if the USV were
-    already heading right, nothing would be broken."""
-    c = colreg()
-    got = c.forbidden((7, 4), c.UP, c.RIGHT, [((4, 1), (0, 1))], False)
-    assert got == {"17"}, f"heading up, standing on, turning right: expected {{'17'}}, got {got}"
-    got = c.forbidden((7, 4), c.NO_HEADING, c.RIGHT, [((4, 1), (0, 1))], False)
-    assert got == set(), f"with no heading yet no rule binds: got {got}"
+def test_ex12_the_moves_an_obligation_forbids(kind, freed, step, to, after, bow, hold_unsafe,
+                                              expected, why):  # fmt: skip
+    """forbidden(kind, UP, freed, step, to, vessel_after, bow, hold_unsafe), each case by hand:
+    the USV was heading up when the encounter began."""
+    got = colreg().forbidden(kind, UP, freed, step, to, after, frozenset(bow), hold_unsafe)
+    assert got == expected, f"{kind}: {why}: expected {expected!r}, got {got!r}"
 
 
 # ------------------------------------------------------------------ every exercise: golden cases

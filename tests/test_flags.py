@@ -49,6 +49,7 @@ def other_value(action, tmp_path):
         "train_maps": ["islands:10-12"],
         "shaping": ["none", "--train-maps", "islands:10-12"],  # a setting of many charts
         "memory": ["chart", "--train-maps", "islands:10-12"],
+        "safe": ["1", "--rules", "colreg"],  # the safe distance is one of the rules of the road
     }
     if action.dest in special:
         return [name, *special[action.dest]]
@@ -103,14 +104,15 @@ def test_compare_honours_or_refuses_every_flag(tmp_path):
         (tmp_path / "cmp" / "setting.json").unlink(missing_ok=True)
         plan, args = compare_plan(words, tmp_path)
         if isinstance(plan, str):
-            assert plan.startswith(action.option_strings[0].split("=")[0].rstrip()) or (
+            assert plan.split(":")[0] in words or (
                 f"--{action.dest.replace('_', '-')}" in plan
             ), f"{words}: refused without naming the flag: {plan}"
             if action.dest in SEA_SETTINGS:  # refused on the static maps 1-4, honoured on a sea
                 assert "applies only to a dynamic sea" in plan, plan
                 (tmp_path / "cmp" / "setting.json").unlink(missing_ok=True)
                 on_sea, _ = compare_plan([*words, "--maps", SEA], tmp_path)
-                assert on_sea[3]["env"][action.dest] == words[1], f"{words} on a sea: {on_sea}"
+                assert not isinstance(on_sea, str), f"{words} refused on a sea: {on_sea}"
+                assert str(on_sea[3]["env"][action.dest]) == words[1], f"{words} on a sea: {on_sea}"
                 continue
             assert action.dest in compare.REFUSED, f"{words} refused, but not listed: {plan}"
             continue
@@ -157,8 +159,9 @@ def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
             train.build(args, given)
         return
     if action.dest in SEA_SETTINGS:  # refused on a static map, honoured on a sea
-        with pytest.raises(ValueError, match=f"{action.option_strings[0]}: applies only to a dyn"):
+        with pytest.raises(ValueError, match="applies only to a dyn") as refused:
             train.build(args, given)
+        assert str(refused.value).split(":")[0] in words, f"{words}: {refused.value}"
         argv += ["--map", SEA]
         run, _ = train.build(PARSER.parse_args(argv), given_dests(PARSER, argv))
         assert getattr(run.env.settings, action.dest) != getattr(SeaConfig(), action.dest)

@@ -247,7 +247,7 @@ def test_static_rules_still_apply():
         ("S....\n.....\n....G\nlane 1,0 1,7 back\n", "off the 3x5 map"),
         ("S....\n.....\n....G\nlane 0,0 0,3 back\n", "crosses the start S"),
         ("S....\n.....\n....G\nlane 2,1 2,4 back\n", "crosses the goal G"),
-        ("S....\n.....\n....G\nlane 1,0 2,1 back\n", "share no row or column"),
+        ("S....\n.....\n....G\nlane 1,0 1,3 1,1 back\n", "must not cross itself"),
         ("S....\n.....\n....G\ncurrent 1,0 1,4 sideways\n", "a current is"),
         ("S....\n.....\n....G\ncurrent 1,0 1,4 up 1.5\n", "probability"),
         ("S....\n.....\n....G\ncurrent 1,0 1,9 up\n", "reaches off"),
