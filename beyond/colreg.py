@@ -24,7 +24,9 @@ The USV has a heading from the start (the sea's `heading` line, or toward G); ST
 An encounter begins when a vessel with no obligation in force is within RANGE cells and, both
 held on course (the USV one cell a step along its heading, the vessel along its scripted track),
 they come within `safe` cells of each other within HORIZON steps: the same warning in time for
-every kind (a head-on pair closes two cells a step, so it is met twice as far off as a crossing). It is classified once, then:
+every kind (a head-on pair closes two cells a step, so it is met twice as far off as a crossing).
+The kind is read from the course the vessel will have where they would come that close (a
+vessel still on the jog that brings it onto the USV's line is met head-on, as it will be). It is classified once, then:
 - overtaking: the vessel ahead on the USV's own course (it is slower: it is being closed on);
 - head-on: the vessel ahead on the reciprocal course, at most one column to either side;
 - give-way: any other course, the vessel on the starboard side (or dead ahead and crossing
@@ -97,8 +99,9 @@ def cheb(a, b):
 
 def encounter(usv, heading, vessel, course, path, safe):
     """The kind of encounter that begins between the USV at cell `usv` with `heading` and a
-    vessel at `vessel` on `course` (both (dr, dc) steps), or "none". path: the vessel's cells
-    in the next steps (path[k - 1] after k steps; None once it has left the chart).
+    vessel at `vessel` that meets it on `course` (both (dr, dc) steps; the course is the
+    vessel's where the two would come within `safe` cells), or "none". path: the vessel's
+    cells in the next steps (path[k - 1] after k steps; None once it has left the chart).
 
     An encounter: the vessel within RANGE cells and, the USV held on course (usv + k heading),
     the two within `safe` cells at some step k = 0 .. min(HORIZON, len(path)). Its kind: see
@@ -119,12 +122,18 @@ def encounter(usv, heading, vessel, course, path, safe):
     # END EXERCISE
 
 
-def at_risk(usv, heading, vessel, path, safe):
-    """Whether, the USV held on course (usv + k heading) and the vessel on its path, the two
-    come within `safe` cells at some step k = 0 .. HORIZON (path[k - 1] after k steps)."""
+def meeting(usv, heading, vessel, path, safe):
+    """The first step k = 0 .. HORIZON at which, the USV held on course (usv + k heading) and
+    the vessel on its path (path[k - 1] after k steps), the two are within `safe` cells; None
+    if they never are."""
     cells = [vessel] + list(path[:HORIZON])
-    return any(v is not None and cheb((usv[0] + k * heading[0], usv[1] + k * heading[1]), v) <= safe
-               for k, v in enumerate(cells))  # fmt: skip
+    return next((k for k, v in enumerate(cells) if v is not None
+                 and cheb((usv[0] + k * heading[0], usv[1] + k * heading[1]), v) <= safe), None)  # fmt: skip
+
+
+def at_risk(usv, heading, vessel, path, safe):
+    """Whether the two come within `safe` cells within HORIZON steps, both on course."""
+    return meeting(usv, heading, vessel, path, safe) is not None
 
 
 def forbidden(kind, h0, freed, step, to, vessel_after, bow, hold_unsafe):
@@ -256,11 +265,22 @@ class Rules:
         key = (cell, phase, heading)
         if key not in self._begin:  # a function of (cell, phase, heading): worked out once
             tr, h = self.traffic, STEPS[heading]
-            kinds = [(x, encounter(cell, h, x, tr.course[phase][x], tr.path[phase][x], self.safe))
+            kinds = [(x, encounter(cell, h, x, self._meeting_course(cell, h, phase, x),
+                                   tr.path[phase][x], self.safe))
                      for x in sorted(tr.occupied[phase])]  # fmt: skip
             self._begin[key] = [(x, kind, heading if kind in ("head-on", "stand-on") else -1, False)
                                 for x, kind in kinds if kind != "none"]  # fmt: skip
         return [o for o in self._begin[key] if o[0] not in taken]
+
+    def _meeting_course(self, cell, h, phase, x):
+        """The course of the vessel at x where, both on course, it would come within the safe
+        distance (its course now if it never would): the aspect it meets the USV with, so that
+        a vessel about to turn onto a reciprocal course is met head-on."""
+        tr = self.traffic
+        k = meeting(cell, h, x, tr.path[phase][x], self.safe)
+        if not k:
+            return tr.course[phase][x]
+        return tr.course[(phase + k) % self.sea.period][tr.path[phase][x][k - 1]]
 
     def advance(self, cell, phase, heading, obligations, action, to, hit=False):
         """One move: action from (cell, phase, heading, obligations) ending in cell `to` (hit:

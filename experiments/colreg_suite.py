@@ -4,7 +4,8 @@ its table (compliant, on time against T*_COLREG, violations by rule).
     python experiments/colreg_suite.py --csv results/imazu.csv             # the Imazu suite, 10 seeds
     python experiments/colreg_suite.py --maps maps/seas/encounters/*.txt --csv results/held_out.csv
     python experiments/colreg_suite.py --table results/imazu.csv           # the table again
-    python experiments/colreg_suite.py --costs                             # what each rule costs
+    python experiments/colreg_suite.py --costs --safe 2                    # what each rule costs
+    python experiments/colreg_suite.py --suite-table                       # against Imazu's table
 
 Each run is what `python train.py --map M --rules colreg --seed S` trains (study/recipe.py's
 settings, early stopping as train.py), judged by Sea.judge from S at every start phase. A seed is
@@ -121,6 +122,48 @@ def costs(specs, safe):
     return "\n".join(lines)
 
 
+def suite_table():
+    """The Imazu suite against the published table: per case and target, the published course
+    and kind, the grid's course, where and when it meets the USV from phase 0, and the kind of
+    encounter the rules classify it as when the USV holds its course up from S in phase 0."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "maps"))
+    import encounters
+    from beyond.sea import Sea
+
+    lines = ["| case | published course | published kind | grid course | meets the USV | classified |",
+             "|---|---|---|---|---|---|"]  # fmt: skip
+    for number, (name, courses) in enumerate(encounters.IMAZU, start=1):
+        text, placed = encounters.encounter_sea(name, courses)
+        sea = Sea(text, rules="colreg")
+        kinds = _classified(sea)
+        for j, (course, meet, when) in enumerate(placed):
+            grid = {180: "180, down the line", encounters.SLOW: "0 at half speed, up the line"}
+            shown = grid.get(course) or encounters.GRID_DEGREES[encounters.GRID_COURSE[course]]
+            where = f"{meet[0]},{meet[1]} at step {when}"
+            lines.append(f"| {number if j == 0 else ''} | {course} | "
+                         f"{encounters.published_kind(course)} | {shown} | {where} | "
+                         f"{kinds.get(j, 'none')} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def _classified(sea):
+    """{lane number: the kind its vessel's encounter begins as} along the straight route up from
+    S in phase 0 (the first encounter with a vessel of each lane)."""
+    lane_of = {}
+    for j, track in enumerate(sea.tracks):
+        for cell in map(tuple, track):
+            lane_of.setdefault(cell, j)
+    rules, cell, heading, found = sea.rules, sea.start, sea.start_heading, {}
+    obligations = tuple(sorted(rules.fresh(cell, 0, heading)))
+    for t in range(sea.height - 1):
+        for x, kind, _, _ in obligations:
+            found.setdefault(lane_of[x], kind)
+        to = (cell[0] - 1, cell[1])
+        heading, obligations, _ = rules.advance(cell, t % sea.period, heading, obligations, 0, to)
+        cell = to
+    return found
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--maps", nargs="+", default=sorted(glob.glob("maps/seas/imazu/*.txt")))
@@ -130,15 +173,20 @@ def main():
     p.add_argument("--table", metavar="CSV", help="print the table of a CSV written before")
     p.add_argument("--costs", action="store_true", help="print what each rule costs (no training)")
     p.add_argument("--safe", type=int, default=2, help="--costs: the safe distance in cells")
+    p.add_argument("--suite-table", action="store_true",
+                   help="print the suite against Imazu's published table (no training)")
     args = p.parse_args()
     if args.costs:
         print(costs(args.maps, args.safe))
+        return
+    if args.suite_table:
+        print(suite_table())
         return
     if args.table:
         with open(args.table) as f:
             print(table(list(csv.DictReader(f))))
         return
-    tasks = [(spec, seed) for spec in args.maps for seed in range(args.seeds)]
+    tasks = [(spec, seed) for seed in range(args.seeds) for spec in args.maps]  # seed 0 first
     rows = []
     with mp.Pool(args.jobs) as pool:
         for row in pool.imap_unordered(run_one, tasks):

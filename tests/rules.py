@@ -337,13 +337,20 @@ class Seaman(World):
         points = [z(fleet[k][name])] + self._future(name, fleet, k, WARNING)
         return any(p is not None and apart(u + i * h, p) <= self.safe for i, p in enumerate(points))
 
+    def _meets(self, u, h, name, fleet, k):
+        """The step at which, both on course, the vessel first comes within the safe distance
+        (k itself if it never does): its course is read there."""
+        points = [z(fleet[k][name])] + self._future(name, fleet, k, WARNING)
+        return next((k + i for i, p in enumerate(points)
+                     if p is not None and apart(u + i * h, p) <= self.safe), k)
+
     # -- the rules
     def _begin(self, duties, u, h, fleet, k):
         duties = dict(duties)
         for name, v in fleet[k].items():
             if name in duties or apart(u, z(v)) > FAR or not self._risk(u, h, name, fleet, k):
                 continue
-            d, c = z(v) - u, self._course(name, fleet, k)
+            d, c = z(v) - u, self._course(name, fleet, self._meets(u, h, name, fleet, k))
             ahead, right = along(d, h), along(d, h * -1j)
             if c == h:
                 kind = "overtaking" if ahead > 0 else None
