@@ -5,7 +5,7 @@
 
 suite: every sea of maps/seas/imazu/ with its lanes (the arrow at each lane's end shows which
 way its vessels go), T* and T*_COLREG from S in phase 0, the phase whose vessels meet the USV.
-encounters: the cases of one vessel (head-on, crossing from starboard, crossing from port),
+encounters: the cases of one vessel (head-on, crossing from starboard and from port, overtaking),
 each trained as `python train.py --map M --rules colreg` (seed 0) and followed greedily from S in
 phase 0: the USV's cells numbered by step, and the vessel's cell at each step beside them.
 """
@@ -29,7 +29,8 @@ from beyond.sea import Sea  # noqa: E402
 SUITE = "maps/seas/imazu"
 ONE_OF_EACH = {"head-on (Rule 14)": "01_head-on.txt",
                "crossing from starboard: give way (Rule 15)": "02_crossing_from_starboard.txt",
-               "crossing from port: stand on (Rule 17)": "04_crossing_from_port.txt"}  # fmt: skip
+               "crossing from port: stand on (Rule 17)": "04_crossing_from_port.txt",
+               "overtaking (Rule 13)": "03_overtaking.txt"}  # fmt: skip
 
 
 def lanes(ax, sea):
@@ -59,15 +60,15 @@ def suite_figure(path):
         words = words if len(words) < 30 else words[:28] + "..."
         ax.set_title(f"{int(number)}: {words}\nT* {ref.t_free_from_s[0]:.0f}, T*_COLREG "
                      f"{ref.t_star_from_s[0]:.0f} (phase 0)", fontsize=7)  # fmt: skip
-    fig.suptitle("The Imazu encounters on a 9 x 9 grid: the USV from S to G, the vessels of "
-                 "phase 0 (squares) on one-way lanes")  # fmt: skip
+    fig.suptitle("Imazu's 22 encounters on a 9 x 9 grid: the USV from S to G heading up, the "
+                 "vessels of phase 0 (squares) on one-way lanes from edge to edge")  # fmt: skip
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
 
 
 def encounters_figure(path, seed=0):
-    fig, axes = plt.subplots(1, 3, figsize=(13, 5.6))
+    fig, axes = plt.subplots(1, len(ONE_OF_EACH), figsize=(4.4 * len(ONE_OF_EACH), 5.6))
     for ax, (title, name) in zip(axes, ONE_OF_EACH.items()):
         run = build_run(f"{SUITE}/{name}", {"rules": "colreg"}, "dueling", seed)
         train(run.env, run.agent, run.steps)

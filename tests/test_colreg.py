@@ -76,7 +76,7 @@ def env_violations(text, phase, actions, **settings):
     return found
 
 
-@pytest.mark.parametrize("safe", [1, 2])
+@pytest.mark.parametrize("safe", [1, pytest.param(2, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("name", list(ESCAPES))
 def test_the_escapes_of_one_move_are_violations(name, safe):
     """Each route that escaped the per-move rules breaks a rule, by the Sea's count and by the
@@ -128,7 +128,7 @@ def seaman_passes(text, safe, **settings):
     return problems
 
 
-FAST = ("01_", "04_")  # head-on, crossing from port: the fast tier (the rest in the slow one)
+FAST = ("01_",)  # head-on: the fast tier (the rest in the slow one)
 
 
 @pytest.mark.parametrize(
@@ -151,8 +151,11 @@ def colreg_default_safe():
     return SeaConfig.safe
 
 
-@pytest.mark.parametrize("safe", [1, 2])
-@pytest.mark.parametrize("name", list(TINY))
+@pytest.mark.parametrize(
+    "name, safe",
+    [pytest.param(n, s, marks=() if (n, s) == ("head-on", 2) else pytest.mark.slow)
+     for n in TINY for s in (1, 2)],
+)  # fmt: skip
 def test_on_tiny_seas_the_seamans_shortest_route_is_t_star_colreg(name, safe):
     """From every start phase the Seaman's own search (over its own states: cell, step, heading,
     duties) finds a compliant route of T*_COLREG moves and none shorter: the planner is neither
@@ -250,6 +253,7 @@ MUTANTS = {
 MUTANT_SEAS = [SUITE[0], SUITE[1], SUITE[11]]  # head-on, crossing from starboard, three targets
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mutant", list(MUTANTS))
 def test_every_planner_mutant_fails_the_seaman(mutant, monkeypatch):
     """A planner with one mistake lets an escape of one move through again, or plans, on a
@@ -336,12 +340,13 @@ def test_the_judge_counts_violations_and_the_closest_approach(tmp_path):
 def test_the_optimum_of_the_shaped_rewards_keeps_the_rules():
     """Greedy on Q* of the shaped rewards (a violation -10) reaches G from every start phase of
     a suite case in T*_COLREG steps breaking no rule: -10 is enough to make the rules win."""
-    sea = Sea.from_file(SUITE[4], rules="colreg")
+    sea = Sea.from_file(SUITE[1], rules="colreg")
     _, Q = sea.reference().value_iteration(0.95)
     m = plan.judge(sea, Policy(sea, np.argmax(Q, axis=1)), gamma=0.95)
     assert m["success"] == 1.0 and m["compliant"] == 1.0 and m["optimal_share"] == 1.0, m
 
 
+@pytest.mark.slow
 def test_the_suite_files_are_what_the_script_writes(tmp_path):
     """maps/seas/imazu/ is exactly `python maps/encounters.py DIR`'s output: Imazu's 22 cases."""
     encounters.main([str(tmp_path)])
