@@ -5,7 +5,7 @@ edge: with collision="stay" it would bump there for ever), loops (a reactive pol
 back to a cell it has left never gets out) or runs out of moves (max_steps). Each pair's SPL
 is success * BFS length / max(route length, BFS length) (Anderson et al. 2018, "On Evaluation
 of Embodied Navigation Agents"). The policies:
-- an agent's greedy policy (train.py --evaluate, a checkpoint);
+- an agent's greedy policy (python -m study.evaluate, a checkpoint);
 - the agent's Q-values under the rule's mask (masked): they choose only among the moves into
   water the window shows, never back onto a visited cell while another is free; the rule's
   memory lent to the agent;
@@ -149,7 +149,7 @@ def bfs(task):
 
 def references(agent, mask="none", memory="none"):
     """{name: follower}: the agent (greedy, or under the mask, with its memory), then the rule,
-    the free-space planner and BFS, as --evaluate shows them."""
+    the free-space planner and BFS, as study/evaluate.py shows them."""
     name, follow = ("agent", greedy(agent, memory)) if mask == "none" else (
         f"agent, mask {mask}", masked(agent, memory))  # fmt: skip
     return {name: follow, "rule": rule, "free-space": free_space, "BFS": bfs}
@@ -160,11 +160,15 @@ def evaluate(paths, policies, settings=None, k=PAIRS, seed=0):
     "collision", "loop", "timeout"} (shares of the k pairs; SPL averaged over all k, 0 where
     G was not reached). policies: {name: follower}; settings: per policy name, the env
     settings its tasks are built in (default: the plain defaults). The pairs depend on the
-    chart's cells and the seed only, so every policy gets the same ones."""
+    chart's cells and the seed only, so every policy gets the same ones. paths: the charts'
+    files, or {path: env} of charts already read (each read once)."""
     settings = settings or {}
     rows = []
-    for path in paths:
-        grid = (GridWorld(int(path)) if str(path).isdigit() else GridWorld.from_file(path)).grid
+    read = paths if isinstance(paths, dict) else dict.fromkeys(paths)
+    for path, env in read.items():
+        if env is None:
+            env = GridWorld(int(path)) if str(path).isdigit() else GridWorld.from_file(path)
+        grid = env.grid
         tasks = pairs(grid, k, np.random.default_rng([seed, zlib.crc32(grid.tobytes())]))
         for name, follow in policies.items():
             got = {o: 0 for o in OUTCOMES}

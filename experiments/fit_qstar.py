@@ -25,7 +25,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching 
 
 from beyond import plan  # noqa: E402
 from network import QNetwork, RMSprop  # noqa: E402
-from study.runs import load_env  # noqa: E402
+from study.recipe import load_env  # noqa: E402
 
 
 def q_star(env, gamma, sweeps=300):

@@ -33,7 +33,7 @@ sys.path.insert(0, str(ROOT / "maps"))  # generate.distances, the BFS distance m
 from generate import distances  # noqa: E402
 from loop import EVAL_EVERY, train  # noqa: E402
 from study import checkpoint  # noqa: E402
-from study.runs import load_env  # noqa: E402
+from study.recipe import load_env  # noqa: E402
 from sweep import build, parse_setting  # noqa: E402  (experiments/ is on the path)
 
 

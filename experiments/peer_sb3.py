@@ -34,7 +34,7 @@ from agent import Config  # noqa: E402
 from env import EDGE_MODES  # noqa: E402
 from loop import EVAL_EVERY, PATIENCE, converged_at  # noqa: E402
 from study.recipe import build_run  # noqa: E402
-from study.runs import load_env  # noqa: E402
+from study.recipe import load_env  # noqa: E402
 
 
 class USVGym(gym.Env):

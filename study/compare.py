@@ -8,14 +8,16 @@ same training; the greedy route is still evaluated every --eval-every steps to f
 convergence step (the first evaluation of the final unbroken run of >= --patience optimal
 evaluations, loop.converged_at). The algorithms share every setting except the two that define
 them (the network head and the replay), the paper's "control variable method" (section III-C).
-train.py's other flags are honoured (every Config and env setting, --preset, --steps, --out,
---eval-every, --patience, --quiet) or refused in one line (REFUSED).
+Its flags are its own (`python train.py --compare --help`): every Config and env setting,
+--preset, --steps, --out, --eval-every, --patience, --quiet, and the comparison's --maps,
+--seeds, --jobs, --ablation.
 
 Each finished run lands at once in OUT/runs/<variant>_map<M>_seed<S>/ (history.csv,
 summary.json; written under a temporary name, then renamed), so a rerun of the same command skips
 it. The tables and figures are rebuilt from whatever runs are complete.
 """
 
+import argparse
 import json
 import multiprocessing as mp
 import os
@@ -28,12 +30,13 @@ from pathlib import Path
 
 import numpy as np
 
-from loop import train
-from study.cli import flag
-from study.recipe import CONFIG_KEYS, ENV_KEYS, beyond_measured, build_run
+from agent import Config
+from env import EnvConfig
+from loop import EVAL_EVERY, PATIENCE, train
+from study.cli import Parser, add_setting_flags, count
+from study.recipe import CONFIG_KEYS, PRESETS, beyond, beyond_measured, build_run, load_env
 from study.runs import (
     is_complete,
-    load_env,
     make_output_dir,
     map_label,
     plural,
@@ -54,26 +57,6 @@ VARIANTS = {
 }
 PAPER_VARIANTS = ["dqn", "dueling"]
 COMPARE_STEPS = 15_000  # fixed budget per run, the same for every variant (docs/deviations.md)
-
-# train.py's flags that a comparison cannot honour, with what to use instead.
-REFUSED = {
-    "map": "the comparison's maps are --maps",
-    "seed": "the comparison runs seeds 0..K-1: --seeds K",
-    "algo": "the comparison runs DQN and the paper's method (--ablation adds the other cells)",
-    "per": "the comparison's variants fix the replay (--ablation adds the other cells)",
-    "double": "the comparison's variants fix the target (--ablation adds dueling+double)",
-    "save": "a comparison writes no checkpoints",
-    "load": "a comparison trains every run from scratch",
-    "plot_values": "a comparison draws Figs. 6-9, not one run's values",
-    "animate": "a comparison draws Figs. 6-9, not one run's GIF",
-    "train_maps": "the comparison trains one agent per map (--maps)",
-    "shaping": "the comparison trains on the paper's maps and rewards",
-    "memory": "the comparison trains on the paper's maps, whose agents remember nothing",
-    "evaluate": "a comparison trains its runs; --evaluate plans with a --load checkpoint",
-    "pairs": "a comparison judges each run from S; --pairs is --evaluate's",
-    "mask": "a comparison judges each run's greedy policy; --mask is --evaluate's",
-}
-
 
 # ------------------------------------------------------------------------- runs
 def run_name(variant, spec, seed):
@@ -169,22 +152,54 @@ def collect(runs_dir, variants, specs, seeds):
 
 
 # ------------------------------------------------------------------------- main
-def check_args(args, given, settings):
+def build_parser():
+    """The comparison's flags: its own, and every setting's (a sea's when beyond/sea.py is here)."""
+    p = Parser(prog="python train.py --compare", description=__doc__.splitlines()[0])
+    add = p.add_argument
+    add("--maps", nargs="+", default=["1", "2", "3", "4"], help="maps (default 1-4)")
+    add("--seeds", type=count, default=10, help="seeds 0..K-1 (default 10)")
+    add("--jobs", type=count, default=os.cpu_count() or 1, help="worker processes")
+    add("--ablation", action="store_true", help="add dqn+per, dueling+uniform, +double")
+    add("--preset", choices=sorted(PRESETS), help="named settings; flags beside it override them")
+    add("--steps", type=count, help=f"env steps of every run (default {COMPARE_STEPS:,})")
+    add("--out", help="output directory (default results/compare/)")
+    add("--eval-every", type=count, default=EVAL_EVERY, help="env steps between greedy evaluations")
+    add("--patience", type=count, default=PATIENCE, help="optimal evaluations in a row that "
+        "mark convergence")  # fmt: skip
+    add("--quiet", action="store_true", help="no progress lines")
+    add_setting_flags(p, EnvConfig, "env settings (env.EnvConfig), shared by every run")
+    sea = beyond("sea")
+    if sea:  # a sea among --maps
+        add_setting_flags(p, sea.SeaConfig, "dynamic sea (beyond/sea.py: SeaConfig)",
+                          sea.SEA_SETTINGS)  # fmt: skip
+    add_setting_flags(p, Config, "hyperparameters (agent.Config), shared by every run")
+    return p
+
+
+def main(argv=None):
+    """`python train.py --compare [flags]`. Returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    own = {a.dest for a in parser._actions if a.default is not argparse.SUPPRESS}
+    flags = {k: v for k, v in vars(args).items() if k not in own}
+    try:
+        plan = check_args(args, {**PRESETS.get(args.preset, {}), **flags})
+    except (ValueError, OSError) as e:
+        parser.exit(2, f"{parser.prog}: error: {e}\n")
+    return compare(args, *plan)
+
+
+def check_args(args, settings):
     """Validate a comparison before any run starts; ValueError (one line) on bad input.
 
-    given: the dests of the flags written on the command line (a REFUSED one is an error);
-    settings: {name: value} of the settings given (train.settings), which every run of every
-    variant shares; the map's rules fill in the others (study/recipe.py).
+    settings: {name: value} of the settings given (the preset's under the flags'), which every run of every variant shares;
+    the map's rules fill in the others (study/recipe.py).
     Returns (variants, envs, out, setting) for main; `setting` is everything that changes a
     run, and OUT/setting.json holds it so that a rerun resumes only the same setting.
     """
-    refused = sorted(given & set(REFUSED))
-    if refused:
-        name = refused[0]
-        raise ValueError(f"{flag(name)} does not apply to --compare: {REFUSED[name]}")
     variants = list(VARIANTS) if args.ablation else PAPER_VARIANTS
     out = Path(args.out or "results/compare" + (f"-{args.preset}" if args.preset else ""))
-    env_settings = {k: v for k, v in settings.items() if k in ENV_KEYS}
+    env_settings = {k: v for k, v in settings.items() if k not in CONFIG_KEYS}
     config = {k: v for k, v in settings.items() if k in CONFIG_KEYS}
     envs = {map_label(spec): load_env(str(spec), **env_settings) for spec in args.maps}
     for label, env in envs.items():
@@ -218,8 +233,9 @@ def check_args(args, given, settings):
     return variants, envs, out, setting
 
 
-def main(args, variants, envs, out, setting):
-    """The --compare command of train.py (after check_args). Returns the exit status."""
+def compare(args, variants, envs, out, setting):
+    """Every run of the comparison not yet complete, then its tables and figures (after
+    check_args). Returns the exit status."""
     specs, seeds, runs_dir, budget = args.maps, range(args.seeds), out / "runs", setting["steps"]
     tasks = [
         (v, spec, seed, setting, str(runs_dir))

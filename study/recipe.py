@@ -1,24 +1,43 @@
-"""What a map changes: the settings that follow the map, each with its reason, and a run built.
+"""One run built: its settings, its env, what its map changes (each with its reason), its agent.
 
 The paper's modules hold one plain default per setting (agent.Config, env.EnvConfig,
 loop.DEFAULT_STEPS): the values the built-in 10 x 10 maps train with. Larger maps, longer routes
 and the dynamic sea were measured to need other values (docs/deviations.md, docs/research/);
 those rules live here and nowhere else. A setting that is given (a flag, a preset, a sweep's
---set) is never changed by a rule. train.py, study/compare.py and experiments/sweep.py build
-every run with `build_run`.
+--set, a checkpoint's record) is never changed by a rule. `build_run` builds every run that
+train.py, study/compare.py and experiments/sweep.py train, a new one or one from a checkpoint
+(nanoGPT's init_from); a run's files are written elsewhere (study/runs.py).
 
     run = build_run("maps/long/serpentine_24.txt", {}, "dueling", seed=0)
     print(run.describe())  # this map (a route of 122 moves on 24 x 24): gamma 0.98, ...
     history, evals, interrupted = loop.train(run.env, run.agent, run.steps)
 """
 
+import importlib
+import os
+import re
 from dataclasses import dataclass, field
 
 from agent import Config, DQNAgent
+from env import MAPS, EnvConfig, GridWorld
 from loop import DEFAULT_STEPS
-from env import EnvConfig
-from settings import names
-from study.runs import CHARTS_SETTINGS, SEA_SETTINGS, check_window, load_env
+from settings import check_values, names
+from study import checkpoint
+from study.cli import flag
+
+# --preset NAME: settings under the ones given beside it (the table of docs/deviations.md).
+PRESETS = {
+    "paper": dict(  # section III-C as written; where it is silent, its most literal reading
+        lr=1e-4, gamma=0.9, tau=0.01, epsilon_start=0.5, batch_size=64, memory_size=3000,
+        alpha=0.6, beta=0.4, beta_increment=0.001, hidden=(50, 20),
+        obs="xy", start="fixed", edge="stay",  # the location as two coordinates, from S
+    ),  # fmt: skip
+    "standard": dict(loss="huber", rms_rho=0.99),  # a standard-strength DQN (Stable-Baselines3)
+}
+CONFIG_KEYS = names(Config)
+RUN_KEYS = ("double",)  # a DQNAgent argument that is a setting too
+TRAIN_MAPS = "train-maps:"  # a spec of many charts (beyond/charts.py), as train.py --train-maps gives it
+KEPT_BY_LOAD = set(CONFIG_KEYS) | {"algo", "per", "double", "preset", "seed"}
 
 LONG_ROUTE = 44  # beyond this many moves from S to G: gamma, episodes and the rate change
 VERY_LONG_ROUTE = 88  # ... beyond this many: twice the budget, rate from 1e-3, double target
@@ -31,12 +50,6 @@ CHARTS_STEPS = 600_000  # the budget of one agent over many charts (beyond/chart
 CHARTS_EPSILON_STEPS = 150_000  # ... and the env steps its epsilon decays over
 MEASURED_ROUTE = 128  # every measured map of up to this many moves is planned (README, Limits)
 MEASURED_SIDE = 32  # ... and the longest side of a map they were measured on
-
-ENV_KEYS = names(EnvConfig) + SEA_SETTINGS + CHARTS_SETTINGS  # the env's, the sea's, Charts'
-
-CONFIG_KEYS = names(Config)
-RUN_KEYS = ("double",)  # a DQNAgent argument that is a setting too
-
 
 @dataclass
 class Change:
@@ -110,12 +123,190 @@ def charts_changes(given=()):
     return [c for c in rules if c.name not in given]
 
 
+# ------------------------------------------------------------------------- the maps
+def beyond(name):
+    """The module beyond/<name>.py, imported when a map or a job needs it, or None in a student
+    copy made without the exercise that brings it (exercises.py make: the sea with exercise 10, many charts with exercise 11)."""
+    try:
+        return importlib.import_module(f"beyond.{name}")
+    except ModuleNotFoundError as e:
+        if e.name not in ("beyond", f"beyond.{name}"):
+            raise  # the module is there but imports something missing: that is a bug to see
+        return None
+
+
+def setting_classes(kinds=("static",), given=()):
+    """The settings dataclasses of a run on maps of `kinds` (env.kind's words): Config,
+    EnvConfig, and SeaConfig on a sea, ChartsConfig over many charts (both if `given` names a
+    setting neither paper class has, so that a misplaced one is named where it belongs).
+    Nothing of beyond/ is imported for a static map."""
+    paper = (Config, EnvConfig)
+    misplaced = set(given) - set(RUN_KEYS) - set(CONFIG_KEYS) - set(names(EnvConfig))
+    wanted = {"sea", "charts"} if misplaced else set(kinds)
+    sea = beyond("sea") if "sea" in wanted else None
+    charts = beyond("charts") if "charts" in wanted else None
+    return [*paper, *([sea.SeaConfig] if sea else []), *([charts.ChartsConfig] if charts else [])]
+
+
+def check_window(spec, given):
+    """ValueError (one line) if the settings `given` (a dict) set a window without local
+    sensing; over many charts (TRAIN_MAPS + a SPEC) local sensing is the default."""
+    if str(spec).startswith(TRAIN_MAPS):
+        return
+    if "window" in given and given.get("obs") != "local":
+        raise ValueError("--window: applies only with --obs local (the window the USV senses)")
+
+
+def load_env(spec, **settings):
+    """A GridWorld from a map number ('1'-'4') or a map file path, a Sea (beyond/sea.py) from a
+    file with lane or current lines, or Charts (beyond/charts.py) from TRAIN_MAPS + a SPEC;
+    settings: env.EnvConfig's (on a sea also SeaConfig's, over many charts ChartsConfig's) as
+    keywords. ValueError naming the problem. beyond/ is imported only for what needs it."""
+    kind, extra = map_kind(spec), set(settings) - set(names(EnvConfig))
+    sea = beyond("sea") if kind == "sea" or extra else None
+    charts = beyond("charts") if kind == "charts" or extra else None
+    sea_given = sorted(extra & set(sea.SEA_SETTINGS if sea else ()))
+    charts_given = sorted(extra & set(charts.CHARTS_SETTINGS if charts else ()))
+    if kind == "charts":
+        if sea_given:
+            raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea, not with "
+                             "--train-maps")  # fmt: skip
+        if charts is None:
+            raise ValueError(_not_in_copy("many charts", "beyond/charts.py", 11))
+        return charts.Charts(str(spec)[len(TRAIN_MAPS) :], **settings)
+    if charts_given:
+        raise ValueError(f"{flag(charts_given[0])}: applies only with --train-maps")
+    if kind == "sea":
+        if sea is None:
+            raise ValueError(f"{spec}: " + _not_in_copy("a dynamic sea", "beyond/sea.py", 10))
+        return sea.Sea.from_file(spec, **settings)
+    if sea_given:
+        raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea (a map file with "
+                         f"lane or current lines); {spec} is a static map")  # fmt: skip
+    if spec.strip().lstrip("-").isdigit():
+        number = int(spec)
+        if number not in MAPS:
+            raise ValueError(
+                f"unknown map {spec}: built-in maps are {sorted(MAPS)}, or give a map file"
+            )
+        return GridWorld(number, **settings)
+    if not os.path.exists(spec):
+        raise ValueError(f"map file {spec}: no such file (or give a map number {sorted(MAPS)})")
+    return GridWorld.from_file(spec, **settings)
+
+
+def _not_in_copy(what, module, exercise):
+    return (f"{what} needs {module}, which is not in this student copy (exercises.py make "
+            f"brings it with exercise {exercise})")  # fmt: skip
+
+
+SEA_LINE = re.compile(r"\s*(lane|current)\b")  # as beyond/sea.py's is_sea_text, without loading it
+
+
+def is_sea_file(spec):
+    """Whether `spec` names a file with lane or current lines (a dynamic sea)."""
+    try:
+        with open(spec, encoding="utf-8") as f:
+            text = f.read()
+    except (OSError, UnicodeDecodeError):
+        return False  # a map number, or a file load_env reports on
+    return any(SEA_LINE.match(line) for line in text.splitlines())
+
+
+def map_kind(spec):
+    """"sea" if `spec` names a file with lane or current lines, "charts" for TRAIN_MAPS + a
+    SPEC, else "static" (env.kind)."""
+    if str(spec).startswith(TRAIN_MAPS):
+        return "charts"
+    return "sea" if is_sea_file(spec) else "static"
+
+
+# ------------------------------------------------------------------------- the builder
+def build_run(spec, settings=None, algo="dueling", seed=0, steps=None, per=None, *, preset=None,
+              init_from=None):
+    """The run of (map, settings, algorithm, seed), read top to bottom: the settings, the env,
+    what the map changes, the agent, the Run. ValueError (one line) naming what is wrong.
+
+    spec: a map number, a map file, or TRAIN_MAPS + a SPEC; settings: {name: value} of the
+    settings given (Config's, EnvConfig's, SeaConfig's, ChartsConfig's, and "double"), over
+    the preset's, over a checkpoint's record; algo "dueling" (with PER, the paper's method) or
+    "dqn" (uniform replay), per overriding the replay; steps: the budget if given.
+    init_from: None for a new agent, or a checkpoint file (study/checkpoint.py) to go on from in
+    its own env settings; it keeps its algorithm, hyperparameters and seed, and trains `steps`
+    more (none unless given)."""
+    given = {**PRESETS.get(preset, {}), **(settings or {})}
+    agent = record = None
+    if init_from is not None:
+        refuse(set(settings or {}) & KEPT_BY_LOAD | ({"preset"} if preset else set()),
+               "a loaded checkpoint keeps its algorithm, settings and seed")  # fmt: skip
+        agent, record = checkpoint.load(init_from)
+        checkpoint.check_kind(record, map_kind(spec), init_from, spec)
+    # --- the settings: the checkpoint's record, then the preset, then the flags; checked once
+    kinds = {map_kind(spec)} | ({checkpoint.recorded_kind(record)} if record else set())
+    classes = setting_classes(kinds, given)
+    env_names = set().union(*(names(c) for c in classes[1:]))
+    unknown = sorted(set(given) - env_names - set(CONFIG_KEYS) - set(RUN_KEYS))
+    if unknown:
+        raise ValueError(f"unknown setting(s) {', '.join(unknown)}")
+    for settings_class in classes:
+        check_values(settings_class, given)
+    env_given = {k: v for k, v in given.items() if k in env_names}
+    check_window(spec, env_given)
+    env_given = {**{k: v for k, v in (record or {}).items() if k in env_names}, **env_given}
+    # --- the env, and what its map changes (the env built again only if a rule changes it)
+    env = load_env(str(spec), **env_given)
+    ruled = map_changes(env)
+    kept = set(given) | set(env_given) | ({"steps"} if steps is not None else set())
+    changes = [c for c in ruled if c.name not in kept]
+    if agent is not None:  # a checkpoint's hyperparameters and budget are its own
+        changes = [c for c in changes if c.name in env.settings.as_dict()]
+    env_changes = {c.name: c.value for c in changes if c.name in env.settings.as_dict()}
+    if env_changes:
+        env = load_env(str(spec), **env_given, **env_changes)
+    # --- the agent: new, or the checkpoint's
+    if agent is None:
+        values = {**{c.name: c.value for c in changes if c.name in CONFIG_KEYS},
+                  **{k: v for k, v in given.items() if k in CONFIG_KEYS}}  # fmt: skip
+        steps = steps if steps is not None else {c.name: c.value for c in changes}.get(
+            "steps", DEFAULT_STEPS)  # fmt: skip
+        if values.get("lr_end") is not None and values.get("lr_decay_steps") is None:
+            values["lr_decay_steps"] = steps  # a decaying rate falls over the whole run
+        if env.kind == "charts":
+            env.gamma = Config(**values).gamma  # the shaping is exact for the agent's discount
+        double = given.get("double", {c.name: c.value for c in changes}.get("double", False))
+        dueling = algo == "dueling"
+        agent = DQNAgent(env.obs_dim, env.n_actions, Config(**values), dueling=dueling,
+                         prioritized=dueling if per is None else bool(per), double=bool(double),
+                         seed=seed)  # fmt: skip
+        stated = type(env.settings)(**env_given).as_dict()
+        line = None
+    else:
+        checkpoint.check_fits(record, agent, env, init_from)
+        if steps and agent.learning_rate == 0:  # a decaying rate has reached its end of 0
+            raise ValueError(f"{init_from}: its learning rate has decayed to 0 (lr_end 0 after "
+                             f"{agent.config.lr_decay_steps} env steps): more steps would not "
+                             "change it")  # fmt: skip
+        steps, stated, given = steps or 0, env.settings.as_dict(), env_given
+        line = checkpoint.describe(init_from, agent, record, env)
+    # --- the Run, with its warning and its description
+    return Run(env, agent, steps, changes, dict(given), stated, {c.name for c in ruled},
+               beyond_measured(env), line)  # fmt: skip
+
+
+def refuse(dests, why):
+    """ValueError "--flag: why" naming the first of the settings `dests` given, if any."""
+    if dests:
+        raise ValueError(f"{flag(sorted(dests)[0])}: {why}")
+
+
 @dataclass
 class Run:
     """A run ready to train: its env and agent, its budget, and what its map changed.
 
     given: the settings as given (a flag, a preset, a checkpoint's record); env_settings: the
-    env's settings as given, before the map's changes (summary.json's env keys)."""
+    env's settings as given, before the map's changes (summary.json's env keys); ruled: the
+    settings a rule changes on this map when not given; warning: beyond_measured's line or None;
+    loaded: the line on a loaded checkpoint (None for a new agent)."""
 
     env: object
     agent: DQNAgent
@@ -123,6 +314,9 @@ class Run:
     changes: list = field(default_factory=list)
     given: dict = field(default_factory=dict)
     env_settings: dict = field(default_factory=dict)
+    ruled: set = field(default_factory=set)
+    warning: str | None = None
+    loaded: str | None = None
 
     def describe(self, unchanged="the plain defaults"):
         """One line: what the map changed from the plain defaults (`unchanged` if nothing), and
@@ -133,7 +327,7 @@ class Run:
         if env.kind == "charts":
             where = env.spec
         changed = ", ".join(c.words for c in self.changes) or unchanged
-        kept = sorted(set(self.given) & _ruled(env))
+        kept = sorted(set(self.given) & self.ruled)
         kept_words = f"; given, so kept: {', '.join(kept)}" if kept else ""
         what = "these charts" if env.kind == "charts" else "this map"
         return f"{what} ({where}): {changed}{kept_words}"
@@ -141,59 +335,6 @@ class Run:
     def record(self):
         """What summary.json records of the map's changes: [{setting, value, reason}]."""
         return [{"setting": c.name, "value": c.value, "reason": c.reason} for c in self.changes]
-
-
-def _ruled(env):
-    """The names of the settings a rule changes on `env` when they are not given."""
-    return {c.name for c in map_changes(env)}
-
-
-def map_env(spec, env_settings, given=None):
-    """(env, changes): the env of map `spec` with `env_settings` and the env settings its map
-    changes (the episode length), unless in `given` (default: the keys of env_settings)."""
-    given = set(env_settings) if given is None else set(given)
-    env = load_env(str(spec), **env_settings)
-    changes = [c for c in map_changes(env, given) if c.name in ENV_KEYS]
-    return _with_env_changes(spec, env_settings, env, changes), changes
-
-
-def _with_env_changes(spec, env_settings, env, changes):
-    """`env`, built again with the env settings among `changes` (the episode length), if any."""
-    ruled = {c.name: c.value for c in changes if c.name in ENV_KEYS}
-    return load_env(str(spec), **env_settings, **ruled) if ruled else env
-
-
-def build_run(spec, settings, algo="dueling", seed=0, steps=None, per=None):
-    """The run of (map, settings, algorithm, seed): env, agent and budget, the map's rules
-    applied to every setting not in `settings`.
-
-    settings: {name: value} of the settings given (Config's, EnvConfig's, SeaConfig's, and
-    "double"); algo "dueling" (with PER, the paper's method) or "dqn" (uniform replay), per
-    overriding the replay; steps: the budget if given. ValueError naming a bad setting."""
-    unknown = sorted(set(settings) - set(ENV_KEYS) - set(CONFIG_KEYS) - set(RUN_KEYS))
-    if unknown:
-        raise ValueError(f"unknown setting(s) {', '.join(unknown)}")
-    env_given = {k: v for k, v in settings.items() if k in ENV_KEYS}
-    check_window(spec, env_given)
-    env = load_env(str(spec), **env_given)
-    given = set(settings) | ({"steps"} if steps is not None else set())
-    changes = map_changes(env, given, steps)
-    env = _with_env_changes(spec, env_given, env, changes)
-    ruled = {c.name: c.value for c in changes}
-    steps = steps if steps is not None else ruled.get("steps", DEFAULT_STEPS)
-    values = {**{k: v for k, v in ruled.items() if k in CONFIG_KEYS},
-              **{k: v for k, v in settings.items() if k in CONFIG_KEYS}}  # fmt: skip
-    if values.get("lr_end") is not None and values.get("lr_decay_steps") is None:
-        values["lr_decay_steps"] = steps  # a decaying rate falls over the whole run
-    dueling = algo == "dueling"
-    if env.kind == "charts":
-        env.gamma = Config(**values).gamma  # the shaping is exact for the agent's discount
-    agent = DQNAgent(env.obs_dim, env.n_actions, Config(**values), dueling=dueling,
-                     prioritized=dueling if per is None else bool(per),
-                     double=bool(settings.get("double", ruled.get("double", False))),
-                     seed=seed)  # fmt: skip
-    stated = type(env.settings)(**env_given).as_dict()
-    return Run(env, agent, steps, changes, dict(settings), stated)
 
 
 def beyond_measured(env):

@@ -1,15 +1,15 @@
-"""A run's inputs and files: the map it trains on, its name, and history.csv / summary.json.
+"""A run's files: its name, its output directory, history.csv and summary.json, its report.
 
-What train.py (one run) and study/compare.py (many runs) share. Every file is written under a
-temporary name and then renamed, so an interrupted run never leaves half a file behind.
+What train.py (one run) and study/compare.py (many runs) share; the run itself is built by
+study/recipe.py. Every file is written under a temporary name and then renamed, so an
+interrupted run never leaves half a file behind.
 
-    env = load_env("maps/heldout_a.txt", obs="xy")  # or a built-in map number, "1"-"4"
-    write_outputs(Path("out"), history, summarize_run("2", run, history, evals, verdict, ...))
+    out = make_output_dir(Path(f"results/map{map_label(spec)}-{algo_name(True, True, False)}"))
+    write_outputs(out, history, summarize_run("2", run, history, evals, verdict, ...))
 """
 
 import csv
 import dataclasses
-import importlib
 import json
 import math
 import os
@@ -17,27 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from env import MAPS, EnvConfig, GridWorld
 from loop import converged_at
-from study.cli import flag
+from study.recipe import TRAIN_MAPS
 
-
-def beyond(name):
-    """The module beyond/<name>.py, or None in a student copy made without the exercise that
-    brings it (exercises.py make: the sea with exercise 10, many charts with exercise 11)."""
-    try:
-        return importlib.import_module(f"beyond.{name}")
-    except ModuleNotFoundError as e:
-        if e.name not in ("beyond", f"beyond.{name}"):
-            raise  # the module is there but imports something missing: that is a bug to see
-        return None
-
-
-sea, charts = beyond("sea"), beyond("charts")
-SEA_SETTINGS = sea.SEA_SETTINGS if sea else ()  # the settings a sea adds to env.EnvConfig's
-CHARTS_SETTINGS = charts.CHARTS_SETTINGS if charts else ()  # ... and many charts add
-SETTINGS_CLASSES = [c for c in (EnvConfig, sea and sea.SeaConfig, charts and charts.ChartsConfig)
-                    if c]  # fmt: skip
 
 # The columns of history.csv, one row per episode (loop.train's history dicts).
 HISTORY_FIELDS = [
@@ -52,78 +34,6 @@ HISTORY_FIELDS = [
     "seconds",
     "reached_goal",
 ]
-
-
-TRAIN_MAPS = "train-maps:"  # a spec of many charts (beyond/charts.py), as train.py --train-maps gives it
-
-
-def check_window(spec, given):
-    """ValueError (one line) if the settings `given` (a dict) set a window without local
-    sensing; over many charts (TRAIN_MAPS + a SPEC) local sensing is the default."""
-    if str(spec).startswith(TRAIN_MAPS):
-        return
-    if "window" in given and given.get("obs") != "local":
-        raise ValueError("--window: applies only with --obs local (the window the USV senses)")
-
-
-def load_env(spec, **settings):
-    """A GridWorld from a map number ('1'-'4') or a map file path, a Sea (beyond/sea.py) from a
-    file with lane or current lines, or Charts (beyond/charts.py) from TRAIN_MAPS + a SPEC;
-    settings: env.EnvConfig's (on a sea also SeaConfig's, over many charts ChartsConfig's) as
-    keywords. ValueError naming the problem."""
-    sea_given = sorted(set(settings) & set(SEA_SETTINGS))
-    charts_given = sorted(set(settings) & set(CHARTS_SETTINGS))
-    if str(spec).startswith(TRAIN_MAPS):
-        if sea_given:
-            raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea, not with "
-                             "--train-maps")  # fmt: skip
-        if charts is None:
-            raise ValueError(_not_in_copy("many charts", "beyond/charts.py", 11))
-        return charts.Charts(str(spec)[len(TRAIN_MAPS) :], **settings)
-    if charts_given:
-        raise ValueError(f"{flag(charts_given[0])}: applies only with --train-maps")
-    if is_sea_file(spec):
-        if sea is None:
-            raise ValueError(f"{spec}: " + _not_in_copy("a dynamic sea", "beyond/sea.py", 10))
-        return sea.Sea.from_file(spec, **settings)
-    if sea_given:
-        raise ValueError(f"{flag(sea_given[0])}: applies only to a dynamic sea (a map file with "
-                         f"lane or current lines); {spec} is a static map")  # fmt: skip
-    if spec.strip().lstrip("-").isdigit():
-        number = int(spec)
-        if number not in MAPS:
-            raise ValueError(
-                f"unknown map {spec}: built-in maps are {sorted(MAPS)}, or give a map file"
-            )
-        return GridWorld(number, **settings)
-    if not os.path.exists(spec):
-        raise ValueError(f"map file {spec}: no such file (or give a map number {sorted(MAPS)})")
-    return GridWorld.from_file(spec, **settings)
-
-
-def _not_in_copy(what, module, exercise):
-    return (f"{what} needs {module}, which is not in this student copy (exercises.py make "
-            f"brings it with exercise {exercise})")  # fmt: skip
-
-
-def is_sea_file(spec):
-    """Whether `spec` names a file with lane or current lines (a dynamic sea)."""
-    try:
-        with open(spec, encoding="utf-8") as f:
-            text = f.read()
-    except (OSError, UnicodeDecodeError):
-        return False  # a map number, or a file load_env reports on
-    if sea is None:  # a copy without the sea still tells a sea's file from a static map
-        return any(line.split()[:1] in (["lane"], ["current"]) for line in text.splitlines())
-    return sea.is_sea_text(text)
-
-
-def map_kind(spec):
-    """"sea" if `spec` names a file with lane or current lines, "charts" for TRAIN_MAPS + a
-    SPEC, else "static" (env.kind)."""
-    if str(spec).startswith(TRAIN_MAPS):
-        return "charts"
-    return "sea" if is_sea_file(spec) else "static"
 
 
 def map_label(spec):

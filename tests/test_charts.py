@@ -314,18 +314,22 @@ def train_py(*args):
                           capture_output=True, text=True, timeout=240)  # fmt: skip
 
 
+def evaluate_py(*args):
+    return subprocess.run([sys.executable, "-m", "study.evaluate", *map(str, args)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=240)  # fmt: skip
+
+
 @pytest.mark.parametrize(
     "args, named",
     [
-        (["--evaluate", "--map", "maps/heldout_a.txt"], "--evaluate: needs --load"),
         (["--train-maps", "islandz:12"], "expected KIND:SIDES"),
         (["--train-maps", "maps/nothing_*.txt"], "no map file matches"),
         (["--train-maps", "islands:12", "--obs", "rowcol"], "needs --obs local"),
         (["--train-maps", "islands:12", "--map", "3"], "--map: with --train-maps"),
         (["--map", "2", "--shaping", "none"], "--shaping: applies only with --train-maps"),
         (["--map", "2", "--window", "3"], "--window: applies only with --obs local"),
-        (["--map", "2", "--pairs", "3"], "--pairs: applies only with --evaluate"),
-        (["--map", "2", "--maps", "3"], "--maps: applies only with --compare or --evaluate"),
+        (["--map", "2", "--pairs", "3"], "unrecognized arguments: --pairs 3"),
+        (["--map", "2", "--maps", "3"], "unrecognized arguments: --maps 3"),
     ],
 )
 def test_bad_chart_input_is_one_line_and_status_2(args, named):
@@ -334,9 +338,25 @@ def test_bad_chart_input_is_one_line_and_status_2(args, named):
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
 
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (["--map", "maps/heldout_a.txt"], "the following arguments are required: --load"),
+        (["--load", "missing.npz"], "missing.npz: no such checkpoint file"),
+        (["--load", "a.npz", "--steps", "3"], "unrecognized arguments: --steps 3"),
+        (["--load", "a.npz", "--window", "3"], "--window: applies only with --obs local"),
+    ],
+)
+def test_bad_evaluation_input_is_one_line_and_status_2(args, named):
+    """python -m study.evaluate: its own flags, and one line naming what is wrong."""
+    proc = evaluate_py(*args)
+    assert proc.returncode == 2 and named in proc.stderr, proc.stderr
+    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+
+
 @pytest.mark.slow
 def test_train_over_charts_then_evaluate_on_held_out_ones(tmp_path):
-    """A short run over generated charts with --save, then --evaluate on two chart files: the
+    """A short run over generated charts with --save, then study.evaluate on two charts: the
     table, summary.json and evaluation.csv; a location-encoded checkpoint on a chart of
     another size is refused in one line."""
     agent = tmp_path / "a.npz"
@@ -349,7 +369,7 @@ def test_train_over_charts_then_evaluate_on_held_out_ones(tmp_path):
     run = json.loads((tmp_path / "t" / "summary.json").read_text())
     assert (run["map"], run["env_kind"], run["obs"], run["window"], run["shaping"]) == (
         "islands:10-12:density=0.1-0.2", "charts", "local", 4, "straight"), run  # fmt: skip
-    proc = train_py("--load", agent, "--evaluate", "--maps", "maps/heldout_a.txt",
+    proc = evaluate_py("--load", agent, "--maps", "maps/heldout_a.txt",
                     "maps/heldout_b.txt", "--pairs", 5, "--out", tmp_path / "e")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "e" / "summary.json").read_text())
@@ -358,7 +378,7 @@ def test_train_over_charts_then_evaluate_on_held_out_ones(tmp_path):
     assert all(r["pairs"] == 5 for r in summary["charts"])
     assert list(summary["mean"]) == ["agent", "rule", "free-space", "BFS"], summary["mean"]
     assert summary["mean"]["free-space"]["success"] == 1.0 == summary["mean"]["BFS"]["spl"]
-    proc = train_py("--load", agent, "--evaluate", "--maps", "maps/heldout_a.txt", "--pairs", 5,
+    proc = evaluate_py("--load", agent, "--maps", "maps/heldout_a.txt", "--pairs", 5,
                     "--mask", "fresh-water", "--out", tmp_path / "masked")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     masked = json.loads((tmp_path / "masked" / "summary.json").read_text())
@@ -367,7 +387,7 @@ def test_train_over_charts_then_evaluate_on_held_out_ones(tmp_path):
     one = tmp_path / "m.npz"
     assert train_py("--map", 2, "--steps", 300, "--quiet", "--save", one, "--out",
                     tmp_path / "m").returncode == 0  # fmt: skip
-    proc = train_py("--load", one, "--evaluate", "--map", "maps/harbour_12.txt", "--out",
+    proc = evaluate_py("--load", one, "--map", "maps/harbour_12.txt", "--out",
                     tmp_path / "refused")  # fmt: skip
     assert proc.returncode == 2 and "checkpoint is for a 10x10 map" in proc.stderr, proc.stderr
 

@@ -119,39 +119,50 @@ def test_the_preset_table_is_the_preset_and_the_defaults():
         assert says_default == shown(defaults[name]), f"--{name}: table {says_default}, default {defaults[name]}"
 
 
-def train_commands(text):
-    """The `python train.py ...` commands of a page: in backticks or on a line of a code block,
-    up to a closing backtick or a comment; those with a shell variable are left out."""
+def train_commands(text, script=r"python train\.py"):
+    """The `python train.py ...` commands of a page (or of another `script`): in backticks or on
+    a line of a code block, up to a closing backtick or a comment; those with a shell variable
+    are left out."""
     found = []
-    for m in re.finditer(r"python train\.py([^`\n]*)", text):
+    for m in re.finditer(script + r"([^`\n]*)", text):
         words = m.group(1).split("#")[0].strip()
         if "$" not in words and "|" not in words:
             found.append(words)
     return found
 
 
-def test_every_train_command_in_the_docs_parses():
-    """A command the docs give runs with today's flags: each parses with train.py's parser (a
-    renamed or removed flag would fail here, not on a reader's machine)."""
+def test_every_command_in_the_docs_parses():
+    """A command the docs give runs with today's flags: each parses with its job's parser,
+    train.py's, --compare's (study/compare.py) or the evaluation's (study/evaluate.py): a
+    renamed or removed flag would fail here, not on a reader's machine."""
     import shlex
 
     import train
+    from study import compare, evaluate
 
-    parser = train.build_parser()
+    parsers = {"run": train.build_parser(), "compare": compare.build_parser(),
+               "evaluate": evaluate.build_parser()}  # fmt: skip
     bad = []
     for doc in DOCS:
-        for words in train_commands(doc.read_text()):
+        text = doc.read_text()
+        commands = [("evaluate", w) for w in train_commands(text, r"python -m study\.evaluate")]
+        for words in train_commands(text):
+            job = "compare" if "--compare" in words.split() else "run"
+            commands.append((job, words.replace("--compare", "", 1) if job == "compare" else words))
+        for job, words in commands:
             try:
-                parser.parse_args(shlex.split(words))
+                parsers[job].parse_args(shlex.split(words))
             except SystemExit as e:  # --help exits 0: that is the command working
                 if e.code != 0:
-                    bad.append(f"{doc.name}: python train.py {words}")
+                    bad.append(f"{doc.name}: ({job}) {words}")
     assert not bad, "commands that no longer parse:\n" + "\n".join(bad)
 
 
 def test_the_command_finder_finds_commands():
     page = "Run `python train.py --map 2 --lr 1e-3` or\n    python train.py --compare  # all\n"
     assert train_commands(page) == ["--map 2 --lr 1e-3", "--compare"]
+    page = "`python -m study.evaluate --load a.npz --maps 1`"
+    assert train_commands(page, r"python -m study\.evaluate") == ["--load a.npz --maps 1"]
 
 
 def slug(heading):

@@ -1,10 +1,12 @@
-"""train.py's flags: one per setting, honoured or refused in every mode, presets under the flags.
+"""train.py's flags and --compare's: one per setting, each honoured or refused, presets under the flags.
 
 Every field of agent.Config and env.EnvConfig must have a flag (made from the field), and every
-flag of the parser must either change what a run or a comparison does or be refused in one
-line: a flag that is given is never dropped.
+flag of a parser must either change what a run or a comparison does or be refused in one line:
+a flag that is given is never dropped. A flag only one job has belongs to that job's parser
+(train.py's, study/compare.py's, beyond/evaluate.py's), so the others do not know it.
 """
 
+import argparse
 import dataclasses
 import json
 import subprocess
@@ -25,7 +27,9 @@ ROOT = Path(__file__).resolve().parent.parent
 SEA = str(ROOT / "maps" / "seas" / "harbour_12.txt")
 PARSER = train.build_parser()
 OPTIONS = [a for a in PARSER._actions if a.option_strings and a.dest != "help"]
-RUN_OWN = {"train_maps", "evaluate", "map", "algo", "per", "double", "preset", "steps", "seed", "out", "save", "quiet",
+COMPARE = compare.build_parser()
+COMPARE_OPTIONS = [a for a in COMPARE._actions if a.option_strings and a.dest != "help"]
+RUN_OWN = {"train_maps", "map", "algo", "per", "double", "preset", "steps", "seed", "out", "save", "quiet",
            "plot_values", "animate", "no_early_stop", "eval_every", "patience"}  # fmt: skip
 
 
@@ -46,6 +50,7 @@ def other_value(action, tmp_path):
         "gamma": ["0.9"],
         "lr_decay_steps": ["1000", "--lr-end", "1e-4"],  # a decay's length needs its end
         "window": ["3", "--obs", "local"],  # the window is what local sensing sees
+        "safe": ["1", "--rules", "colreg"],  # a rule of the road; at 3 the harbour has no route
         "train_maps": ["islands:10-12"],
         "shaping": ["none", "--train-maps", "islands:10-12"],  # a setting of many charts
         "memory": ["chart", "--train-maps", "islands:10-12"],
@@ -82,37 +87,34 @@ def test_given_dests_sees_a_flag_given_at_its_default():
 
 def compare_plan(argv, tmp_path):
     """What --compare would do with argv (check_args), or the one-line error it gives."""
-    argv = ["--compare", "--out", str(tmp_path / "cmp"), *argv]
-    args = PARSER.parse_args(argv)
-    given = given_dests(PARSER, argv)
+    argv = ["--out", str(tmp_path / "cmp"), *argv]
+    args = COMPARE.parse_args(argv)
+    own = {a.dest for a in COMPARE._actions if a.default is not argparse.SUPPRESS}
+    flags = {k: v for k, v in vars(args).items() if k not in own}
     try:
-        return compare.check_args(args, given, train.settings(args)), args
+        return compare.check_args(args, {**train.PRESETS.get(args.preset, {}), **flags}), args
     except ValueError as e:
         return str(e), args
 
 
 def test_compare_honours_or_refuses_every_flag(tmp_path):
-    """Each flag beside --compare either changes the recorded setting (or what main() reads:
+    """Each flag of --compare either changes the recorded setting (or what compare() reads:
     the variants, the maps, the output directory, the seeds, the workers, the progress) or is
-    refused in one line that names it."""
+    refused in one line that names it (a sea's setting on the static maps 1-4)."""
     (base_variants, base_envs, base_out, base_setting), base_args = compare_plan([], tmp_path)
-    for action in OPTIONS:
-        if action.dest in ("compare", "out"):
+    for action in COMPARE_OPTIONS:
+        if action.dest == "out":
             continue
         words = other_value(action, tmp_path)
         (tmp_path / "cmp" / "setting.json").unlink(missing_ok=True)
         plan, args = compare_plan(words, tmp_path)
         if isinstance(plan, str):
-            assert plan.startswith(action.option_strings[0].split("=")[0].rstrip()) or (
-                f"--{action.dest.replace('_', '-')}" in plan
-            ), f"{words}: refused without naming the flag: {plan}"
-            if action.dest in SEA_SETTINGS:  # refused on the static maps 1-4, honoured on a sea
-                assert "applies only to a dynamic sea" in plan, plan
-                (tmp_path / "cmp" / "setting.json").unlink(missing_ok=True)
-                on_sea, _ = compare_plan([*words, "--maps", SEA], tmp_path)
-                assert on_sea[3]["env"][action.dest] == words[1], f"{words} on a sea: {on_sea}"
-                continue
-            assert action.dest in compare.REFUSED, f"{words} refused, but not listed: {plan}"
+            assert action.dest in SEA_SETTINGS, f"{words} refused: {plan}"
+            named = plan.split(":")[0]  # the flag refused: this one, or the one it needs with it
+            assert named in words and "applies only to a dynamic sea" in plan, (words, plan)
+            (tmp_path / "cmp" / "setting.json").unlink(missing_ok=True)
+            on_sea, _ = compare_plan([*words, "--maps", SEA], tmp_path)
+            assert str(on_sea[3]["env"][action.dest]) == words[1], f"{words} on a sea: {on_sea}"
             continue
         variants, envs, out, setting = plan
         changed = (
@@ -120,12 +122,23 @@ def test_compare_honours_or_refuses_every_flag(tmp_path):
             or variants != base_variants
             or list(envs) != list(base_envs)
             or out != base_out
-            or action.dest in ("seeds", "jobs", "quiet", "no_early_stop")
+            or action.dest in ("seeds", "jobs", "quiet")
             and getattr(args, action.dest) != getattr(base_args, action.dest)
         )
         assert changed, f"{words} was accepted by --compare but changes nothing"
     out_plan, _ = compare_plan(["--out", str(tmp_path / "o2")], tmp_path)
     assert out_plan[2] == tmp_path / "o2"
+
+
+def test_a_flag_of_one_job_is_unknown_to_the_others():
+    """A single run's --map or --save beside --compare, and --compare's --seeds or the
+    evaluation's --pairs beside a single run, end in one line naming the flag, exit status 2."""
+    for argv in (["--compare", "--map", "3"], ["--compare", "--save", "a.npz"],
+                 ["--map", "2", "--seeds", "3"], ["--map", "2", "--pairs", "3"]):  # fmt: skip
+        proc = run(*argv)
+        lines = proc.stderr.strip().splitlines()
+        assert proc.returncode == 2 and len(lines) == 1, (argv, proc.stderr)
+        assert "unrecognized arguments" in lines[0] and argv[-2] in lines[0], (argv, lines)
 
 
 def test_compare_records_what_changes_a_run(tmp_path):
@@ -144,21 +157,18 @@ def test_compare_records_what_changes_a_run(tmp_path):
 
 @pytest.mark.parametrize("action", OPTIONS, ids=lambda a: a.option_strings[0])
 def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
-    """Without --compare: a comparison-only flag is refused in one line; a setting's flag
-    reaches the agent's Config or the env's settings; the rest are the run's own."""
+    """A single run's flag: a setting's reaches the agent's Config or the env's settings (a
+    sea's is refused in one line on a static map); the rest are the run's own."""
     if action.dest in ("compare", "load"):
         return  # --compare switches mode; --load has its own test below
     words = other_value(action, tmp_path)
     argv = [*words, "--out", str(tmp_path / "run")] if action.dest != "out" else words
     args = PARSER.parse_args(argv)
     given = given_dests(PARSER, argv)
-    if action.dest in train.COMPARE_ONLY | train.EVALUATE_ONLY | {"maps"}:
-        with pytest.raises(ValueError, match=f"{action.option_strings[0]}: applies only"):
-            train.build(args, given)
-        return
     if action.dest in SEA_SETTINGS:  # refused on a static map, honoured on a sea
-        with pytest.raises(ValueError, match=f"{action.option_strings[0]}: applies only to a dyn"):
+        with pytest.raises(ValueError, match="applies only to a dynamic sea") as refused:
             train.build(args, given)
+        assert str(refused.value).split(":")[0] in words, f"{words}: {refused.value}"
         argv += ["--map", SEA]
         run, _ = train.build(PARSER.parse_args(argv), given_dests(PARSER, argv))
         assert getattr(run.env.settings, action.dest) != getattr(SeaConfig(), action.dest)
@@ -182,11 +192,12 @@ def test_a_preset_sets_and_a_flag_beside_it_wins(tmp_path):
     assert (config.lr, config.gamma, config.memory_size, config.hidden) == (1e-4, 0.9, 3000, (50, 20))
     assert (config.alpha, config.beta, config.beta_increment, config.tau) == (0.6, 0.4, 0.001, 0.01)
     assert (env.obs, env.start, env.edge) == ("xy", "fixed", "stay")
-    given = train.settings(PARSER.parse_args(["--preset", "paper", "--lr", "0.001",
-                                              "--obs", "rowcol"]))  # fmt: skip
-    assert (given["lr"], given["gamma"], given["obs"]) == (0.001, 0.9, "rowcol")
-    standard = train.settings(PARSER.parse_args(["--preset", "standard"]))
-    assert standard == {"loss": "huber", "rms_rho": 0.99}, "the rest: the plain defaults"
+    args = PARSER.parse_args(["--preset", "paper", "--lr", "0.001", "--obs", "rowcol"])
+    run, _ = train.build(args, {"preset", "lr", "obs"})
+    assert (run.given["lr"], run.given["gamma"], run.given["obs"]) == (0.001, 0.9, "rowcol")
+    assert (run.agent.config.lr, run.env.settings.obs) == (0.001, "rowcol")
+    run, _ = train.build(PARSER.parse_args(["--preset", "standard"]), {"preset"})
+    assert run.given == {"loss": "huber", "rms_rho": 0.99}, "the rest: the plain defaults"
 
 
 def test_every_preset_key_is_a_setting():
@@ -234,7 +245,6 @@ def test_a_preset_writes_to_its_own_directory(tmp_path, monkeypatch):
     args = PARSER.parse_args(["--preset", "paper", "--map", "3"])
     _, out = train.build(args, {"preset", "map"})
     assert out.name == "map3-dueling-paper-seed0"
-    argv = ["--compare", "--preset", "paper"]
-    plan = compare.check_args(PARSER.parse_args(argv), given_dests(PARSER, argv),
-                              train.settings(PARSER.parse_args(argv)))  # fmt: skip
+    args = COMPARE.parse_args(["--preset", "paper"])
+    plan = compare.check_args(args, train.PRESETS["paper"])
     assert plan[2] == Path("results/compare-paper")

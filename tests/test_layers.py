@@ -38,13 +38,14 @@ LAYERS = {
     "plots": 3,  # draws what the env says it holds (env.marks, env.episode_frames)
     "study.stats": 4,
     "study.figures": 4,
-    "study.runs": 4,
     "study.checkpoint": 4,
     "beyond.navigate": 3,  # K (S, G) pairs per chart, a policy followed, against BFS
-    "study.tables": 5,
-    "study.recipe": 5,
-    "study.compare": 6,
-    "train": 7,
+    "study.recipe": 5,  # builds a run: the paper's modules, a checkpoint, beyond/ when needed
+    "study.runs": 6,  # a run's files
+    "study.tables": 7,
+    "study.compare": 8,
+    "study.evaluate": 8,  # one agent on charts: a checkpoint and beyond/navigate.py
+    "train": 9,
 }
 # The paper's floor: one module per concept, the lab's entry and the one script. A new concept
 # module joins this list with its layer above; what goes beyond the paper joins beyond/.

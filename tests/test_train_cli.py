@@ -398,12 +398,12 @@ def test_flag_defaults_are_the_env_and_config_defaults():
     from study.recipe import build_run
 
     args = train.build_parser().parse_args([])
-    assert train.settings(args) == {}
-    assert build_run("2", train.settings(args)).agent.config == Config()
-    given = train.settings(train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"]))
+    assert train.given_settings(args) == {}
+    assert build_run("2", train.given_settings(args)).agent.config == Config()
+    given = train.given_settings(train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"]))
     assert given == {"n_step": 3, "gamma": 0.5}, "the flags reach the settings"
     flags = ["--loss", "huber", "--clip-grad", "10", "--init", "torch", "--rms-rho", "0.99"]
-    standard = build_run("2", train.settings(train.build_parser().parse_args(flags))).agent.config
+    standard = build_run("2", train.given_settings(train.build_parser().parse_args(flags))).agent.config
     assert (standard.loss, standard.clip_grad, standard.init, standard.rms_rho) == (
         "huber",
         10.0,
