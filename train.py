@@ -40,9 +40,9 @@ RUN_FLAGS = {"map", "algo", "per", "double", "preset", "steps", "seed", "out", "
 
 # ------------------------------------------------------------------------- the flags
 def build_parser(argv=None):
-    """The flags of a run. A sea's flags (beyond/sea.py) are added when --map is a sea, many
-    charts' (beyond/charts.py) when argv holds a flag the paper's do not know (or --help, or
-    argv None: every flag), so that a static run loads nothing beyond the paper."""
+    """The flags of a run. A sea's (beyond/sea.py) and many charts' (beyond/charts.py) are
+    added when argv holds a flag the paper's do not know (or --help, or argv None: every flag),
+    so that a run without them loads nothing beyond the paper."""
     p = Parser(description="Train DQN or Dueling DQN with tree sampling on a USV grid map.")
     add = p.add_argument
     add("--map", default="2", help="map number 1-4 or a map file (default 2)")
@@ -71,15 +71,12 @@ def build_parser(argv=None):
     rules = "; a map's rule, study/recipe.py, may change a default that is not given"
     add_setting_flags(p, EnvConfig, f"env settings (env.EnvConfig{rules})")
     add_setting_flags(p, Config, f"hyperparameters (agent.Config{rules})")
-    everything, on_sea = argv is None or bool({"-h", "--help"} & set(argv)), False
-    if not everything:
-        known, extra = p.parse_known_args(argv)
-        everything, on_sea = bool(extra), recipe.map_kind(known.map) == "sea"
-    sea = recipe.beyond("sea") if everything or on_sea else None
+    everything = argv is None or {"-h", "--help"} & set(argv) or p.parse_known_args(argv)[1]
+    sea = recipe.beyond("sea") if everything else None
     if sea:  # beyond the paper: a student copy has it only with its exercise
         add_setting_flags(p, sea.SeaConfig, "dynamic sea (beyond/sea.py: SeaConfig)",
                           sea.SEA_SETTINGS)  # fmt: skip
-    charts = recipe.beyond("charts") if everything else None
+    charts = recipe.beyond("charts") if everything else None  # a sea's run loads it with Sea
     if charts:
         p.add_argument_group("many charts, one agent (beyond/charts.py)").add_argument(
             "--train-maps", metavar="SPEC", help="train over many charts: a glob of map files "
@@ -117,10 +114,7 @@ def build(args, given):
     spec = trained_on(args)
     run = recipe.build_run(spec, given_settings(args), args.algo, args.seed, args.steps,
                            per=args.per, preset=args.preset, init_from=args.load)  # fmt: skip
-    name = runs.algo_name(run.agent.dueling, run.agent.prioritized, run.agent.double)
-    name += f"-{args.preset}" if args.preset else ""  # a preset's run never overwrites another's
-    out = Path(args.out or f"results/map{runs.map_label(spec)}-{name}-seed{run.agent.seed}")
-    runs.make_output_dir(out)
+    out = runs.output_dir(args.out, spec, run.agent, args.preset)
     if args.save:
         checkpoint.check_writable(args.save)
     return run, out
@@ -129,7 +123,7 @@ def build(args, given):
 def paper_differences(run):
     """{name: {"value": in force, "paper": section III-C's}} of the settings in force (the
     defaults, the map's rules, the flags) that differ from PRESETS["paper"]."""
-    in_force = {**run.env.settings.as_dict(), **dataclasses.asdict(run.agent.config)}
+    in_force = {**dataclasses.asdict(run.env.settings), **dataclasses.asdict(run.agent.config)}
     return {k: {"value": in_force[k], "paper": v} for k, v in PRESETS["paper"].items()
             if k in in_force and in_force[k] != v}  # fmt: skip
 
@@ -160,10 +154,7 @@ def main(argv=None):
     # --------------------------------------------------------------------- training
     env, agent, steps = run.env, run.agent, run.steps
     differences = paper_differences(run)
-    if run.loaded:
-        print(run.loaded)
-    else:
-        print(f"{run.describe('no setting changed by the map')}; {unlike_the_paper(differences)}")
+    print(run.line if args.load else f"{run.line}; {unlike_the_paper(differences)}")
     if run.warning:
         print(run.warning, file=sys.stderr)
     snapshots = []  # (env step, greedy route, reached) at every evaluation, for --animate

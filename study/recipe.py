@@ -16,7 +16,7 @@ train.py, study/compare.py and experiments/sweep.py train, a new one or one from
 import importlib
 import os
 import re
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 from agent import Config, DQNAgent
 from env import MAPS, EnvConfig, GridWorld
@@ -61,12 +61,14 @@ class Change:
     reason: str
 
 
-def map_changes(env, given=(), steps=None):
+def map_changes(env, given=(), steps=None, route=None):
     """The settings the map of `env` changes from the plain defaults, in the order they are
-    shown; a name in `given` is left alone. steps: the run's budget if given (not a change)."""
+    shown; a name in `given` is left alone. steps: the run's budget if given (not a change);
+    route: the BFS route's length, if known."""
     if env.kind == "charts":
         return charts_changes(given)
-    route, cells, sea = env.shortest_path_length(), env.height * env.width, env.kind == "sea"
+    route = env.shortest_path_length() if route is None else route
+    cells, sea = env.height * env.width, env.kind == "sea"
     long_route, very_long = route > LONG_ROUTE, route > VERY_LONG_ROUTE
     changes = []
 
@@ -254,13 +256,14 @@ def build_run(spec, settings=None, algo="dueling", seed=0, steps=None, per=None,
     check_window(spec, env_given)
     env_given = {**{k: v for k, v in (record or {}).items() if k in env_names}, **env_given}
     # --- the env, and what its map changes (the env built again only if a rule changes it)
-    env = load_env(str(spec), **env_given)
-    ruled = map_changes(env)
+    env = first = load_env(str(spec), **env_given)
+    route = None if env.kind == "charts" else env.shortest_path_length()
+    ruled = map_changes(env, route=route)
     kept = set(given) | set(env_given) | ({"steps"} if steps is not None else set())
     changes = [c for c in ruled if c.name not in kept]
     if agent is not None:  # a checkpoint's hyperparameters and budget are its own
-        changes = [c for c in changes if c.name in env.settings.as_dict()]
-    env_changes = {c.name: c.value for c in changes if c.name in env.settings.as_dict()}
+        changes = [c for c in changes if c.name in env_names]
+    env_changes = {c.name: c.value for c in changes if c.name in env_names}
     if env_changes:
         env = load_env(str(spec), **env_given, **env_changes)
     # --- the agent: new, or the checkpoint's
@@ -278,7 +281,7 @@ def build_run(spec, settings=None, algo="dueling", seed=0, steps=None, per=None,
         agent = DQNAgent(env.obs_dim, env.n_actions, Config(**values), dueling=dueling,
                          prioritized=dueling if per is None else bool(per), double=bool(double),
                          seed=seed)  # fmt: skip
-        stated = type(env.settings)(**env_given).as_dict()
+        stated = asdict(first.settings)  # the env's settings as given, before the map's changes
         line = None
     else:
         checkpoint.check_fits(record, agent, env, init_from)
@@ -286,11 +289,13 @@ def build_run(spec, settings=None, algo="dueling", seed=0, steps=None, per=None,
             raise ValueError(f"{init_from}: its learning rate has decayed to 0 (lr_end 0 after "
                              f"{agent.config.lr_decay_steps} env steps): more steps would not "
                              "change it")  # fmt: skip
-        steps, stated, given = steps or 0, env.settings.as_dict(), env_given
+        steps, stated, given = steps or 0, asdict(env.settings), env_given
         line = checkpoint.describe(init_from, agent, record, env)
     # --- the Run, with its warning and its description
-    return Run(env, agent, steps, changes, dict(given), stated, {c.name for c in ruled},
-               beyond_measured(env), line)  # fmt: skip
+    run = Run(env, agent, steps, changes, dict(given), stated, {c.name for c in ruled}, route,
+              beyond_measured(env, route), line)  # fmt: skip
+    run.line = run.line or run.describe("no setting changed by the map")
+    return run
 
 
 def refuse(dests, why):
@@ -305,8 +310,9 @@ class Run:
 
     given: the settings as given (a flag, a preset, a checkpoint's record); env_settings: the
     env's settings as given, before the map's changes (summary.json's env keys); ruled: the
-    settings a rule changes on this map when not given; warning: beyond_measured's line or None;
-    loaded: the line on a loaded checkpoint (None for a new agent)."""
+    settings a rule changes on this map when not given; route: the BFS route's length in moves
+    (None over many charts); warning: beyond_measured's line or None; line: what train.py
+    prints of it (the line on a loaded checkpoint, else what the map changed)."""
 
     env: object
     agent: DQNAgent
@@ -315,15 +321,17 @@ class Run:
     given: dict = field(default_factory=dict)
     env_settings: dict = field(default_factory=dict)
     ruled: set = field(default_factory=set)
+    route: int | None = None
     warning: str | None = None
-    loaded: str | None = None
+    line: str | None = None
 
     def describe(self, unchanged="the plain defaults"):
         """One line: what the map changed from the plain defaults (`unchanged` if nothing), and
         the given settings that a rule would have changed."""
         env = self.env
+        route = self.route if self.route is not None else env.shortest_path_length()
         where = (f"a {'sea' if env.kind == 'sea' else 'map'} of {env.height} x {env.width}, "
-                 f"a route of {env.shortest_path_length()} moves")  # fmt: skip
+                 f"a route of {route} moves")  # fmt: skip
         if env.kind == "charts":
             where = env.spec
         changed = ", ".join(c.words for c in self.changes) or unchanged
@@ -337,12 +345,13 @@ class Run:
         return [{"setting": c.name, "value": c.value, "reason": c.reason} for c in self.changes]
 
 
-def beyond_measured(env):
-    """A one-line warning if env's shortest route is longer, or its map larger, than the
-    defaults were shown to plan, else None (over many charts: none)."""
+def beyond_measured(env, route=None):
+    """A one-line warning if env's shortest route (`route` moves, if known) is longer, or its
+    map larger, than the defaults were shown to plan, else None (over many charts: none)."""
     if env.kind == "charts":
         return None
-    length, side = env.shortest_path_length(), max(env.height, env.width)
+    length = env.shortest_path_length() if route is None else route
+    side = max(env.height, env.width)
     if length <= MEASURED_ROUTE and side <= MEASURED_SIDE:
         return None
     return (

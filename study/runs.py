@@ -53,6 +53,14 @@ def algo_name(dueling, prioritized, double):
     return name + ("+double" if double else "")
 
 
+def output_dir(out, spec, agent, preset=None):
+    """The directory `out`, or results/map<label>-<algo>[-<preset>]-seed<S>/ (a preset's run never
+    overwrites another's), made (make_output_dir)."""
+    name = algo_name(agent.dueling, agent.prioritized, agent.double)
+    name += f"-{preset}" if preset else ""
+    return make_output_dir(Path(out or f"results/map{map_label(spec)}-{name}-seed{agent.seed}"))
+
+
 def make_output_dir(out):
     """Create the directory `out` (with parents); ValueError naming the problem if it cannot be."""
     try:

@@ -9,6 +9,8 @@ a cycle hidden in a function is still a cycle for a reader following the code.
 
 import ast
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -239,3 +241,33 @@ def test_no_research_log_in_the_code(module):
     text = module_path(module).read_text()
     hits = [m.group(0) for m in RESEARCH_LOG.finditer(text)]
     assert not hits, f"{module}.py: {hits[:5]}"
+
+
+def test_a_static_run_imports_nothing_beyond_the_paper(tmp_path):
+    """`python train.py --map 2 --algo dueling`, up to the loop (loop.train stubbed), loads no
+    module of beyond/: the sea, its rules and many charts are imported when a map or a flag
+    needs them."""
+    code = (
+        "import sys\nimport train\n"
+        "def stop(*args, **kwargs):\n"
+        "    print(sorted(m for m in sys.modules if m.split('.')[0] == 'beyond'))\n"
+        "    raise SystemExit(0)\n"
+        "train.train = stop\n"
+        f"train.main(['--map', '2', '--algo', 'dueling', '--quiet', '--out', {str(tmp_path)!r}])\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[-1] == "[]", f"a static run imported {proc.stdout.splitlines()[-1]}"
+
+
+@pytest.mark.research
+def test_the_way_from_the_command_to_the_loop_is_short():
+    """experiments/crossings.py: following `python train.py --map 2 --algo dueling` to
+    loop.train crosses between modules at most 15 times (the helpers folded, each concept
+    module read as one)."""
+    proc = subprocess.run([sys.executable, "experiments/crossings.py", "--map", "2", "--algo",
+                           "dueling"], cwd=ROOT, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    last = proc.stdout.splitlines()[-1]
+    assert int(last.split()[0]) <= 15, last
