@@ -4,9 +4,8 @@
     python train.py --map 2 --preset paper      # ... with section III-C's settings as written
     python train.py --compare                   # the paper's comparison over seeds (study/compare.py)
 
-Reads top to bottom: the flags (one per field of agent.Config and env.EnvConfig; a sea's and
-many charts' are added when the map or the flags need them), the run (study/recipe.build_run:
-the settings, the env, what the map changes, the agent), training (loop.train), the outputs
+Reads top to bottom: the flags (one per field of agent.Config and env.EnvConfig, a sea's and
+many charts' when given), the run (study/recipe.build_run), training (loop.train), the outputs
 (study/runs.py, plots.py). Progress lines and warnings go to stderr, the result to stdout.
 """
 
@@ -31,11 +30,9 @@ from loop import EVAL_EVERY, PATIENCE, Progress, train
 from study import checkpoint, recipe, runs
 from study.cli import Parser, add_setting_flags, count, flag, given_dests, seed, shown
 
-PRESETS = recipe.PRESETS
-# The flags of the run itself; every other flag is a setting's (study/cli.add_setting_flags).
-RUN_FLAGS = {"map", "algo", "per", "double", "preset", "steps", "seed", "out", "save", "load",
-             "quiet", "plot_values", "animate", "no_early_stop", "eval_every", "patience",
-             "train_maps", "compare"}  # fmt: skip
+PRESETS = recipe.PRESETS  # the run's own flags below; every other flag is a setting's
+RUN_FLAGS = set("map algo per double preset steps seed out save load quiet plot_values animate "
+                "no_early_stop eval_every patience train_maps compare".split())
 
 
 # ------------------------------------------------------------------------- the flags
@@ -72,11 +69,10 @@ def build_parser(argv=None):
     add_setting_flags(p, EnvConfig, f"env settings (env.EnvConfig{rules})")
     add_setting_flags(p, Config, f"hyperparameters (agent.Config{rules})")
     everything = argv is None or {"-h", "--help"} & set(argv) or p.parse_known_args(argv)[1]
-    sea = recipe.beyond("sea") if everything else None
+    sea, charts = (recipe.beyond("sea"), recipe.beyond("charts")) if everything else (None, None)
     if sea:  # beyond the paper: a student copy has it only with its exercise
         add_setting_flags(p, sea.SeaConfig, "dynamic sea (beyond/sea.py: SeaConfig)",
                           sea.SEA_SETTINGS)  # fmt: skip
-    charts = recipe.beyond("charts") if everything else None  # a sea's run loads it with Sea
     if charts:
         p.add_argument_group("many charts, one agent (beyond/charts.py)").add_argument(
             "--train-maps", metavar="SPEC", help="train over many charts: a glob of map files "
