@@ -1,5 +1,6 @@
 """The docs cannot drift from the code: quoted code is the code, the README's file table lists
-every module, and docs/deviations.md's preset table is train.py's preset and the defaults.
+the top level and its folders and docs/layout.md every module, and docs/deviations.md's preset
+table is train.py's preset and the defaults.
 
 A quote is a line of a ```python block in the README, EXERCISES.md or docs/, and, in
 EXERCISES.md and docs/reading_guide.md, an inline `...` span that is a Python statement with an
@@ -75,19 +76,35 @@ def test_inline_statements_are_in_the_code(doc):
     assert not missing, f"{doc.name} quotes statements that no code line contains: {missing}"
 
 
-def test_readme_file_table_lists_every_module():
-    """Each module of both floors has a row in the README's file table (no line counts there:
-    they would turn every code edit into a README edit)."""
-    text = (ROOT / "README.md").read_text()
-    listed = set(re.findall(r"^\| `([\w/.]+\.py)`", text, re.M))
+def file_rows(path):
+    """The files and folders that the rows of a page's tables name first: `train.py`, `beyond/`."""
+    rows = re.findall(r"^\| `([\w/.]+)`(?:, `([\w/.]+)`)*", path.read_text(), re.M)
+    return {name for row in rows for name in row if name}
+
+
+def test_readme_file_table_lists_every_top_level_file_and_folder():
+    """The README's file table has a row for each module of the top level and one for each
+    folder of code (no line counts there: they would turn every code edit into a README edit)."""
+    listed = file_rows(ROOT / "README.md")
+    top = sorted(p.name for p in ROOT.glob("*.py"))
+    folders = ["beyond/", "study/", "experiments/", "benchmarks/", "maps/", "tests/"]
+    unlisted = sorted(m for m in top + folders if m not in listed)
+    assert not unlisted, f"missing from the README's file table: {unlisted}"
+    gone = sorted(m for m in listed if not (ROOT / m).exists())
+    assert not gone, f"the README's file table lists files that do not exist: {gone}"
+
+
+def test_the_layout_lists_every_module():
+    """docs/layout.md has a row for each module of both floors and of beyond/."""
+    listed = file_rows(ROOT / "docs" / "layout.md")
     modules = [p.name for p in ROOT.glob("*.py")]
     for package in ("study", "beyond"):
         modules += [f"{package}/{p.name}" for p in (ROOT / package).glob("*.py")
                     if p.name != "__init__.py"]  # fmt: skip
     unlisted = sorted(m for m in modules if m not in listed)
-    assert not unlisted, f"modules missing from the README's file table: {unlisted}"
+    assert not unlisted, f"modules missing from docs/layout.md's file table: {unlisted}"
     gone = sorted(m for m in listed if not (ROOT / m).exists())
-    assert not gone, f"the README's file table lists files that do not exist: {gone}"
+    assert not gone, f"docs/layout.md's file table lists files that do not exist: {gone}"
 
 
 def shown(value):
