@@ -30,16 +30,21 @@ class Reached(Exception):
     """Raised by the stub of loop.train: the command has reached the loop."""
 
 
+MODULES = {}  # a code object's file name -> its module, or None (looked up once a file)
+
+
 def module_of(frame):
     """'study/recipe' for a frame of study/recipe.py, None for one outside the repository
     (or code made at run time: a dataclass's __init__ is charged to its caller)."""
-    if frame.f_code.co_filename.startswith("<"):
-        return None
-    try:
-        path = Path(frame.f_code.co_filename).resolve().relative_to(ROOT)
-    except ValueError:
-        return None
-    return None if path.parts[0] == "experiments" else str(path.with_suffix(""))
+    name = frame.f_code.co_filename
+    if name not in MODULES:
+        try:
+            path = None if name.startswith("<") else Path(name).resolve().relative_to(ROOT)
+        except ValueError:
+            path = None
+        keep = path is not None and path.parts[0] != "experiments"
+        MODULES[name] = str(path.with_suffix("")) if keep else None
+    return MODULES[name]
 
 
 def charged(frame):
@@ -70,8 +75,8 @@ def visits(argv):
     seen = []
 
     def profile(frame, event, arg):
-        if event not in ("call", "return"):
-            return
+        if event not in ("call", "return") or module_of(frame) is None:
+            return  # code outside the repository never changes where the reader is
         where = charged(frame if event == "call" else frame.f_back)
         if where is not None and (not seen or seen[-1] != where):
             seen.append(where)

@@ -169,6 +169,7 @@ S.#..
 """
 
 
+@pytest.mark.slow  # two training runs
 @pytest.mark.parametrize("dueling", [False, True], ids=["dqn", "dueling+per"])
 def test_learns_the_optimal_route_on_a_small_maze(dueling):
     """5x5 maze with a wall to go around (BFS 8 moves): seeded, the greedy route becomes optimal."""

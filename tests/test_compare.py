@@ -85,6 +85,7 @@ def small(tmp_path_factory):
     return out, proc
 
 
+@pytest.mark.slow  # the `small` fixture runs a comparison
 def test_small_comparison_writes_every_output(small):
     out, proc = small
     assert proc.returncode == 0, proc.stderr
@@ -129,6 +130,7 @@ def test_rerun_skips_finished_runs_and_gives_the_same_table(small):
     assert (out / "table.csv").read_text() == table, "same runs, same table"
 
 
+@pytest.mark.slow  # the `small` fixture runs a comparison
 @pytest.mark.parametrize(
     "change",
     [["--steps", 900], ["--obs", "xy"], ["--start", "fixed"], ["--edge", "stay"], ["--gamma", 0.8]],
@@ -273,6 +275,7 @@ def test_verdicts_follow_the_rank_test():
     assert "converged slower than DQN" in verdicts["4"]
 
 
+@pytest.mark.slow  # a comparison run end to end
 def test_a_budget_shorter_than_any_episode_still_gives_a_table(tmp_path):
     """With 5 env steps no episode finishes: the runs have no mean episode length, and the table
     says nan for it instead of stopping with a traceback."""

@@ -97,6 +97,7 @@ def compare_plan(argv, tmp_path):
         return str(e), args
 
 
+@pytest.mark.slow  # builds every map's env once per flag
 def test_compare_honours_or_refuses_every_flag(tmp_path):
     """Each flag of --compare either changes the recorded setting (or what compare() reads:
     the variants, the maps, the output directory, the seeds, the workers, the progress) or is
@@ -155,7 +156,9 @@ def test_compare_records_what_changes_a_run(tmp_path):
     assert "env.collision" in again and "eval_every" in again
 
 
-@pytest.mark.parametrize("action", OPTIONS, ids=lambda a: a.option_strings[0])
+@pytest.mark.parametrize("action", [
+    pytest.param(a, marks=pytest.mark.slow) if a.dest in SEA_SETTINGS else a for a in OPTIONS
+], ids=lambda a: a.option_strings[0])  # a sea's setting builds a sea and plans its optimum: slow
 def test_a_single_run_honours_or_refuses_every_flag(action, tmp_path):
     """A single run's flag: a setting's reaches the agent's Config or the env's settings (a
     sea's is refused in one line on a static map); the rest are the run's own."""
@@ -212,6 +215,7 @@ def run(*args):
                           capture_output=True, text=True, timeout=240)  # fmt: skip
 
 
+@pytest.mark.slow  # trains, then runs train.py five times
 def test_load_uses_the_checkpoints_env_settings_and_refuses_others(tmp_path):
     """--load keeps the checkpoint's algorithm, hyperparameters and env rules: the env flags not
     given come from the checkpoint (said in one line), a different one or a hyperparameter flag

@@ -235,6 +235,7 @@ def test_horizon_counts_greedy_moves_that_step_closer_to_g():
     # a bump into land at (0,0) and (0,1), 10.5 each; 0.5 at (0,2); 9 into G from (1,2)
 
 
+@pytest.mark.slow  # a training run
 @pytest.mark.research
 def test_horizon_cli_traces_a_run_and_refuses_bad_input():
     """horizon.py --train prints one line per --every env steps with a band per distance; a
