@@ -20,8 +20,8 @@ build on them. No figure asks which kind of env it draws: each env says what it 
 import matplotlib
 
 matplotlib.use("Agg")  # files only, no screen needed
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
 
 def _smooth(y, window):

@@ -18,7 +18,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as train.py: tiny matrices
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from speed import full_agent, interleaved  # noqa: E402
+from speed import full_agent, interleaved
 
 
 def main():

@@ -13,7 +13,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from sumtree import PrioritizedReplayBuffer  # noqa: E402
+from sumtree import PrioritizedReplayBuffer
 
 
 class ReferenceSumTree:

@@ -21,26 +21,26 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as train.py: tiny matrices, no BLAS threads
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import json
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
-from agent import Config, DQNAgent  # noqa: E402
-from env import GridWorld  # noqa: E402
-from beyond.sea import Sea, parse_sea  # noqa: E402
-from loop import train  # noqa: E402
-from study.recipe import build_run  # noqa: E402
-from reference import ReferencePrioritizedBuffer, ReferenceSumTree  # noqa: E402
-from sumtree import PrioritizedReplayBuffer, SumTree  # noqa: E402
+from agent import Config, DQNAgent
+from env import GridWorld
+from beyond.sea import Sea, parse_sea
+from loop import train
+from study.recipe import build_run
+from reference import ReferencePrioritizedBuffer, ReferenceSumTree
+from sumtree import PrioritizedReplayBuffer, SumTree
 
 BATCH = 64
 

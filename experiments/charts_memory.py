@@ -19,8 +19,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from beyond import navigate  # noqa: E402
-from study import checkpoint  # noqa: E402
+from beyond import navigate
+from study import checkpoint
 
 FAMILIES = ("islands", "archipelago", "harbour")
 

@@ -19,13 +19,13 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from beyond import plan  # noqa: E402
-from network import QNetwork, RMSprop  # noqa: E402
-from study.recipe import load_env  # noqa: E402
+from beyond import plan
+from network import QNetwork, RMSprop
+from study.recipe import load_env
 
 
 def q_star(env, gamma, sweeps=300):

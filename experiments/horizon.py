@@ -24,17 +24,17 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as in sweep.py: the same numbers as its runs
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # the teaching modules
 sys.path.insert(0, str(ROOT / "maps"))  # generate.distances, the BFS distance map
 
-from generate import distances  # noqa: E402
-from loop import EVAL_EVERY, train  # noqa: E402
-from study import checkpoint  # noqa: E402
-from study.recipe import load_env  # noqa: E402
-from sweep import build, parse_setting  # noqa: E402  (experiments/ is on the path)
+from generate import distances
+from loop import EVAL_EVERY, train
+from study import checkpoint
+from study.recipe import load_env
+from sweep import build, parse_setting  # (experiments/ is on the path)
 
 
 def by_distance(env, agent, band, gamma):

@@ -20,9 +20,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from env import GridWorld  # noqa: E402
-from beyond import navigate  # noqa: E402
-from study import checkpoint  # noqa: E402
+from env import GridWorld
+from beyond import navigate
+from study import checkpoint
 
 FAMILIES = ("islands", "archipelago", "harbour")
 

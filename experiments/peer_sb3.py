@@ -21,20 +21,20 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import gymnasium as gym  # noqa: E402
-import numpy as np  # noqa: E402
-import stable_baselines3  # noqa: E402
-import torch  # noqa: E402
-from stable_baselines3 import DQN  # noqa: E402
-from stable_baselines3.common.callbacks import BaseCallback  # noqa: E402
+import gymnasium as gym
+import numpy as np
+import stable_baselines3
+import torch
+from stable_baselines3 import DQN
+from stable_baselines3.common.callbacks import BaseCallback
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from agent import Config  # noqa: E402
-from env import EDGE_MODES  # noqa: E402
-from loop import EVAL_EVERY, PATIENCE, converged_at  # noqa: E402
-from study.recipe import build_run  # noqa: E402
-from study.recipe import load_env  # noqa: E402
+from agent import Config
+from env import EDGE_MODES
+from loop import EVAL_EVERY, PATIENCE, converged_at
+from study.recipe import build_run
+from study.recipe import load_env
 
 
 class USVGym(gym.Env):

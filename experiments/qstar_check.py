@@ -16,14 +16,14 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as in sweep.py: the same numbers as its runs
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from env import EDGE_MODES  # noqa: E402
-from fit_qstar import q_star  # noqa: E402  (experiments/ is on the path: this script's folder)
-from loop import train  # noqa: E402
-from sweep import build  # noqa: E402
+from env import EDGE_MODES
+from fit_qstar import q_star  # (experiments/ is on the path: this script's folder)
+from loop import train
+from sweep import build
 
 
 def report(env, agent, cells, qs, step):

@@ -19,7 +19,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from study.recipe import load_env  # noqa: E402
+from study.recipe import load_env
 
 
 def read(path):

@@ -17,13 +17,13 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as in sweep.py: the same numbers as its runs
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from beyond import plan  # noqa: E402
-from loop import train  # noqa: E402
-from sweep import build, parse_setting  # noqa: E402  (experiments/ is on the path)
+from beyond import plan
+from loop import train
+from sweep import build, parse_setting  # (experiments/ is on the path)
 
 
 def q_error(sea, agent):

@@ -21,8 +21,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from loop import EVAL_EVERY, PATIENCE  # noqa: E402
-from study.recipe import load_env  # noqa: E402
+from loop import EVAL_EVERY, PATIENCE
+from study.recipe import load_env
 
 
 def read(path):

@@ -18,12 +18,12 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # tiny matrices: threads only contend
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import numpy as np  # noqa: E402
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from loop import converged_at, train  # noqa: E402
-from study.recipe import build_run  # noqa: E402
+from loop import converged_at, train
+from study.recipe import build_run
 
 SEA_COLUMNS = ("success", "optimal_share", "time_spl", "return", "v_star")  # plan.judge's
 

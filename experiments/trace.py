@@ -20,9 +20,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as in sweep.py: the same n
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
-from env import EDGE_MODES  # noqa: E402
-from loop import EVAL_EVERY, train  # noqa: E402
-from sweep import build  # noqa: E402  (experiments/ is on the path: this script's folder)
+from env import EDGE_MODES
+from loop import EVAL_EVERY, train
+from sweep import build  # (experiments/ is on the path: this script's folder)
 
 
 def main():

@@ -13,9 +13,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # the teaching modules
 
-from env import GridWorld  # noqa: E402
-from beyond.sea import Sea  # noqa: E402
-from study.figures import plot_maps  # noqa: E402
+from env import GridWorld
+from beyond.sea import Sea
+from study.figures import plot_maps
 
 SUITE = sorted(p for p in (ROOT / "maps").glob("*.txt") if not p.stem.startswith("heldout"))
 SEAS = sorted((ROOT / "maps" / "seas").glob("*.txt"))

@@ -14,7 +14,7 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import settings  # noqa: E402,F401  first: an older Python stops here with one line
+import settings  # noqa: F401  first: an older Python stops here with one line
 
 # As train.py does: single-threaded BLAS for the tiny matrices here (set before numpy loads).
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

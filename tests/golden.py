@@ -29,17 +29,17 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE.parent))  # the teaching modules, when run as a script
 
-from agent import Config, DQNAgent  # noqa: E402
-from env import GridWorld  # noqa: E402
-from network import (  # noqa: E402
+from agent import Config, DQNAgent
+from env import GridWorld
+from network import (
     RMSprop,
     affine_backward,
     dueling_backward,
     dueling_forward,
     relu_backward,
 )
-from standins import StandInTree, Traffic, tree_with  # noqa: E402
-from sumtree import PrioritizedReplayBuffer, SumTree  # noqa: E402
+from standins import StandInTree, Traffic, tree_with
+from sumtree import PrioritizedReplayBuffer, SumTree
 
 DATA = HERE / "golden"
 HIDDEN = HERE / "golden_hidden"  # the teacher's: more cases, drawn with another seed, never copied

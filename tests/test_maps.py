@@ -11,7 +11,7 @@ from env import DOWN, LEFT, RIGHT, UP, GridWorld
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "maps"))
-import generate  # noqa: E402
+import generate
 
 SUITE = sorted(p for p in (ROOT / "maps").glob("*.txt") if not p.stem.startswith("heldout"))
 
