@@ -4,7 +4,7 @@ Runs train.py's main with `loop.train` stubbed (it stops the run when called) an
 call and return with sys.setprofile. Each event is charged to a module of the repository, as
 a reader following the glue would see it:
 - the small helpers (study/cli.py, settings.py) are folded into the module that called them;
-- a paper module or one of beyond/ (env, agent, network, sumtree, loop, plots, beyond/*) is
+- a paper module or one of beyond/ (chart, env, agent, network, sumtree, loop, plots, beyond/*) is
   read as one concept: what it calls inside itself or below it is charged to it;
 - the standard library and NumPy are not the repository's: they are charged to their caller.
 Consecutive events of one module are one visit; the crossings are the visits less one.
@@ -23,7 +23,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 
 HELPERS = {"study/cli", "settings"}  # folded into their caller
-CONCEPTS = {"env", "agent", "network", "sumtree", "loop", "plots"}  # read as one, with beyond/*
+CONCEPTS = {"chart", "env", "agent", "network", "sumtree", "loop", "plots"}  # read as one, with beyond/*
 
 
 class Reached(Exception):

@@ -15,10 +15,11 @@ from pathlib import Path
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as train.py: tiny matrices, one thread
 
-from beyond import navigate
 from env import EnvConfig
 from study import checkpoint, recipe, runs
 from study.cli import Parser, add_setting_flags, count, given_dests, seed
+
+navigate = recipe.beyond("navigate")  # None in a student copy made without exercise 11
 
 
 def build_parser():
@@ -41,6 +42,9 @@ def build_parser():
 
 
 def main(argv=None):
+    if navigate is None:
+        sys.exit("python -m study.evaluate: the charts' evaluation needs beyond/navigate.py, "
+                 "which is not in this student copy (exercises.py make brings it with exercise 11)")
     parser = build_parser()
     args = parser.parse_args(argv)
     given = given_dests(parser, argv)

@@ -27,6 +27,7 @@ PACKAGES = ("study", "beyond")
 LAYERS = {
     "settings": 0,  # how a setting is declared: the standard library only
     "sumtree": 0,
+    "chart": 0,  # the map format and BFS: NumPy only
     "network": 0,
     "beyond.plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
     "exercises": 1,  # the lab: it imports settings first, for its one-line version check
@@ -51,10 +52,10 @@ LAYERS = {
 }
 # The paper's floor: one module per concept, the lab's entry and the one script. A new concept
 # module joins this list with its layer above; what goes beyond the paper joins beyond/.
-PAPER_FLOOR = {"settings", "env", "sumtree", "network", "agent", "loop", "plots", "exercises",
+PAPER_FLOOR = {"settings", "chart", "env", "sumtree", "network", "agent", "loop", "plots", "exercises",
                "train"}  # fmt: skip
 # The paper's own modules: they know nothing of the sea, the study or what measures.
-PAPER_MODULES = ("env", "sumtree", "network", "agent", "loop", "plots")
+PAPER_MODULES = ("chart", "env", "sumtree", "network", "agent", "loop", "plots")
 NOT_THE_PAPER = ("beyond", "study", "experiments", "benchmarks")
 
 
