@@ -191,10 +191,11 @@ def test_imports_point_down(module):
 
 def test_core_modules_import_nothing_of_the_project():
     """The bottom modules import nothing of the project but settings.py, how a setting is
-    declared."""
+    declared; env.py besides reads its maps with chart.py, the map format beneath it."""
     graph = import_graph()
-    for module in ("env", "sumtree", "network", "beyond.plan"):
-        assert graph[module] <= {"settings"}, f"{module}.py imports {sorted(graph[module])}"
+    for module in ("chart", "env", "sumtree", "network", "beyond.plan"):
+        allowed = {"settings", "chart"} if module == "env" else {"settings"}
+        assert graph[module] <= allowed, f"{module}.py imports {sorted(graph[module])}"
 
 
 def imported_names(path):
