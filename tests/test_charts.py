@@ -320,36 +320,27 @@ def evaluate_py(*args):
 
 
 @pytest.mark.parametrize(
-    "args, named",
+    "script, args, named",
     [
-        (["--train-maps", "islandz:12"], "expected KIND:SIDES"),
-        (["--train-maps", "maps/nothing_*.txt"], "no map file matches"),
-        (["--train-maps", "islands:12", "--obs", "rowcol"], "needs --obs local"),
-        (["--train-maps", "islands:12", "--map", "3"], "--map: with --train-maps"),
-        (["--map", "2", "--shaping", "none"], "--shaping: applies only with --train-maps"),
-        (["--map", "2", "--window", "3"], "--window: applies only with --obs local"),
-        (["--map", "2", "--pairs", "3"], "unrecognized arguments: --pairs 3"),
-        (["--map", "2", "--maps", "3"], "unrecognized arguments: --maps 3"),
+        (train_py, ["--train-maps", "islandz:12"], "expected KIND:SIDES"),
+        (train_py, ["--train-maps", "maps/nothing_*.txt"], "no map file matches"),
+        (train_py, ["--train-maps", "islands:12", "--obs", "rowcol"], "needs --obs local"),
+        (train_py, ["--train-maps", "islands:12", "--map", "3"], "--map: with --train-maps"),
+        (train_py, ["--map", "2", "--shaping", "none"], "--shaping: applies only with --train-maps"),
+        (train_py, ["--map", "2", "--window", "3"], "--window: applies only with --obs local"),
+        (train_py, ["--map", "2", "--pairs", "3"], "unrecognized arguments: --pairs 3"),
+        (train_py, ["--map", "2", "--maps", "3"], "unrecognized arguments: --maps 3"),
+        (evaluate_py, ["--map", "maps/heldout_a.txt"], "the following arguments are required: --load"),
+        (evaluate_py, ["--load", "missing.npz"], "missing.npz: no such checkpoint file"),
+        (evaluate_py, ["--load", "a.npz", "--steps", "3"], "unrecognized arguments: --steps 3"),
+        (evaluate_py, ["--load", "a.npz", "--window", "3"], "--window: applies only with --obs local"),
     ],
+    ids=lambda v: v.__name__ if callable(v) else None,
 )
-def test_bad_chart_input_is_one_line_and_status_2(args, named):
-    proc = train_py(*args)
-    assert proc.returncode == 2 and named in proc.stderr, proc.stderr
-    assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
-
-
-@pytest.mark.parametrize(
-    "args, named",
-    [
-        (["--map", "maps/heldout_a.txt"], "the following arguments are required: --load"),
-        (["--load", "missing.npz"], "missing.npz: no such checkpoint file"),
-        (["--load", "a.npz", "--steps", "3"], "unrecognized arguments: --steps 3"),
-        (["--load", "a.npz", "--window", "3"], "--window: applies only with --obs local"),
-    ],
-)
-def test_bad_evaluation_input_is_one_line_and_status_2(args, named):
-    """python -m study.evaluate: its own flags, and one line naming what is wrong."""
-    proc = evaluate_py(*args)
+def test_bad_chart_input_is_one_line_and_status_2(script, args, named):
+    """train.py's flags of many charts, and python -m study.evaluate's own: one line naming
+    what is wrong, exit status 2."""
+    proc = script(*args)
     assert proc.returncode == 2 and named in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
 
