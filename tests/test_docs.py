@@ -87,7 +87,7 @@ def test_readme_file_table_lists_every_top_level_file_and_folder():
     folder of code (no line counts there: they would turn every code edit into a README edit)."""
     listed = file_rows(ROOT / "README.md")
     top = sorted(p.name for p in ROOT.glob("*.py"))
-    folders = ["beyond/", "study/", "experiments/", "benchmarks/", "maps/", "tests/"]
+    folders = ["beyond/", "study/", "lab/", "experiments/", "benchmarks/", "maps/", "tests/"]
     unlisted = sorted(m for m in top + folders if m not in listed)
     assert not unlisted, f"missing from the README's file table: {unlisted}"
     gone = sorted(m for m in listed if not (ROOT / m).exists())
@@ -95,10 +95,10 @@ def test_readme_file_table_lists_every_top_level_file_and_folder():
 
 
 def test_the_layout_lists_every_module():
-    """docs/layout.md has a row for each module of both floors and of beyond/."""
+    """docs/layout.md has a row for each module of both floors, of beyond/ and of the lab."""
     listed = file_rows(ROOT / "docs" / "layout.md")
     modules = [p.name for p in ROOT.glob("*.py")]
-    for package in ("study", "beyond"):
+    for package in ("study", "beyond", "lab"):
         modules += [f"{package}/{p.name}" for p in (ROOT / package).glob("*.py")
                     if p.name != "__init__.py"]  # fmt: skip
     unlisted = sorted(m for m in modules if m not in listed)

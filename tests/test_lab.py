@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 import exercises
+import lab.copy
 import lab_leaks
 
 ROOT = exercises.ROOT
@@ -101,7 +102,7 @@ def test_the_rule_sees_the_solution_pasted_back_and_make_refuses_it(tmp_path, mo
     copy = exercises.make(tmp_path / "lab", session=3)
     shutil.copy(ROOT / "sumtree.py", copy / "sumtree.py")
     assert {1, 2, 3} <= {n for n, f, _ in exercises.leaks(copy, {1, 2, 3}) if f == "sumtree.py"}
-    monkeypatch.setattr(exercises, "student_readme", lambda *a: "Use `go_right = v >= left_sum`.")
+    monkeypatch.setattr(lab.copy, "student_readme", lambda *a: "Use `go_right = v >= left_sum`.")
     with pytest.raises(ValueError, match="README.md"):
         exercises.make(tmp_path / "again", session=3)
 

@@ -19,8 +19,9 @@ ROOT = Path(__file__).resolve().parent.parent
 TOP = sorted(p.stem for p in ROOT.glob("*.py"))
 STUDY = sorted(f"study.{p.stem}" for p in (ROOT / "study").glob("*.py") if p.stem != "__init__")
 BEYOND = sorted(f"beyond.{p.stem}" for p in (ROOT / "beyond").glob("*.py") if p.stem != "__init__")
-MODULES = TOP + STUDY + BEYOND
-PACKAGES = ("study", "beyond")
+LAB = sorted(f"lab.{p.stem}" for p in (ROOT / "lab").glob("*.py") if p.stem != "__init__")
+MODULES = TOP + STUDY + BEYOND + LAB
+PACKAGES = ("study", "beyond", "lab")
 
 # Each module may import only modules of a lower layer. The paper's core imports nothing of the
 # project; the sea builds on env; the study builds on the paper; train.py is the top.
@@ -30,7 +31,10 @@ LAYERS = {
     "chart": 0,  # the map format and BFS: NumPy only
     "network": 0,
     "beyond.plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
-    "exercises": 1,  # the lab: it imports settings first, for its one-line version check
+    "lab.fences": 0,  # the lab: where the exercises sit in the solution, their stubs
+    "lab.copy": 1,  # the student's copy and check
+    "lab.grade": 2,  # the teacher's grade
+    "exercises": 3,  # the lab's command line: it imports settings first, for its version check
     "study.cli": 1,  # flags made from settings fields: a helper the study's modules share
     "env": 1,
     "agent": 2,
@@ -144,12 +148,12 @@ def test_the_top_level_is_the_papers_floor():
 
 def test_no_paper_module_imports_the_study_or_beyond():
     """Only train.py, the script, reaches into the study and beyond/; a paper module never
-    does."""
+    does (exercises.py, the lab's command line, imports the lab's own package, lab/)."""
     graph = import_graph()
     offenders = {
-        m: sorted(n for n in graph[m] if n.startswith(PACKAGES))
+        m: sorted(n for n in graph[m] if n.startswith(NOT_THE_PAPER))
         for m in TOP
-        if m != "train" and any(n.startswith(PACKAGES) for n in graph[m])
+        if m != "train" and any(n.startswith(NOT_THE_PAPER) for n in graph[m])
     }
     assert not offenders, f"paper modules that import study/ or beyond/: {offenders}"
 
