@@ -268,15 +268,14 @@ def build_run(spec, settings=None, algo="dueling", seed=0, steps=None, per=None,
         env = load_env(str(spec), **env_given, **env_changes)
     # --- the agent: new, or the checkpoint's
     if agent is None:
-        values = {**{c.name: c.value for c in changes if c.name in CONFIG_KEYS},
-                  **{k: v for k, v in given.items() if k in CONFIG_KEYS}}  # fmt: skip
-        steps = steps if steps is not None else {c.name: c.value for c in changes}.get(
-            "steps", DEFAULT_STEPS)  # fmt: skip
+        rule = {c.name: c.value for c in changes}
+        values = {k: v for k, v in {**rule, **given}.items() if k in CONFIG_KEYS}
+        steps = steps if steps is not None else rule.get("steps", DEFAULT_STEPS)
         if values.get("lr_end") is not None and values.get("lr_decay_steps") is None:
             values["lr_decay_steps"] = steps  # a decaying rate falls over the whole run
         if env.kind == "charts":
             env.gamma = Config(**values).gamma  # the shaping is exact for the agent's discount
-        double = given.get("double", {c.name: c.value for c in changes}.get("double", False))
+        double = given.get("double", rule.get("double", False))
         dueling = algo == "dueling"
         agent = DQNAgent(env.obs_dim, env.n_actions, Config(**values), dueling=dueling,
                          prioritized=dueling if per is None else bool(per), double=bool(double),
