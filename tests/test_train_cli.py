@@ -176,8 +176,8 @@ def bad_inputs(tmp_path):
         (["--alpha", -0.5], "--alpha: must be 0 or more"),
         (["--max-steps", 0], "--max-steps: must be 1 or more"),
         (["--preset", "fast"], "invalid choice"),
-        (["--seeds", 3], "--seeds: applies only with --compare"),
-        (["--compare", "--seed", 3], "--seed does not apply to --compare"),
+        (["--seeds", 3], "unrecognized arguments: --seeds 3"),  # a flag of --compare only
+        (["--compare", "--seed", 3], "unrecognized arguments: --seed 3"),  # of one run only
         (["--memory-size", 100, "--learn-start", 500], "learning would never begin"),
         (["--map", tmp_path / "huge.txt"], "largest supported is 64 x 64"),
     ]
