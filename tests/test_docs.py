@@ -1,5 +1,6 @@
 """The docs cannot drift from the code: quoted code is the code, the README's file table lists
-every module, and docs/deviations.md's preset table is train.py's preset and the defaults.
+the top level and its folders and docs/layout.md every module, and docs/deviations.md's preset
+table is train.py's preset and the defaults.
 
 A quote is a line of a ```python block in the README, EXERCISES.md or docs/, and, in
 EXERCISES.md and docs/reading_guide.md, an inline `...` span that is a Python statement with an
@@ -75,19 +76,35 @@ def test_inline_statements_are_in_the_code(doc):
     assert not missing, f"{doc.name} quotes statements that no code line contains: {missing}"
 
 
-def test_readme_file_table_lists_every_module():
-    """Each module of both floors has a row in the README's file table (no line counts there:
-    they would turn every code edit into a README edit)."""
-    text = (ROOT / "README.md").read_text()
-    listed = set(re.findall(r"^\| `([\w/.]+\.py)`", text, re.M))
+def file_rows(path):
+    """The files and folders that the rows of a page's tables name first: `train.py`, `beyond/`."""
+    rows = re.findall(r"^\| `([\w/.]+)`(?:, `([\w/.]+)`)*", path.read_text(), re.M)
+    return {name for row in rows for name in row if name}
+
+
+def test_readme_file_table_lists_every_top_level_file_and_folder():
+    """The README's file table has a row for each module of the top level and one for each
+    folder of code (no line counts there: they would turn every code edit into a README edit)."""
+    listed = file_rows(ROOT / "README.md")
+    top = sorted(p.name for p in ROOT.glob("*.py"))
+    folders = ["beyond/", "study/", "lab/", "experiments/", "benchmarks/", "maps/", "tests/"]
+    unlisted = sorted(m for m in top + folders if m not in listed)
+    assert not unlisted, f"missing from the README's file table: {unlisted}"
+    gone = sorted(m for m in listed if not (ROOT / m).exists())
+    assert not gone, f"the README's file table lists files that do not exist: {gone}"
+
+
+def test_the_layout_lists_every_module():
+    """docs/layout.md has a row for each module of both floors, of beyond/ and of the lab."""
+    listed = file_rows(ROOT / "docs" / "layout.md")
     modules = [p.name for p in ROOT.glob("*.py")]
-    for package in ("study", "beyond"):
+    for package in ("study", "beyond", "lab"):
         modules += [f"{package}/{p.name}" for p in (ROOT / package).glob("*.py")
                     if p.name != "__init__.py"]  # fmt: skip
     unlisted = sorted(m for m in modules if m not in listed)
-    assert not unlisted, f"modules missing from the README's file table: {unlisted}"
+    assert not unlisted, f"modules missing from docs/layout.md's file table: {unlisted}"
     gone = sorted(m for m in listed if not (ROOT / m).exists())
-    assert not gone, f"the README's file table lists files that do not exist: {gone}"
+    assert not gone, f"docs/layout.md's file table lists files that do not exist: {gone}"
 
 
 def shown(value):
@@ -119,39 +136,50 @@ def test_the_preset_table_is_the_preset_and_the_defaults():
         assert says_default == shown(defaults[name]), f"--{name}: table {says_default}, default {defaults[name]}"
 
 
-def train_commands(text):
-    """The `python train.py ...` commands of a page: in backticks or on a line of a code block,
-    up to a closing backtick or a comment; those with a shell variable are left out."""
+def train_commands(text, script=r"python train\.py"):
+    """The `python train.py ...` commands of a page (or of another `script`): in backticks or on
+    a line of a code block, up to a closing backtick or a comment; those with a shell variable
+    are left out."""
     found = []
-    for m in re.finditer(r"python train\.py([^`\n]*)", text):
+    for m in re.finditer(script + r"([^`\n]*)", text):
         words = m.group(1).split("#")[0].strip()
         if "$" not in words and "|" not in words:
             found.append(words)
     return found
 
 
-def test_every_train_command_in_the_docs_parses():
-    """A command the docs give runs with today's flags: each parses with train.py's parser (a
-    renamed or removed flag would fail here, not on a reader's machine)."""
+def test_every_command_in_the_docs_parses():
+    """A command the docs give runs with today's flags: each parses with its job's parser,
+    train.py's, --compare's (study/compare.py) or the evaluation's (study/evaluate.py): a
+    renamed or removed flag would fail here, not on a reader's machine."""
     import shlex
 
     import train
+    from study import compare, evaluate
 
-    parser = train.build_parser()
+    parsers = {"run": train.build_parser(), "compare": compare.build_parser(),
+               "evaluate": evaluate.build_parser()}  # fmt: skip
     bad = []
     for doc in DOCS:
-        for words in train_commands(doc.read_text()):
+        text = doc.read_text()
+        commands = [("evaluate", w) for w in train_commands(text, r"python -m study\.evaluate")]
+        for words in train_commands(text):
+            job = "compare" if "--compare" in words.split() else "run"
+            commands.append((job, words.replace("--compare", "", 1) if job == "compare" else words))
+        for job, words in commands:
             try:
-                parser.parse_args(shlex.split(words))
+                parsers[job].parse_args(shlex.split(words))
             except SystemExit as e:  # --help exits 0: that is the command working
                 if e.code != 0:
-                    bad.append(f"{doc.name}: python train.py {words}")
+                    bad.append(f"{doc.name}: ({job}) {words}")
     assert not bad, "commands that no longer parse:\n" + "\n".join(bad)
 
 
 def test_the_command_finder_finds_commands():
     page = "Run `python train.py --map 2 --lr 1e-3` or\n    python train.py --compare  # all\n"
     assert train_commands(page) == ["--map 2 --lr 1e-3", "--compare"]
+    page = "`python -m study.evaluate --load a.npz --maps 1`"
+    assert train_commands(page, r"python -m study\.evaluate") == ["--load a.npz --maps 1"]
 
 
 def slug(heading):

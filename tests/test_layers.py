@@ -9,6 +9,8 @@ a cycle hidden in a function is still a cycle for a reader following the code.
 
 import ast
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -17,17 +19,22 @@ ROOT = Path(__file__).resolve().parent.parent
 TOP = sorted(p.stem for p in ROOT.glob("*.py"))
 STUDY = sorted(f"study.{p.stem}" for p in (ROOT / "study").glob("*.py") if p.stem != "__init__")
 BEYOND = sorted(f"beyond.{p.stem}" for p in (ROOT / "beyond").glob("*.py") if p.stem != "__init__")
-MODULES = TOP + STUDY + BEYOND
-PACKAGES = ("study", "beyond")
+LAB = sorted(f"lab.{p.stem}" for p in (ROOT / "lab").glob("*.py") if p.stem != "__init__")
+MODULES = TOP + STUDY + BEYOND + LAB
+PACKAGES = ("study", "beyond", "lab")
 
 # Each module may import only modules of a lower layer. The paper's core imports nothing of the
 # project; the sea builds on env; the study builds on the paper; train.py is the top.
 LAYERS = {
     "settings": 0,  # how a setting is declared: the standard library only
     "sumtree": 0,
+    "chart": 0,  # the map format and BFS: NumPy only
     "network": 0,
     "beyond.plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
-    "exercises": 1,  # the lab: it imports settings first, for its one-line version check
+    "lab.fences": 0,  # the lab: where the exercises sit in the solution, their stubs
+    "lab.copy": 1,  # the student's copy and check
+    "lab.grade": 2,  # the teacher's grade
+    "exercises": 3,  # the lab's command line: it imports settings first, for its version check
     "study.cli": 1,  # flags made from settings fields: a helper the study's modules share
     "env": 1,
     "agent": 2,
@@ -38,20 +45,21 @@ LAYERS = {
     "plots": 3,  # draws what the env says it holds (env.marks, env.episode_frames)
     "study.stats": 4,
     "study.figures": 4,
-    "study.runs": 4,
     "study.checkpoint": 4,
     "beyond.navigate": 3,  # K (S, G) pairs per chart, a policy followed, against BFS
-    "study.tables": 5,
-    "study.recipe": 5,
-    "study.compare": 6,
-    "train": 7,
+    "study.recipe": 5,  # builds a run: the paper's modules, a checkpoint, beyond/ when needed
+    "study.runs": 6,  # a run's files
+    "study.tables": 7,
+    "study.compare": 8,
+    "study.evaluate": 8,  # one agent on charts: a checkpoint and beyond/navigate.py
+    "train": 9,
 }
 # The paper's floor: one module per concept, the lab's entry and the one script. A new concept
 # module joins this list with its layer above; what goes beyond the paper joins beyond/.
-PAPER_FLOOR = {"settings", "env", "sumtree", "network", "agent", "loop", "plots", "exercises",
+PAPER_FLOOR = {"settings", "chart", "env", "sumtree", "network", "agent", "loop", "plots", "exercises",
                "train"}  # fmt: skip
 # The paper's own modules: they know nothing of the sea, the study or what measures.
-PAPER_MODULES = ("env", "sumtree", "network", "agent", "loop", "plots")
+PAPER_MODULES = ("chart", "env", "sumtree", "network", "agent", "loop", "plots")
 NOT_THE_PAPER = ("beyond", "study", "experiments", "benchmarks")
 
 
@@ -140,12 +148,12 @@ def test_the_top_level_is_the_papers_floor():
 
 def test_no_paper_module_imports_the_study_or_beyond():
     """Only train.py, the script, reaches into the study and beyond/; a paper module never
-    does."""
+    does (exercises.py, the lab's command line, imports the lab's own package, lab/)."""
     graph = import_graph()
     offenders = {
-        m: sorted(n for n in graph[m] if n.startswith(PACKAGES))
+        m: sorted(n for n in graph[m] if n.startswith(NOT_THE_PAPER))
         for m in TOP
-        if m != "train" and any(n.startswith(PACKAGES) for n in graph[m])
+        if m != "train" and any(n.startswith(NOT_THE_PAPER) for n in graph[m])
     }
     assert not offenders, f"paper modules that import study/ or beyond/: {offenders}"
 
@@ -187,10 +195,11 @@ def test_imports_point_down(module):
 
 def test_core_modules_import_nothing_of_the_project():
     """The bottom modules import nothing of the project but settings.py, how a setting is
-    declared."""
+    declared; env.py besides reads its maps with chart.py, the map format beneath it."""
     graph = import_graph()
-    for module in ("env", "sumtree", "network", "beyond.plan"):
-        assert graph[module] <= {"settings"}, f"{module}.py imports {sorted(graph[module])}"
+    for module in ("chart", "env", "sumtree", "network", "beyond.plan"):
+        allowed = {"settings", "chart"} if module == "env" else {"settings"}
+        assert graph[module] <= allowed, f"{module}.py imports {sorted(graph[module])}"
 
 
 def imported_names(path):
@@ -238,3 +247,33 @@ def test_no_research_log_in_the_code(module):
     text = module_path(module).read_text()
     hits = [m.group(0) for m in RESEARCH_LOG.finditer(text)]
     assert not hits, f"{module}.py: {hits[:5]}"
+
+
+def test_a_static_run_imports_nothing_beyond_the_paper(tmp_path):
+    """`python train.py --map 2 --algo dueling`, up to the loop (loop.train stubbed), loads no
+    module of beyond/: the sea, its rules and many charts are imported when a map or a flag
+    needs them."""
+    code = (
+        "import sys\nimport train\n"
+        "def stop(*args, **kwargs):\n"
+        "    print(sorted(m for m in sys.modules if m.split('.')[0] == 'beyond'))\n"
+        "    raise SystemExit(0)\n"
+        "train.train = stop\n"
+        f"train.main(['--map', '2', '--algo', 'dueling', '--quiet', '--out', {str(tmp_path)!r}])\n"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.splitlines()[-1] == "[]", f"a static run imported {proc.stdout.splitlines()[-1]}"
+
+
+@pytest.mark.research
+def test_the_way_from_the_command_to_the_loop_is_short():
+    """experiments/crossings.py: following `python train.py --map 2 --algo dueling` to
+    loop.train crosses between modules at most 15 times (the helpers folded, each concept
+    module read as one)."""
+    proc = subprocess.run([sys.executable, "experiments/crossings.py", "--map", "2", "--algo",
+                           "dueling"], cwd=ROOT, capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    last = proc.stdout.splitlines()[-1]
+    assert int(last.split()[0]) <= 15, last

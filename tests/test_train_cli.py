@@ -176,8 +176,8 @@ def bad_inputs(tmp_path):
         (["--alpha", -0.5], "--alpha: must be 0 or more"),
         (["--max-steps", 0], "--max-steps: must be 1 or more"),
         (["--preset", "fast"], "invalid choice"),
-        (["--seeds", 3], "--seeds: applies only with --compare"),
-        (["--compare", "--seed", 3], "--seed does not apply to --compare"),
+        (["--seeds", 3], "unrecognized arguments: --seeds 3"),  # a flag of --compare only
+        (["--compare", "--seed", 3], "unrecognized arguments: --seed 3"),  # of one run only
         (["--memory-size", 100, "--learn-start", 500], "learning would never begin"),
         (["--map", tmp_path / "huge.txt"], "largest supported is 64 x 64"),
     ]
@@ -398,12 +398,12 @@ def test_flag_defaults_are_the_env_and_config_defaults():
     from study.recipe import build_run
 
     args = train.build_parser().parse_args([])
-    assert train.settings(args) == {}
-    assert build_run("2", train.settings(args)).agent.config == Config()
-    given = train.settings(train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"]))
+    assert train.given_settings(args) == {}
+    assert build_run("2", train.given_settings(args)).agent.config == Config()
+    given = train.given_settings(train.build_parser().parse_args(["--n-step", "3", "--gamma", "0.5"]))
     assert given == {"n_step": 3, "gamma": 0.5}, "the flags reach the settings"
     flags = ["--loss", "huber", "--clip-grad", "10", "--init", "torch", "--rms-rho", "0.99"]
-    standard = build_run("2", train.settings(train.build_parser().parse_args(flags))).agent.config
+    standard = build_run("2", train.given_settings(train.build_parser().parse_args(flags))).agent.config
     assert (standard.loss, standard.clip_grad, standard.init, standard.rms_rho) == (
         "huber",
         10.0,
