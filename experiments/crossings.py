@@ -35,14 +35,17 @@ MODULES = {}  # a code object's file name -> its module, or None (looked up once
 
 def module_of(frame):
     """'study/recipe' for a frame of study/recipe.py, None for one outside the repository
-    (or code made at run time: a dataclass's __init__ is charged to its caller)."""
+    (or code made at run time: a dataclass's __init__ is charged to its caller), or installed
+    in a virtual environment inside it (.ci/run's .venv)."""
     name = frame.f_code.co_filename
     if name not in MODULES:
         try:
             path = None if name.startswith("<") else Path(name).resolve().relative_to(ROOT)
         except ValueError:
             path = None
+        # the project's own files: not experiments/, nor a virtual environment inside the checkout
         keep = path is not None and path.parts[0] != "experiments"
+        keep = keep and "site-packages" not in path.parts
         MODULES[name] = str(path.with_suffix("")) if keep else None
     return MODULES[name]
 
