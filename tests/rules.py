@@ -333,16 +333,15 @@ class Seaman(World):
             j -= 1
         return sign(here - back[-1]) if back else sign(ahead[-1] - here)
 
-    def _risk(self, u, h, name, fleet, k):
-        points = [z(fleet[k][name])] + self._future(name, fleet, k, WARNING)
-        return any(p is not None and apart(u + i * h, p) <= self.safe for i, p in enumerate(points))
-
     def _meets(self, u, h, name, fleet, k):
         """The step at which, both on course, the vessel first comes within the safe distance
-        (k itself if it never does): its course is read there."""
+        within WARNING steps, or None if it does not."""
         points = [z(fleet[k][name])] + self._future(name, fleet, k, WARNING)
         return next((k + i for i, p in enumerate(points)
-                     if p is not None and apart(u + i * h, p) <= self.safe), k)
+                     if p is not None and apart(u + i * h, p) <= self.safe), None)
+
+    def _risk(self, u, h, name, fleet, k):
+        return self._meets(u, h, name, fleet, k) is not None
 
     # -- the rules
     def _begin(self, duties, u, h, fleet, k):
@@ -350,7 +349,8 @@ class Seaman(World):
         for name, v in fleet[k].items():
             if name in duties or apart(u, z(v)) > FAR or not self._risk(u, h, name, fleet, k):
                 continue
-            d, c = z(v) - u, self._course(name, fleet, self._meets(u, h, name, fleet, k))
+            meets = self._meets(u, h, name, fleet, k)  # its course is read where it meets
+            d, c = z(v) - u, self._course(name, fleet, k if meets is None else meets)
             ahead, right = along(d, h), along(d, h * -1j)
             if c == h:
                 kind = "overtaking" if ahead > 0 else None
