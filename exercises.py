@@ -25,10 +25,11 @@ data, the maps its EXERCISES.md uses, a README for the student; beyond/ (the sea
 only with the exercise that needs it. `make` refuses to finish a copy in which any expression of
 an exercise to do still shows, by its tokens (tests/lab_leaks.py).
 
-`grade` trusts nothing of a submission but its exercise source files: it copies those into a
-fresh copy of the teacher's repository and runs the teacher's tests there (tests/test_hidden.py
-among them, which no copy holds), each exercise within a time limit, all in one pytest run. It runs the students' code: grade untrusted submissions in a container or a
-throwaway account.
+`grade` trusts nothing of a submission but its exercise source files. The teacher's tests
+(tests/test_hidden.py among them, which no copy holds) run in the teacher's repository, and the
+student's code in a process of its own in a sandbox (bubblewrap), answering plain data; its
+first line names the sandbox, and without one it refuses unless given --unsafe (lab/grade.py,
+lab/sandbox.py).
 """
 
 import settings  # noqa: F401  first: an older Python stops here with one line
@@ -44,8 +45,9 @@ from lab.fences import (
     CONFORMING, EXERCISE_TESTS, HIDDEN_TESTS, MARKER, ROOT, SESSIONS, SOURCES, TEACHER_PART,
     TIMEOUT, all_exercises, find_exercises,
 )  # fmt: skip
-from lab.grade import expected_counts, grade, grade_lines, grade_one, teacher_copy, write_csv
-from lab.grade import write_feedback
+from lab.grade import expected_counts, grade, grade_lines, grade_one, ready, teacher_copy
+from lab.grade import write_csv, write_feedback
+from lab.sandbox import available, describe
 
 
 # ------------------------------------------------------------------------- the command line
@@ -76,6 +78,9 @@ def main(argv=None):
                    help=f"seconds for one exercise's tests (default {TIMEOUT})")
     g.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="submissions graded at once (default: the CPUs)")
+    g.add_argument("--unsafe", action="store_true", help="grade without a sandbox where none "
+                   "can be had: the students' code then runs as this user and can read what "
+                   "this user can (each in a process of its own, with limits)")  # fmt: skip
     args = p.parse_args(argv)
     if args.command == "check":
         if not (Path(args.dir) / "pytest.ini").is_file():
@@ -97,9 +102,19 @@ def main(argv=None):
         try:
             given = args.only is not None or args.session is not None
             numbers = sorted(plan(args.only, args.session)[1]) if given else list(all_exercises())
+            if args.csv:
+                ready(args.csv, "file")
+            if args.feedback:
+                ready(args.feedback, "folder")
         except ValueError as e:
             p.exit(2, f"{p.prog}: error: {e}\n")
-        graded = grade(args.dirs, args.timeout, args.jobs, numbers)
+        kind = available()
+        if kind is None and not args.unsafe:
+            p.exit(2, f"{p.prog}: error: no sandbox for the students' code: install bubblewrap "
+                   "(Debian, Ubuntu: apt install bubblewrap; Fedora: dnf install bubblewrap), "
+                   "or pass --unsafe to run it as this user (docs/teaching.md)\n")  # fmt: skip
+        print(describe(kind), flush=True)
+        graded = grade(args.dirs, args.timeout, args.jobs, numbers, kind)
         for line in grade_lines(graded):
             print(line)
         if args.csv:

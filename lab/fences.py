@@ -29,7 +29,8 @@ SESSIONS = {1: (4, 5, 6), 2: (7, 8, 9), 3: (1, 2, 3), 4: (10, 11, 12)}
 # lab's tests and golden data. No docs: theirs are the teacher's, with links the copy lacks.
 COPY = ["EXERCISES.md", "requirements.txt", "pytest.ini", ".gitignore", "lab", "study",
         "tests/conftest.py", "tests/test_exercises.py", "tests/golden.py", "tests/standins.py",
-        "tests/golden", "tests/test_network.py"]  # fmt: skip
+        "tests/golden", "tests/test_network.py", "tests/student.py", "tests/drivers.py",
+        "tests/golden_runs.py"]  # fmt: skip
 # Exercises whose files are being rewritten and do not yet keep the token rule: make warns
 # about their leaks instead of refusing the copy (the rules of the road's docstrings state the
 # comparisons their answer makes). Empty once they conform.

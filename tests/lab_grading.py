@@ -1,31 +1,31 @@
-"""A pytest plugin for `exercises.py grade`: every exercise of a submission in one pytest run.
+"""A pytest plugin for `exercises.py grade`: the teacher's tests of one submission, one run.
 
-Loaded with `-p lab_grading` in the teacher's copy that grade makes (never in a student copy).
-Each exercise has its own time budget (LAB_TIMEOUT seconds for all its tests, enforced with an
-alarm, so an endless loop in one exercise costs that exercise only); after an exercise's first
-failure its other tests are skipped, as `-x` would. After every test the results so far are
-written to LAB_RESULTS as JSON, {n: {"tests": collected, "passed": count, "failed": first
-failure or null}}, so that
-a run killed from outside still says what it had graded.
+Loaded with `-p lab_grading` by the grade, in the teacher's repository: this process holds the
+tests, the expected values and the results, and runs none of the student's code; the tests'
+act halves run in the student's own process in a sandbox (tests/student.py), which is ended
+when the run ends. Each exercise has its own time budget (LAB_TIMEOUT seconds for all its
+tests, the deadline of every answer the student's process gives), so an endless loop in one
+exercise costs that exercise only; after an exercise's first failure its other tests are
+skipped, as `-x` would. After every test the results so far are written to LAB_RESULTS as
+JSON, {n: {"tests": collected, "passed": count, "failed": first failure or null}}.
 
-    LAB_TIMEOUT=60 LAB_RESULTS=out.json python -m pytest -p lab_grading -m "ex1 or ex2" ...
+    LAB_SUBMISSION=work LAB_SANDBOX=bubblewrap LAB_RESULTS=out.json \\
+        python -m pytest -p lab_grading -m "ex1 or ex2" tests/test_exercises.py
 """
 
 import json
 import os
 import re
-import signal
 import time
 
 import pytest
 
+import student
+
 BUDGET = float(os.environ.get("LAB_TIMEOUT", "60"))
 RESULTS = os.environ.get("LAB_RESULTS", "")
+MESSAGE = 1500  # characters of a failure kept for the grade and the feedback
 state = {}
-
-
-class TimedOut(BaseException):
-    """Raised by the alarm; a BaseException, so that a test's `except Exception` lets it by."""
 
 
 def exercise(item):
@@ -51,8 +51,12 @@ def _save():
         os.replace(f"{RESULTS}.tmp", RESULTS)
 
 
-def _alarm(signum, frame):
-    raise TimedOut(f"timed out after {BUDGET:g} s")
+def short(text):
+    """A failure's message as the grade keeps it: printable, at most MESSAGE characters."""
+    text = "".join(c if c.isprintable() or c == "\n" else "?" for c in text)
+    lines = text.strip().splitlines()[:12]
+    text = "\n".join(line[:400] for line in lines)
+    return text if len(text) <= MESSAGE else text[: MESSAGE - 3] + "..."
 
 
 def pytest_runtest_setup(item):
@@ -72,13 +76,12 @@ def pytest_runtest_call(item):
     if s is None:
         yield
         return
-    signal.signal(signal.SIGALRM, _alarm)
-    signal.setitimer(signal.ITIMER_REAL, max(BUDGET - s["spent"], 0.01))
     start = time.perf_counter()
+    student.deadline = time.monotonic() + max(BUDGET - s["spent"], 0.01)
     try:
         yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
+        student.deadline = None
         s["spent"] += time.perf_counter() - start
 
 
@@ -89,12 +92,16 @@ def pytest_runtest_makereport(item, call):
     if s is None:
         return
     if report.failed and not s["failed"]:
-        if call.excinfo is not None and call.excinfo.errisinstance(TimedOut):
+        error = call.excinfo.value if call.excinfo is not None else None
+        if isinstance(error, student.TimedOut):
             s["failed"] = f"timed out after {BUDGET:g} s"
+            student.stop()  # already ended; the next test starts a fresh one
+        elif isinstance(error, student.StudentError):
+            s["failed"] = short(f"{type(error).__name__}: {error}")
         elif call.excinfo is not None:
-            s["failed"] = call.excinfo.exconly().strip()
+            s["failed"] = short(call.excinfo.exconly())
         else:
-            s["failed"] = str(report.longrepr).strip().splitlines()[-1]
+            s["failed"] = short(str(report.longrepr).strip().splitlines()[-1])
     elif report.when == "call" and report.passed:
         s["passed"] += 1
     if report.when == "teardown" or report.failed:
@@ -107,3 +114,7 @@ def pytest_collection_finish(session):
         if s is not None:
             s["tests"] += 1
     _save()
+
+
+def pytest_sessionfinish(session):
+    student.stop()
