@@ -32,7 +32,11 @@ LAYERS = {
     "network": 0,
     "beyond.plan": 0,  # the exact optimum of a sea: it reads the Sea it is given
     "lab.fences": 0,  # the lab: where the exercises sit in the solution, their stubs
+    "lab.wire": 0,  # plain data over a pipe: NumPy only
+    "lab.sandbox": 0,  # where a student's code runs when graded, and its limits
     "lab.copy": 1,  # the student's copy and check
+    "lab.worker": 1,  # the student's side of the grade: reads requests, runs the act halves
+    "lab.remote": 1,  # the trusted side's end of the pipes to the student's process
     "lab.grade": 2,  # the teacher's grade
     "exercises": 3,  # the lab's command line: it imports settings first, for its version check
     "study.cli": 1,  # flags made from settings fields: a helper the study's modules share
