@@ -47,7 +47,7 @@ from lab.fences import (
 )  # fmt: skip
 from lab.grade import expected_counts, grade, grade_lines, grade_one, ready, teacher_copy
 from lab.grade import write_csv, write_feedback
-from lab.sandbox import available, describe
+from lab.sandbox import KINDS, available, describe
 
 
 # ------------------------------------------------------------------------- the command line
@@ -78,6 +78,8 @@ def main(argv=None):
                    help=f"seconds for one exercise's tests (default {TIMEOUT})")
     g.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="submissions graded at once (default: the CPUs)")
+    g.add_argument("--sandbox", choices=KINDS, help="this sandbox rather than the strongest "
+                   "that runs here (bubblewrap, else unshare's namespaces)")  # fmt: skip
     g.add_argument("--unsafe", action="store_true", help="grade without a sandbox where none "
                    "can be had: the students' code then runs as this user and can read what "
                    "this user can (each in a process of its own, with limits)")  # fmt: skip
@@ -108,11 +110,15 @@ def main(argv=None):
                 ready(args.feedback, "folder")
         except ValueError as e:
             p.exit(2, f"{p.prog}: error: {e}\n")
-        kind = available()
+        kind = available(args.sandbox)
+        if kind is None and args.sandbox:
+            p.exit(2, f"{p.prog}: error: --sandbox {args.sandbox} does not run here "
+                   "(docs/teaching.md says how to install it)\n")  # fmt: skip
         if kind is None and not args.unsafe:
-            p.exit(2, f"{p.prog}: error: no sandbox for the students' code: install bubblewrap "
-                   "(Debian, Ubuntu: apt install bubblewrap; Fedora: dnf install bubblewrap), "
-                   "or pass --unsafe to run it as this user (docs/teaching.md)\n")  # fmt: skip
+            p.exit(2, f"{p.prog}: error: no sandbox for the students' code (neither bubblewrap "
+                   "nor unshare's namespaces run here): install bubblewrap (Debian, Ubuntu: apt "
+                   "install bubblewrap; Fedora: dnf install bubblewrap), or pass --unsafe to run "
+                   "it as this user (docs/teaching.md)\n")  # fmt: skip
         print(describe(kind), flush=True)
         graded = grade(args.dirs, args.timeout, args.jobs, numbers, kind)
         for line in grade_lines(graded):

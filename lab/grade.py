@@ -157,7 +157,8 @@ def grading_run(numbers, timeout, results, work=None, kind=None, collect=False):
                " or ".join(f"ex{n}" for n in numbers)] + (["--collect-only"] if collect else [])
     env = child_env()
     env.update(PYTHONPATH=str(ROOT / "tests"), LAB_TIMEOUT=str(timeout), LAB_RESULTS=str(results),
-               LAB_SANDBOX=kind or "none", LAB_CPU=str(CPU_SECONDS))  # fmt: skip
+               LAB_SANDBOX=kind or "none", LAB_CPU=str(CPU_SECONDS),
+               PYTHONIOENCODING="utf-8:backslashreplace")  # fmt: skip  odd text never stops it
     if work is not None:
         env["LAB_SUBMISSION"] = str(work)
     proc = subprocess.Popen(command, cwd=ROOT, env=env, stdout=subprocess.PIPE,

@@ -10,6 +10,7 @@ late, not plain data or never comes ends the process, and with it every process 
 """
 
 import os
+import subprocess
 import sys
 import threading
 
@@ -55,7 +56,7 @@ class Worker:
             self.kill()
             raise TimedOut("timed out") from None
         except (EOFError, BrokenPipeError):
-            status = self.kill()
+            status = self.kill(grace=1.0)  # it ended by itself: its own exit status
             said = self.tail.decode("utf-8", "replace").strip().splitlines()
             last = f": {said[-1][:200]}" if said else ""
             raise StudentError(f"the submission's process ended (status {status}){last}") from None
@@ -69,8 +70,13 @@ class Worker:
             return reply["ok"]
         raise raised(reply["error"])
 
-    def kill(self):
-        """End the process and every process in its sandbox; its exit status."""
+    def kill(self, grace=0.0):
+        """End the process and every process in its sandbox, after `grace` seconds for it to
+        end by itself; its exit status."""
+        try:
+            self.proc.wait(timeout=grace)
+        except subprocess.TimeoutExpired:
+            pass
         if self.proc.poll() is None:
             try:
                 os.killpg(self.proc.pid, 9)  # the sandbox's first process: its namespace dies

@@ -1,15 +1,16 @@
 """Where a student's code runs when it is graded: a sandbox, and limits set from outside.
 
 A submission is untrusted code. It runs in a process of its own (lab/worker.py) started here,
-inside bubblewrap (the sandbox Flatpak uses): its own user, process, network, IPC and mount
-namespaces, so that it sees only its submission's folder (read-only), a read-only Python with
-its packages, a private empty /tmp and a fresh /proc; no network, none of the teacher's files,
-no other submission, no grader's output. The limits are the kernel's (setrlimit), set before
+inside bubblewrap (the sandbox Flatpak uses) where it is installed, else in the same Linux
+namespaces made with util-linux's `unshare` and a root of its own (enclose() below): its own
+user, process, network, IPC and mount namespaces, so that it sees only its submission's folder
+(read-only), a read-only Python with its packages, a private empty /tmp and a fresh /proc; no
+network, none of the teacher's files, no other submission, no grader's output. The limits are the kernel's (setrlimit), set before
 the sandbox starts, so the student's code cannot lift them: CPU seconds, memory, processes,
 file size, open files, no core dumps. As root the process also drops to a user of its own.
 Killing the sandbox's first process ends every process in it (its PID namespace dies).
 
-    kind = available()                 # "bubblewrap 0.8.0", or None
+    kind = available()                 # "bubblewrap 0.8.0", "unshare (util-linux 2.38.1)" or None
     proc = start(work, kind, [python, "-I", "lab/worker.py", "3", "4"], pass_fds=(3, 4))
 """
 
@@ -18,6 +19,7 @@ import resource
 import shutil
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 MEMORY = 2 * 2**30  # bytes of address space: NumPy and a tree of 2^20 leaves need far less
@@ -28,20 +30,35 @@ INSIDE = "/submission"  # where the submission's folder is seen inside the sandb
 FIRST_UID = 200_000  # as root: each sandbox's user is one that no one else has
 
 
-def available():
-    """'bubblewrap <version>' if bubblewrap runs here with its namespaces, else None."""
-    bwrap = shutil.which("bwrap")
-    if bwrap is None or not sys.platform.startswith("linux"):
+KINDS = ("bubblewrap", "unshare")  # strongest first
+
+
+def available(only=None):
+    """The strongest sandbox this machine runs ('bubblewrap <version>', else
+    'unshare (util-linux <version>)', else None), or only the one of KINDS named `only`."""
+    if not sys.platform.startswith("linux"):
         return None
-    try:
-        probe = subprocess.run([bwrap, "--unshare-all", "--ro-bind", "/", "/", "true"],
-                               capture_output=True, timeout=20)  # fmt: skip
-        version = subprocess.run([bwrap, "--version"], capture_output=True, text=True, timeout=20)
-    except (OSError, subprocess.TimeoutExpired):
-        return None
-    if probe.returncode != 0:
-        return None
-    return version.stdout.strip() or "bubblewrap"
+    for program, probe in (("bwrap", ["--unshare-all", "--ro-bind", "/", "/", "true"]),
+                           ("unshare", [*namespaces(), "true"])):  # fmt: skip
+        path = shutil.which(program)
+        if path is None or only not in (None, "bubblewrap" if program == "bwrap" else program):
+            continue
+        try:
+            works = subprocess.run([path, *probe], capture_output=True, timeout=20)
+            version = subprocess.run([path, "--version"], capture_output=True, text=True, timeout=20)
+        except (OSError, subprocess.TimeoutExpired):
+            continue
+        if works.returncode == 0:
+            said = version.stdout.strip().splitlines()[0] if version.stdout.strip() else program
+            return said if program == "bwrap" else f"unshare ({said.split(' from ')[-1]})"
+    return None
+
+
+def namespaces():
+    """`unshare`'s arguments for the namespaces a sandbox needs (a user namespace too unless
+    this is root, who can make the others without one)."""
+    user = [] if os.geteuid() == 0 else ["--user", "--map-root-user"]
+    return [*user, "--mount", "--pid", "--fork", "--kill-child", "--net", "--ipc", "--uts"]
 
 
 def describe(kind):
@@ -53,27 +70,81 @@ def describe(kind):
             "namespaces, seeing its own files, a read-only Python and an empty /tmp")  # fmt: skip
 
 
-def bind_python():
-    """bubblewrap's arguments that show the running Python, its packages and the system's
-    shared libraries, read-only, at their own paths."""
-    args = []
+def python_places():
+    """What a sandbox shows of this machine, read-only and at the same paths: the system's
+    programs and shared libraries, and the running Python with its packages; a list of
+    ("link", target, path) for a merged /usr's links and ("dir", path) for folders."""
+    places = []
     for top in ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/libx32"):
         path = Path(top)
         if path.is_symlink():  # a merged /usr: /lib -> usr/lib
-            args += ["--symlink", os.readlink(path), top]
+            places.append(("link", os.readlink(path), top))
         elif path.is_dir():
-            args += ["--ro-bind", top, top]
-    places = {sys.prefix, sys.base_prefix, sys.exec_prefix, os.path.dirname(sys.executable),
-              os.path.dirname(os.path.realpath(sys.executable))}  # fmt: skip
-    made = set()
-    for place in sorted(places):
-        if not place.startswith(("/usr/", "/bin", "/lib")) and os.path.isdir(place):
-            for parent in reversed(Path(place).parents[:-1]):  # bubblewrap would make them 0700
-                if parent not in made:
-                    args += ["--perms", "0755", "--dir", str(parent)]
-                    made.add(parent)
-            args += ["--ro-bind", place, place]
+            places.append(("dir", top))
+    pythons = {sys.prefix, sys.base_prefix, sys.exec_prefix, os.path.dirname(sys.executable),
+               os.path.dirname(os.path.realpath(sys.executable))}  # fmt: skip
+    places += [("dir", p) for p in sorted(pythons)
+               if not p.startswith(("/usr/", "/bin", "/lib")) and os.path.isdir(p)]
+    return places
+
+
+def bind_python():
+    """bubblewrap's arguments that show python_places() read-only."""
+    args, made = [], set()
+    for place in python_places():
+        if place[0] == "link":
+            args += ["--symlink", place[1], place[2]]
+            continue
+        for parent in reversed(Path(place[1]).parents[:-1]):  # bubblewrap would make them 0700
+            if parent not in made:
+                args += ["--perms", "0755", "--dir", str(parent)]
+                made.add(parent)
+        args += ["--ro-bind", place[1], place[1]]
     return args
+
+
+def enclose(work, uid, command):
+    """The sandbox without bubblewrap: run as the first process of `unshare`'s namespaces
+    (namespaces()), it builds a root of its own on a fresh tmpfs, with what bubblewrap would
+    show (python_places(), the submission read-only at INSIDE, an empty /tmp, a fresh /proc,
+    /dev's null, zero and random devices), enters it and becomes `command` with no privilege
+    left: as root, the user `uid`; in a user namespace, a root without capabilities."""
+
+    def mount(*args):
+        subprocess.run(["mount", *args], check=True, capture_output=True)
+
+    new = tempfile.mkdtemp(prefix="root-", dir=os.path.dirname(work))  # the grade removes it
+    mount("-t", "tmpfs", "-o", "size=64m,mode=0755", "tmpfs", new)
+
+    def bind(source, inside, read_only=True):
+        target = new + inside
+        if os.path.isdir(source):
+            os.makedirs(target, mode=0o755, exist_ok=True)
+        else:
+            os.makedirs(os.path.dirname(target), mode=0o755, exist_ok=True)
+            open(target, "w").close()
+        mount("--rbind", source, target)
+        if read_only:
+            mount("-o", "remount,bind,ro", target)
+
+    os.makedirs(new + "/tmp")  # first, so that a Python inside /tmp is bound over it
+    mount("-t", "tmpfs", "-o", "size=64m,mode=1777", "tmpfs", new + "/tmp")
+    for place in python_places():
+        if place[0] == "link":
+            os.symlink(place[1], new + place[2])
+        else:
+            bind(place[1], place[1])
+    bind(work, INSIDE)
+    for device in ("null", "zero", "random", "urandom"):
+        bind(f"/dev/{device}", f"/dev/{device}", read_only=False)
+    os.makedirs(new + "/proc")
+    mount("-t", "proc", "proc", new + "/proc")  # this namespace's processes only
+    os.chroot(new)
+    os.chdir(INSIDE)
+    drop = ["--no-new-privs", "--inh-caps=-all", "--bounding-set=-all"]  # no capability survives exec
+    if os.getuid() == 0 and uid is not None:
+        drop = [f"--reuid={uid}", f"--regid={uid}", "--clear-groups", *drop]
+    os.execv("/usr/bin/setpriv", ["setpriv", *drop, *command])
 
 
 def own_processes():
@@ -88,8 +159,9 @@ def own_processes():
 
 
 def limits(cpu_seconds, processes):
-    """What the sandbox's first process does before it becomes bubblewrap: the kernel's
-    limits, which every process in the sandbox inherits and none can raise."""
+    """What the sandbox's first process does before it becomes bubblewrap, where there is no
+    `prlimit` command: the kernel's limits, which every process in the sandbox inherits and
+    none can raise."""
 
     def apply():
         resource.setrlimit(resource.RLIMIT_CPU, (cpu_seconds, cpu_seconds + 1))
@@ -100,6 +172,13 @@ def limits(cpu_seconds, processes):
         resource.setrlimit(resource.RLIMIT_NPROC, (processes, processes))
 
     return apply
+
+
+def prlimit(cpu_seconds, processes):
+    """The same limits as limits(), as util-linux's `prlimit` command before the sandbox."""
+    return ["prlimit", f"--cpu={cpu_seconds}:{cpu_seconds + 1}", f"--as={MEMORY}",
+            f"--fsize={FILE_SIZE}", f"--nofile={OPEN_FILES}", "--core=0",
+            f"--nproc={processes}", "--"]  # fmt: skip
 
 
 def start(work, kind, command, pass_fds, cpu_seconds, slot=0):
@@ -114,23 +193,35 @@ def start(work, kind, command, pass_fds, cpu_seconds, slot=0):
            "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MPLBACKEND": "Agg"}  # fmt: skip
     root = os.geteuid() == 0
     processes = PROCESSES if root else own_processes() + PROCESSES
+    uid = str(FIRST_UID + (os.getpid() * 16 + slot) % 1_000_000)
     if kind is None:
         prefix, cwd = [], work
+    elif kind.startswith("unshare"):
+        prefix = ["unshare", *namespaces(), sys.executable, "-I", __file__, "enclose", work,
+                  uid if root else "-", "--"]  # fmt: skip
+        cwd = "/"
     else:
-        uid = str(FIRST_UID + (os.getpid() * 16 + slot) % 1_000_000)
         user = (["--unshare-ipc", "--unshare-pid", "--unshare-net", "--unshare-uts",
                  "--unshare-cgroup-try"] if root else ["--unshare-all", "--uid", "65534",
                                                        "--gid", "65534"])  # fmt: skip
         prefix = ["bwrap", *user, "--die-with-parent", "--new-session", "--clearenv",
-                  *bind_python(), "--ro-bind", work, INSIDE, "--chdir", INSIDE,
-                  "--proc", "/proc", "--dev", "/dev", "--size", str(64 * 2**20), "--tmpfs", "/tmp"]
+                  "--size", str(64 * 2**20), "--tmpfs", "/tmp", *bind_python(),
+                  "--ro-bind", work, INSIDE, "--chdir", INSIDE, "--proc", "/proc", "--dev", "/dev"]
         for k, v in env.items():
             prefix += ["--setenv", k, v]
         if root:
             prefix += ["setpriv", f"--reuid={uid}", f"--regid={uid}", "--clear-groups",
                        "--no-new-privs", "--inh-caps=-all", "--bounding-set=-all"]  # fmt: skip
         cwd = "/"
+    set_limits = limits(cpu_seconds, processes)
+    if shutil.which("prlimit"):  # util-linux sets them: no Python runs between fork and exec
+        prefix = [*prlimit(cpu_seconds, processes), *prefix]
+        set_limits = None
     return subprocess.Popen(prefix + list(command), cwd=cwd, env=env, pass_fds=pass_fds,
                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, start_new_session=True,
-                            preexec_fn=limits(cpu_seconds, processes))  # fmt: skip
+                            preexec_fn=set_limits)  # fmt: skip
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["enclose"]:  # start()'s way into the sandbox
+    enclose(sys.argv[2], None if sys.argv[3] == "-" else int(sys.argv[3]), sys.argv[5:])

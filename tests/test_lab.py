@@ -314,9 +314,9 @@ def test_grade_trusts_its_own_tests_and_says_what_failed(tmp_path):
 
 @pytest.mark.slow
 def test_an_untouched_session_copy_grades_0_of_its_session(session_copies):
-    counts = exercises.expected_counts()
+    counts, kind = exercises.expected_counts(), exercises.available()  # as a teacher grades
     for k, copy in session_copies.items():
-        problem, results = exercises.grade_one(copy, counts, 30, SESSIONS[k])
+        problem, results = exercises.grade_one(copy, counts, 30, SESSIONS[k], kind)
         assert problem is None and list(results) == list(SESSIONS[k]), (k, problem, results)
         assert not any(p for p, _ in results.values()), f"session {k}: {results}"
 
