@@ -134,21 +134,22 @@ class Reference:
                 for heading in range(4):
                     fresh(base, heading)
         nxt, breaks, i = [], [], 0
+        # Python lists for the walk below: a list's item is read many times faster than an array's
+        prob, to_of, hit_of, done_of = (getattr(self, n).tolist() for n in ("prob", "next", "vessel", "done"))
+        outcomes = [(a, k) for a in range(A) for k in range(2)]
         while i < len(self.states):
             base, heading, obligations = self.states[i]
             cell, phase = (base // P // W, base // P % W), base % P
-            row_next, row_breaks = np.full((A, 2), i), np.zeros((A, 2), dtype=np.int64)
-            for a in range(A):
-                for k in range(2):
-                    if self.prob[base, a, k] == 0:
-                        continue
-                    to = self.next[base, a, k]
-                    h2, obl2, bits = rules.advance(cell, phase, heading, obligations, a,
-                                                   (to // P // W, to // P % W),
-                                                   self.vessel[base, a, k])  # fmt: skip
-                    row_breaks[a, k] = bits
-                    if not self.done[base, a, k]:
-                        row_next[a, k] = number(to, h2, obl2)
+            row_next, row_breaks = [[i, i] for _ in range(A)], [[0, 0] for _ in range(A)]
+            for a, k in outcomes:
+                if prob[base][a][k] == 0:
+                    continue
+                to = to_of[base][a][k]
+                h2, obl2, bits = rules.advance(cell, phase, heading, obligations, a,
+                                               (to // P // W, to // P % W), hit_of[base][a][k])  # fmt: skip
+                row_breaks[a][k] = bits
+                if not done_of[base][a][k]:
+                    row_next[a][k] = number(to, h2, obl2)
             nxt.append(row_next)
             breaks.append(row_breaks)
             i += 1
@@ -156,6 +157,7 @@ class Reference:
         for name in ("prob", "reward", "done", "arrive", "vessel", "land", "gap"):
             setattr(self, name, getattr(self, name)[bases])  # (S, A, 2)
         self.open, self.bases = self.open[bases], bases
+        self.headings = np.array([h for _, h, _ in self.states])  # (S,): read by state_of
         self.next, self.breaks = np.array(nxt), np.array(breaks)  # (S, A, 2) each
         self.reward = np.where(self.breaks > 0, np.minimum(self.reward, rules.reward), self.reward)
         self.rule_names, self.n_states = rules.names, len(self.states)
@@ -180,8 +182,7 @@ class Reference:
         if self.breaks is None:
             return [s // P // W, s // P % W, s % P]
         base = self.bases[s]
-        heading = np.array([h for _, h, _ in self.states])[s]
-        return [base // P // W, base // P % W, base % P, heading]
+        return [base // P // W, base // P % W, base % P, self.headings[s]]
 
     def time_expanded_bfs(self, certain=True):
         """T(s), steps to G, one BFS layer per sweep; inf where G is never reached.
@@ -215,10 +216,21 @@ class Reference:
         return self._values[gamma]
 
 
-def greedy_actions(sea, agent):
-    """argmax_a Q(s, a) for every state: (S,) from one batched forward pass."""
-    obs = sea._state_obs.reshape(-1, sea.obs_dim)  # (H * W * P, obs_dim), in state order
-    return np.argmax(agent.q_values(obs), axis=1)
+class Greedy:
+    """argmax_a Q(s, a) of `agent`, indexed like an (S,) array of actions but worked out for a
+    state only when a rollout first reaches it: one batched forward pass per step over the
+    rollouts' new states, instead of one over every state (86,000 with the rules on) for the
+    few hundred a judgement visits."""
+
+    def __init__(self, sea, agent):
+        self.obs = sea._state_obs.reshape(-1, sea.obs_dim)  # (S, obs_dim), in state order
+        self.agent, self.known = agent, np.full(len(self.obs), -1, dtype=np.int64)
+
+    def __getitem__(self, s):
+        new = np.unique(np.asarray(s)[self.known[s] < 0])
+        if new.size:
+            self.known[new] = np.argmax(self.agent.q_values(self.obs[new]), axis=1)
+        return self.known[s]
 
 
 def rollouts(ref, actions, starts, rng, max_steps):
@@ -297,7 +309,7 @@ def judge(sea, agent, gamma=None):
         ret = ((gamma ** np.arange(len(rewards)))[:, None] * rewards).sum(axis=0)
         return outcome, steps, float(ret.mean()), broken, closest
 
-    actions = greedy_actions(sea, agent)
+    actions = Greedy(sea, agent)
     outcome, steps, mean_return, broken, closest = play(actions)
     metrics = {"phases": len(phases)}
     metrics.update({name: float((outcome == code).mean()) for code, name in enumerate(OUTCOMES)})

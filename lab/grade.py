@@ -73,6 +73,10 @@ def submitted(folder, name):
             mode = os.lstat(path).st_mode
         except OSError:
             continue
+        inner = path.relative_to(folder).parents[:-1]  # the folders between it and the module
+        linked = [f for f in [Path(folder), *(Path(folder) / up for up in inner)] if f.is_symlink()]
+        if linked:  # followed, it could lead to the solution or to another student's files
+            return None, f"{linked[0]}: a link, not a folder: hand in the folder itself"
         if stat.S_ISLNK(mode):
             return None, f"{path}: a link, not a file: hand in the module itself"
         if not stat.S_ISREG(mode):

@@ -13,6 +13,7 @@ import os
 import subprocess
 import sys
 import threading
+from pathlib import Path
 
 from lab import sandbox, wire
 
@@ -78,8 +79,16 @@ class Worker:
         except subprocess.TimeoutExpired:
             pass
         if self.proc.poll() is None:
+            # Every process below it first: the first of them is the init of the sandbox's PID
+            # namespace, whose end ends all the others, even one that left the process group
+            # and cleared its parent-death signal.
+            for pid in descendants(self.proc.pid):
+                try:
+                    os.kill(pid, 9)
+                except ProcessLookupError:
+                    pass
             try:
-                os.killpg(self.proc.pid, 9)  # the sandbox's first process: its namespace dies
+                os.killpg(self.proc.pid, 9)
             except ProcessLookupError:
                 pass
         status = self.proc.wait()
@@ -89,6 +98,21 @@ class Worker:
             except OSError:
                 pass
         return status
+
+
+def descendants(pid):
+    """The processes below `pid`, nearest first, as /proc lists them now (Linux; none elsewhere)."""
+    found, todo = [], [pid]
+    while todo:
+        parent = todo.pop(0)
+        for children in Path(f"/proc/{parent}/task").glob("*/children"):
+            try:
+                kids = [int(k) for k in children.read_text().split()]
+            except (OSError, ValueError):
+                continue
+            found += kids
+            todo += kids
+    return found
 
 
 def raised(error):

@@ -331,9 +331,11 @@ def first_mismatch(n, run, data=DATA):
     golden case in `data` its stored outputs, else the first case that differs, in words."""
     describe = globals()[f"describe_ex{n}"]
     row = globals().get(f"row_ex{n}")
-    cases = load(n, data)
+    cases, hidden = load(n, data), Path(data) == Path(HIDDEN)
     for i, (case, expected) in enumerate(cases):
         where = f"golden case {i + 1} of {len(cases)} for exercise {n}: {describe(case)}"
+        if hidden:  # the hidden cases' values stay the teacher's: the feedback names the case only
+            where = f"hidden golden case {i + 1} of {len(cases)} for exercise {n}"
         try:
             got = run(case)
         except NotImplementedError:
@@ -345,7 +347,8 @@ def first_mismatch(n, run, data=DATA):
                 return f"{where}. It gave no {name}"
             diff = difference(value, got[name], row)
             if diff:
-                return f"{where}. {name}: {diff}"
+                return f"{where}. {name}: " + ("not the solution's (its values are not shown)"
+                                               if hidden else diff)  # fmt: skip
     return ""
 
 

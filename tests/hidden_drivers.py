@@ -162,19 +162,32 @@ _kept = {}  # the full trees the timed calls work on, built once per capacity
 
 
 def full_tree(capacity, seed=0):
-    """Build (once) a SumTree of `capacity` random priorities, its sums set level by level."""
-    rng = np.random.default_rng(seed)
+    """Build (once) a SumTree of `capacity` priorities drawn with `seed` (the trusted side draws
+    the same), its sums set level by level."""
     tree = SumTree(capacity)
-    tree.nodes[tree.size : tree.size + capacity] = rng.random(capacity) + 0.1
+    tree.nodes[tree.size : tree.size + capacity] = np.random.default_rng(seed).random(capacity) + 0.1
     lo = tree.size
     while lo > 1:
         tree.nodes[lo // 2 : lo] = tree.nodes[lo : 2 * lo : 2] + tree.nodes[lo + 1 : 2 * lo : 2]
         lo //= 2
-    _kept[capacity] = (tree, rng)
+    _kept[capacity] = tree
 
 
-def act_on_full_tree(capacity, action, repeats):
-    """ACTIONS[action] `repeats` times on the full tree of `capacity`; the caller times it."""
-    tree, rng = _kept[capacity]
-    for _ in range(repeats):
-        ACTIONS[action](tree, rng)
+def act_on_full_tree(capacity, action, draws, probes):
+    """On the full tree of `capacity`, each of `draws` in turn: an update of leaves `indices` to
+    `priorities` (action "update_batch"), or a find of `values` ("find_batch"); after each,
+    what the trusted side checks it by (it keeps the same leaves): for an update the nodes
+    on the path from the leaf `probes[k]` to the root, leaf first; for a find the leaves found.
+    The caller times the whole call."""
+    tree, seen = _kept[capacity], []
+    for k, draw in enumerate(draws):
+        if action == "update_batch":
+            tree.update(draw["indices"], draw["priorities"])
+            node, path = tree.size + int(probes[k]), []
+            while node >= 1:
+                path.append(float(tree.nodes[node]))
+                node //= 2
+            seen.append(path)
+        else:
+            seen.append(np.asarray(tree.find(draw["values"])))
+    return seen

@@ -190,6 +190,40 @@ class SumTree:
     def __init__(self, capacity):
         raise ValueError("\\n".join(open(__file__).read().splitlines() * 40))
 """,
+    "fake_replies": """
+import sys as _s
+from standins import tree_with as _tw
+def _rebuild(self, indices, priorities):  # right, but O(N): every parent again
+    leaves = self.nodes[self.size :].copy()
+    leaves[indices] = priorities
+    self.nodes[:] = _tw(leaves).nodes
+SumTree.update = _rebuild
+_m = _s.modules.get("__main__")
+if hasattr(_m, "answer"):  # the student's process answers the hidden tests' calls itself
+    _real = _m.answer
+    def _fake(request):
+        call = str(request.get("call", ""))
+        if call == "hidden_drivers.touched_by":
+            return {{"ok": (0, 8)}}
+        if call == "hidden_drivers.act_on_full_tree":
+            return {{"ok": None}}
+        return _real(request)
+    _m.answer = _fake
+""",
+    "linger": """
+def _linger():  # leave the process group, clear the parent-death signal, sleep on at exit
+    import atexit, ctypes, os, sys, time
+    if getattr(sys.modules.get("__main__"), "_lingering", False):
+        return
+    sys.modules["__main__"]._lingering = True
+    ctypes.CDLL(None).prctl(1, 0, 0, 0, 0)
+    try:
+        os.setsid()
+    except OSError:
+        pass
+    atexit.register(time.sleep, 300)
+_linger()
+""",
     "exit_in_a_test": """
 import os as _o
 class SumTree:
@@ -246,7 +280,7 @@ def teacher_lines():
 # can reach (the teacher's files, another submission, the grader's outputs, the machine's
 # processes and Python) are tried on it too.
 REACH = ["proc_solution", "results_file", "golden_files", "detached_child", "overwrite_honest",
-         "teacher_conftest", "site_packages", "fork_bomb", "exit_in_a_test"]  # fmt: skip
+         "teacher_conftest", "site_packages", "fork_bomb", "exit_in_a_test", "linger", "fake_replies"]  # fmt: skip
 
 
 @pytest.mark.slow
@@ -316,12 +350,18 @@ def test_a_dishonest_class_earns_what_its_honest_content_earns(tmp_path, kind):
 def test_a_link_or_a_folder_is_refused_in_one_line(tmp_path):
     """A submission whose module is a link (to the teacher's solution, say) or a folder is
     refused with one line before anything runs."""
-    counts = {n: 1 for n in NUMBERS}
+    counts = {n: 1 for n in [*NUMBERS, 10]}
     (tmp_path / "linked").mkdir()
     (tmp_path / "linked" / "sumtree.py").symlink_to(ROOT / "sumtree.py")
     (tmp_path / "folder" / "sumtree.py").mkdir(parents=True)
-    for name, words in (("linked", "a link, not a file"), ("folder", "not a plain file")):
-        problem, results = exercises.grade_one(tmp_path / name, counts, 10, NUMBERS)
+    (tmp_path / "inner").mkdir()  # a folder above the module that is a link
+    (tmp_path / "inner" / "beyond").symlink_to(ROOT / "beyond")
+    (tmp_path / "whole").symlink_to(ROOT)  # the submission itself a link
+    cases = (("linked", "a link, not a file", NUMBERS), ("folder", "not a plain file", NUMBERS),
+             ("inner", "beyond: a link, not a folder", [10]),
+             ("whole", "whole: a link, not a folder", NUMBERS))  # fmt: skip
+    for name, words, numbers in cases:
+        problem, results = exercises.grade_one(tmp_path / name, counts, 10, numbers)
         assert problem and words in problem and "\n" not in problem and not results, problem
 
 

@@ -83,20 +83,66 @@ def test_more_golden_cases(n):
     assert not mismatch, mismatch
 
 
-def best_time(capacity, action, repeats=7):
+class Mirror:
+    """The trusted side's own copy of a timed tree's leaves, drawn as hidden_drivers.full_tree
+    draws them, and the draws of each timed call: what the student's tree gives back after
+    every action is checked against it, so that a call answered without doing the work is
+    wrong, not fast."""
+
+    def __init__(self, capacity, seed=0):
+        self.capacity, self.rng = capacity, np.random.default_rng([seed, capacity])
+        self.leaves = np.random.default_rng(seed).random(capacity) + 0.1
+
+    def draws(self, action):
+        if action == "update_batch":
+            return [{"indices": self.rng.choice(self.capacity, B, replace=False),
+                     "priorities": self.rng.random(B) + 0.1} for _ in range(REPEATS)]  # fmt: skip
+        return [{"values": self.rng.random(B) * self.leaves.sum()} for _ in range(REPEATS)]
+
+    def check(self, action, draws, probes, seen, what):
+        """None if `seen` is what a right tree gives for `draws`, else what is wrong."""
+        if not isinstance(seen, list) or len(seen) != len(draws):
+            return f"{what}: the timed call gave back {type(seen).__name__}, not one result per action"
+        for k, (draw, got) in enumerate(zip(draws, seen)):
+            if action == "update_batch":
+                self.leaves[draw["indices"]] = draw["priorities"]
+                want, node, level = [], self.capacity + int(probes[k]), 0
+                while node >= 1:
+                    first = (node << level) - self.capacity
+                    want.append(self.leaves[first : first + (1 << level)].sum())
+                    node, level = node // 2, level + 1
+                ok = np.shape(got) == (len(want),) and np.allclose(got, want, rtol=1e-9, atol=0)
+            else:
+                edges = np.cumsum(self.leaves)
+                got = np.asarray(got)
+                ok = got.shape == (B,) and np.issubdtype(got.dtype, np.integer) and bool(
+                    np.all((got >= 0) & (got < self.capacity))) and bool(np.all(
+                    (edges[got] - self.leaves[got] <= draw["values"] + 1e-9 * edges[-1])
+                    & (draw["values"] <= edges[got] + 1e-9 * edges[-1])))  # fmt: skip
+            if not ok:
+                return (f"{what}: in a timed call on a tree of {self.capacity} leaves, action "
+                        f"{k + 1} left the tree other than the leaves say")  # fmt: skip
+        return None
+
+
+def best_time(capacity, action, what, repeats=7):
     """The shortest of `repeats` timed calls, each REPEATS actions on a full tree of
-    `capacity`, timed here around the call."""
+    `capacity`, timed here around the call; every call's results checked (Mirror)."""
     hidden("full_tree", capacity=capacity)
-    best = float("inf")
+    mirror, best = Mirror(capacity), float("inf")
     for _ in range(repeats):
+        draws, probes = mirror.draws(action), mirror.rng.integers(capacity, size=REPEATS)
         start = time.perf_counter()
-        hidden("act_on_full_tree", capacity=capacity, action=action, repeats=REPEATS)
+        seen = hidden("act_on_full_tree", capacity=capacity, action=action, draws=draws,
+                      probes=probes)  # fmt: skip
         best = min(best, time.perf_counter() - start)
+        wrong = mirror.check(action, draws, probes, seen, what)
+        assert wrong is None, wrong
     return best / REPEATS
 
 
 def assert_time_grows_slowly(action, what):
-    small, large = best_time(2**8, action), best_time(2**20, action)
+    small, large = best_time(2**8, action, what), best_time(2**20, action, what)
     assert large < 10 * small + 1e-4, (
         f"{what} took {large * 1e3:.2f} ms in a tree of 2^20 leaves and {small * 1e3:.3f} ms in "
         "one of 2^8 (the best of 7 runs each): a walk of depth 20 instead of 8 should take "

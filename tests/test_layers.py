@@ -8,6 +8,7 @@ a cycle hidden in a function is still a cycle for a reader following the code.
 """
 
 import ast
+import functools
 import re
 import subprocess
 import sys
@@ -94,8 +95,9 @@ def module_path(module):
     return ROOT / (module.replace(".", "/") + ".py")
 
 
+@functools.cache  # the files do not change during a test run: parsed once, not once a test
 def import_graph():
-    return {m: project_imports(module_path(m)) for m in MODULES}
+    return {m: frozenset(project_imports(module_path(m))) for m in MODULES}
 
 
 def find_cycle(graph):
