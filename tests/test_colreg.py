@@ -24,6 +24,7 @@ from beyond import colreg, plan
 from beyond.colreg import DOWN, LEFT, RIGHT, RULE_NAMES, UP
 from beyond.sea import STAY, Sea
 from rules import Seaman
+from tables import policy
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "maps"))
@@ -314,23 +315,12 @@ def test_rules_off_leave_the_sea_as_it_was():
     assert "heading" not in plain.reset(seed=0)[1]
 
 
-class Policy:
-    """An agent whose greedy action at every state is given (plan.judge asks for q_values)."""
-
-    def __init__(self, sea, actions):
-        self.table, self.sea = np.eye(sea.n_actions)[actions], sea
-        self.config = type("C", (), {"gamma": 0.95})
-
-    def q_values(self, obs):
-        return self.table
-
-
 def test_the_judge_counts_violations_and_the_closest_approach(tmp_path):
     """Always UP on the head-on case breaks Rule 14 or the safe distance (or collides) from the
     phases where the vessel comes; the judge counts it per start phase, reports the closest
     approach per phase, and the sea is not solved."""
     sea = Sea.from_file(SUITE[0], rules="colreg")
-    verdict = sea.judge(Policy(sea, np.zeros(sea.reference().n_states, dtype=int)))["sea"]
+    verdict = sea.judge(policy(sea, np.zeros(sea.reference().n_states, dtype=int)))["sea"]
     assert len(verdict["violations"]) == verdict["phases"] == len(verdict["closest"])
     assert sum(v["14"] + v["8"] for v in verdict["violations"]) > 0 and not verdict["solved"]
     assert min(c for c in verdict["closest"] if c is not None) <= 1
@@ -342,7 +332,7 @@ def test_the_optimum_of_the_shaped_rewards_keeps_the_rules():
     a suite case in T*_COLREG steps breaking no rule: -10 is enough to make the rules win."""
     sea = Sea.from_file(SUITE[1], rules="colreg")
     _, Q = sea.reference().value_iteration(0.95)
-    m = plan.judge(sea, Policy(sea, np.argmax(Q, axis=1)), gamma=0.95)
+    m = plan.judge(sea, policy(sea, np.argmax(Q, axis=1)), gamma=0.95)
     assert m["success"] == 1.0 and m["compliant"] == 1.0 and m["optimal_share"] == 1.0, m
 
 

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from env import DOWN, LEFT, RIGHT, UP, GridWorld
+from tables import TableAgent
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "maps"))
@@ -302,13 +303,12 @@ def test_q_star_check_of_a_sea_calls_the_exact_q_solved_and_its_negative_not():
     assert len(X) == len(Q) == int(ref.viable.sum()) and not_goal.all()
     assert np.array_equal(Q, q_exact[ref.viable])
 
-    class Net:  # answers for every state of the sea in plan's order, as judge asks
+    class Net:  # answers for the states judge asks of, by their observations (tests/tables.py)
         def __init__(self, q):
-            self.q = q
+            self.table = TableAgent(sea, q)
 
         def forward(self, obs):
-            assert len(obs) == ref.n_states
-            return self.q
+            return self.table.q_values(obs)
 
     assert solved(Net(q_exact))
     assert not solved(Net(-q_exact))

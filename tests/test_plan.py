@@ -17,6 +17,7 @@ import pytest
 from beyond import plan
 from agent import Config
 from rules import World
+from tables import TableAgent
 from beyond.sea import Sea
 
 TINY = {
@@ -268,16 +269,7 @@ def test_a_sea_without_traffic_has_the_static_bfs_optimum():
     assert sea.reference().t_star_from_s[0] == sea.shortest_path_length() == 5
 
 
-class Oracle:
-    """An agent whose Q-values are a table over states (what plan.judge asks of an agent)."""
-
-    def __init__(self, sea, q, gamma=0.95):
-        self.q, self.obs = q, sea._state_obs.reshape(-1, sea.obs_dim)
-        self.config = type("Config", (), {"gamma": gamma})
-
-    def q_values(self, obs):
-        assert np.array_equal(obs, self.obs), "judge asks for every state in state order"
-        return self.q
+Oracle = TableAgent  # Q-values a table over states: what plan.judge asks of an agent
 
 
 @pytest.mark.parametrize("name", list(TINY))
