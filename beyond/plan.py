@@ -135,7 +135,8 @@ class Reference:
                     fresh(base, heading)
         nxt, breaks, i = [], [], 0
         # Python lists for the walk below: a list's item is read many times faster than an array's
-        prob, to_of, hit_of, done_of = (getattr(self, n).tolist() for n in ("prob", "next", "vessel", "done"))
+        prob, to_of, hit_of, done_of = (getattr(self, name).tolist()
+                                        for name in ("prob", "next", "vessel", "done"))  # fmt: skip
         outcomes = [(a, k) for a in range(A) for k in range(2)]
         while i < len(self.states):
             base, heading, obligations = self.states[i]
@@ -146,7 +147,8 @@ class Reference:
                     continue
                 to = to_of[base][a][k]
                 h2, obl2, bits = rules.advance(cell, phase, heading, obligations, a,
-                                               (to // P // W, to // P % W), hit_of[base][a][k])  # fmt: skip
+                                               (to // P // W, to // P % W),
+                                               hit_of[base][a][k])  # fmt: skip
                 row_breaks[a][k] = bits
                 if not done_of[base][a][k]:
                     row_next[a][k] = number(to, h2, obl2)

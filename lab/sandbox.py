@@ -5,10 +5,11 @@ inside bubblewrap (the sandbox Flatpak uses) where it is installed, else in the 
 namespaces made with util-linux's `unshare` and a root of its own (enclose() below): its own
 user, process, network, IPC and mount namespaces, so that it sees only its submission's folder
 (read-only), a read-only Python with its packages, a private empty /tmp and a fresh /proc; no
-network, none of the teacher's files, no other submission, no grader's output. The limits are the kernel's (setrlimit), set before
-the sandbox starts, so the student's code cannot lift them: CPU seconds, memory, processes,
-file size, open files, no core dumps. As root the process also drops to a user of its own.
-Killing the sandbox's first process ends every process in it (its PID namespace dies).
+network, none of the teacher's files, no other submission, no grader's output. The limits are
+the kernel's (setrlimit, through util-linux's `prlimit`), set before the sandbox starts, so the
+student's code cannot lift them: CPU seconds, memory, processes, file size, open files, no core
+dumps. As root the process also drops to a user of its own. Killing the sandbox's first process
+ends every process in it (its PID namespace dies).
 
     kind = available()                 # "bubblewrap 0.8.0", "unshare (util-linux 2.38.1)" or None
     proc = start(work, kind, [python, "-I", "lab/worker.py", "3", "4"], pass_fds=(3, 4))
@@ -141,10 +142,14 @@ def enclose(work, uid, command):
     mount("-t", "proc", "proc", new + "/proc")  # this namespace's processes only
     os.chroot(new)
     os.chdir(INSIDE)
-    drop = ["--no-new-privs", "--inh-caps=-all", "--bounding-set=-all"]  # no capability survives exec
-    if os.getuid() == 0 and uid is not None:
-        drop = [f"--reuid={uid}", f"--regid={uid}", "--clear-groups", *drop]
-    os.execv("/usr/bin/setpriv", ["setpriv", *drop, *command])
+    os.execv("/usr/bin/setpriv", dropped(uid if os.getuid() == 0 else None) + list(command))
+
+
+def dropped(uid):
+    """setpriv's command that runs what follows it with no capability (none survives its exec)
+    and, given a `uid`, as that user and group, with no other group."""
+    user = [] if uid is None else [f"--reuid={uid}", f"--regid={uid}", "--clear-groups"]
+    return ["setpriv", *user, "--no-new-privs", "--inh-caps=-all", "--bounding-set=-all"]
 
 
 def own_processes():
@@ -159,26 +164,28 @@ def own_processes():
 
 
 def limits(cpu_seconds, processes):
-    """What the sandbox's first process does before it becomes bubblewrap, where there is no
-    `prlimit` command: the kernel's limits, which every process in the sandbox inherits and
-    none can raise."""
-
-    def apply():
-        resource.setrlimit(resource.RLIMIT_CPU, (cpu_seconds, cpu_seconds + 1))
-        resource.setrlimit(resource.RLIMIT_AS, (MEMORY, MEMORY))
-        resource.setrlimit(resource.RLIMIT_FSIZE, (FILE_SIZE, FILE_SIZE))
-        resource.setrlimit(resource.RLIMIT_NOFILE, (OPEN_FILES, OPEN_FILES))
-        resource.setrlimit(resource.RLIMIT_CORE, (0, 0))
-        resource.setrlimit(resource.RLIMIT_NPROC, (processes, processes))
-
-    return apply
+    """The kernel's limits of a sandbox, which every process in it inherits and none can
+    raise: {name: (soft, hard)}, a name as `prlimit` and `resource` (RLIMIT_<NAME>) call it."""
+    return {"cpu": (cpu_seconds, cpu_seconds + 1), "as": (MEMORY, MEMORY),
+            "fsize": (FILE_SIZE, FILE_SIZE), "nofile": (OPEN_FILES, OPEN_FILES), "core": (0, 0),
+            "nproc": (processes, processes)}  # fmt: skip
 
 
 def prlimit(cpu_seconds, processes):
-    """The same limits as limits(), as util-linux's `prlimit` command before the sandbox."""
-    return ["prlimit", f"--cpu={cpu_seconds}:{cpu_seconds + 1}", f"--as={MEMORY}",
-            f"--fsize={FILE_SIZE}", f"--nofile={OPEN_FILES}", "--core=0",
-            f"--nproc={processes}", "--"]  # fmt: skip
+    """util-linux's `prlimit` command that sets limits() before what follows it."""
+    return ["prlimit", *(f"--{name}={soft}:{hard}" for name, (soft, hard)
+                         in limits(cpu_seconds, processes).items()), "--"]  # fmt: skip
+
+
+def setting_limits(cpu_seconds, processes):
+    """What the sandbox's first process does before it becomes the sandbox where there is no
+    `prlimit` command: limits() set by the process itself, between fork and exec."""
+
+    def apply():
+        for name, both in limits(cpu_seconds, processes).items():
+            resource.setrlimit(getattr(resource, f"RLIMIT_{name.upper()}"), both)
+
+    return apply
 
 
 def start(work, kind, command, pass_fds, cpu_seconds, slot=0):
@@ -210,13 +217,13 @@ def start(work, kind, command, pass_fds, cpu_seconds, slot=0):
         for k, v in env.items():
             prefix += ["--setenv", k, v]
         if root:
-            prefix += ["setpriv", f"--reuid={uid}", f"--regid={uid}", "--clear-groups",
-                       "--no-new-privs", "--inh-caps=-all", "--bounding-set=-all"]  # fmt: skip
+            prefix += dropped(uid)
         cwd = "/"
-    set_limits = limits(cpu_seconds, processes)
+    set_limits = None
     if shutil.which("prlimit"):  # util-linux sets them: no Python runs between fork and exec
         prefix = [*prlimit(cpu_seconds, processes), *prefix]
-        set_limits = None
+    else:
+        set_limits = setting_limits(cpu_seconds, processes)
     return subprocess.Popen(prefix + list(command), cwd=cwd, env=env, pass_fds=pass_fds,
                             stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, start_new_session=True,
