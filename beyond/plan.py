@@ -15,8 +15,8 @@ from it without a collision (with a probability above 0), and T* counts the step
 route that is certain; on a deterministic sea, viable is T* < inf. The episode limit
 (max_steps) is left out: it truncates, it is not part of the MDP.
 
-With the rules of the road on (colreg.py) the states are (cell, phase, heading, the encounters in
-force), those reachable from the starts (S in every phase, or every open state with
+With the rules of the road on (colreg.py) the states are (cell, phase, the USV's course, the encounters
+in force), those reachable from the starts (S in every phase, or every open state with
 start="random"), and a move that breaks a rule is rewarded -10, so the same search gives
 T*_COLREG, the fastest compliant route (T* without the rules is kept beside it), and the same
 value iteration the shaped V*.
@@ -106,7 +106,7 @@ class Reference:
             self.starts = np.column_stack([self.starts[:, :3], viable])
 
     def _with_rules(self, sea):
-        """The states with what the rules remember: (base, heading, obligations), base the
+        """The states with what the rules remember: (base, course, obligations), base the
         (cell, phase) number of the arrays above, those reachable from the starts, numbered in
         the order they are found (states, and ids the other way). Every array is re-indexed by
         these states, the next state is what colreg.Rules.advance makes of the move (an outcome
@@ -116,42 +116,42 @@ class Reference:
         A, P, W, rules = sea.n_actions, sea.period, sea.width, sea.rules
         self.states, self.ids = [], {}
 
-        def number(base, heading, obligations):
-            key = (int(base), int(heading), obligations)
+        def number(base, course, obligations):
+            key = (int(base), int(course), obligations)
             if key not in self.ids:
                 self.ids[key] = len(self.states)
                 self.states.append(key)
             return self.ids[key]
 
-        def fresh(base, heading):
+        def fresh(base, course):
             cell, phase = (base // P // W, base // P % W), base % P
-            return number(base, heading, tuple(sorted(rules.fresh(cell, phase, heading))))
+            return number(base, course, tuple(sorted(rules.fresh(cell, phase, course))))
 
         h0 = sea.start_heading
         self.start_ids = np.array([fresh(self.index(*sea.start, t), h0) for t in range(P)])
         if sea.random_start:
             for base in np.flatnonzero(self.open):
-                for heading in range(4):
-                    fresh(base, heading)
+                for course in range(rules.courses):  # under way on any course
+                    fresh(base, course)
         nxt, breaks, i = [], [], 0
         # Python lists for the walk below: a list's item is read many times faster than an array's
         prob, to_of, hit_of, done_of = (getattr(self, name).tolist()
                                         for name in ("prob", "next", "vessel", "done"))  # fmt: skip
         outcomes = [(a, k) for a in range(A) for k in range(2)]
         while i < len(self.states):
-            base, heading, obligations = self.states[i]
+            base, course, obligations = self.states[i]
             cell, phase = (base // P // W, base // P % W), base % P
             row_next, row_breaks = [[i, i] for _ in range(A)], [[0, 0] for _ in range(A)]
             for a, k in outcomes:
                 if prob[base][a][k] == 0:
                     continue
                 to = to_of[base][a][k]
-                h2, obl2, bits = rules.advance(cell, phase, heading, obligations, a,
+                c2, obl2, bits = rules.advance(cell, phase, course, obligations, a,
                                                (to // P // W, to // P % W),
                                                hit_of[base][a][k])  # fmt: skip
                 row_breaks[a][k] = bits
                 if not done_of[base][a][k]:
-                    row_next[a][k] = number(to, h2, obl2)
+                    row_next[a][k] = number(to, c2, obl2)
             nxt.append(row_next)
             breaks.append(row_breaks)
             i += 1
@@ -159,32 +159,32 @@ class Reference:
         for name in ("prob", "reward", "done", "arrive", "vessel", "land", "gap"):
             setattr(self, name, getattr(self, name)[bases])  # (S, A, 2)
         self.open, self.bases = self.open[bases], bases
-        self.headings = np.array([h for _, h, _ in self.states])  # (S,): read by state_of
+        self.courses = np.array([c for _, c, _ in self.states])  # (S,): read by state_of
         self.next, self.breaks = np.array(nxt), np.array(breaks)  # (S, A, 2) each
         self.reward = np.where(self.breaks > 0, np.minimum(self.reward, rules.reward), self.reward)
         self.rule_names, self.n_states = rules.names, len(self.states)
 
-    def index(self, r, c, phase, heading=None):
+    def index(self, r, c, phase, course=None):
         """The state's number. With the rules on: the state of a start at (r, c) in `phase`
-        (at S with the sea's start heading, elsewhere with `heading`) and the encounters that
-        begin there; arrays of phases give arrays."""
+        (at S with the sea's start heading, elsewhere with the course state `course`) and the
+        encounters that begin there; arrays of phases give arrays."""
         s = (r * self.sea.width + c) * self.sea.period + phase
         if self.breaks is None:
             return s
-        if (r, c) == self.sea.start and heading is None:
+        if (r, c) == self.sea.start and course is None:
             return self.start_ids[phase]
         rules, P, W = self.sea.rules, self.sea.period, self.sea.width
-        begin = tuple(sorted(rules.fresh((r, c), int(phase), int(heading))))
-        return self.ids[(int(s), int(heading), begin)]
+        begin = tuple(sorted(rules.fresh((r, c), int(phase), int(course))))
+        return self.ids[(int(s), int(course), begin)]
 
     def state_of(self, s):
-        """(row, col, phase) of state numbers s, and the heading with the rules on."""
+        """(row, col, phase) of state numbers s, and the course state with the rules on."""
         s = np.asarray(s)
         P, W = self.sea.period, self.sea.width
         if self.breaks is None:
             return [s // P // W, s // P % W, s % P]
         base = self.bases[s]
-        return [base // P // W, base // P % W, base % P, self.headings[s]]
+        return [base // P // W, base // P % W, base % P, self.courses[s]]
 
     def time_expanded_bfs(self, certain=True):
         """T(s), steps to G, one BFS layer per sweep; inf where G is never reached.

@@ -9,7 +9,7 @@ ocean environment". A Sea is a GridWorld (env.py) with two additions:
 - currents: cells where, after its own move, the USV is set one more cell in the current's
   direction with probability p (p = 1: deterministic); never onto land, off the map or off G.
 and an optional fifth action, STAY (stay="yes"; the paper's four moves remain the default), and
-optional rules of the road (rules="colreg", colreg.py): the USV's heading and the encounters in
+optional rules of the road (rules="colreg", colreg.py): the USV's course and the encounters in
 force join the state, and a move that breaks a rule of the road (COLREG Rules 8, 13, 14, 15, 17)
 costs colreg.REWARD_VIOLATION (the episode goes on).
 
@@ -281,9 +281,9 @@ class Sea(GridWorld):
         self.rules = Rules(self, self.settings.safe) if self.settings.rules == "colreg" else None
         rows, cols, phases = np.indices((H, W, self.period))
         self._state_obs = self.encode(rows, cols, phases)  # (H, W, P, obs_dim)
-        self.phase, self.heading, self._reference = None, self.start_heading, None
+        self.phase, self.course, self._reference = None, self.start_heading, None
         self.reference()  # the exact optimum, at once: it refuses a sea whose S is doomed
-        if self.rules is not None:  # the heading and the encounters in force join the state
+        if self.rules is not None:  # the course and the encounters in force join the state
             self._base_obs = self._state_obs
             ref = self.reference()
             self.obs_dim += N_FEATURES
@@ -298,12 +298,12 @@ class Sea(GridWorld):
             return 0 if dr < 0 else 1
         return 2 if dc < 0 else 3
 
-    def observe(self, base, heading, obligations):
+    def observe(self, base, course, obligations):
         """The observation of a state with the rules on: the sea's for (cell, phase), then the
-        rules' features (colreg.Rules.features: the heading, the encounters in force)."""
+        rules' features (colreg.Rules.features: the course, the encounters in force)."""
         P, W = self.period, self.width
         cell, phase = (base // P // W, base // P % W), base % P
-        rules = self.rules.features(cell, heading, obligations)
+        rules = self.rules.features(cell, course, obligations)
         return np.concatenate([self._base_obs[cell + (phase,)], rules])
 
     def _lay_traffic(self, lanes, source):
@@ -476,7 +476,7 @@ class Sea(GridWorld):
         if self.rules is not None:  # at S: the start heading; a random start: a drawn state
             drawn = self.random_start and not (options and "phase" in options)
             self._s = int(pick[3]) if drawn else int(ref.start_ids[self.phase])
-            self.heading, self.obligations = ref.states[self._s][1:]
+            self.course, self.obligations = ref.states[self._s][1:]
         self.steps, self._done = 0, False
         return self._state_obs[self._state()].copy(), self._info(False, False)
 
@@ -508,8 +508,8 @@ class Sea(GridWorld):
                 u1 = current[0]
             moved, reward, terminated, vessel = self.settle(u0, u1, self.phase, reward, moved)
         if self.rules is not None:  # what the move broke, and the encounters in force after it
-            self.heading, self.obligations, broken = self.rules.advance(
-                u0, self.phase, self.heading, self.obligations, int(action), moved, vessel)
+            self.course, self.obligations, broken = self.rules.advance(
+                u0, self.phase, self.course, self.obligations, int(action), moved, vessel)
         self.position, self.phase = moved, (self.phase + 1) % self.period
         self.steps += 1
         truncated = not terminated and self.steps >= self.max_steps
@@ -521,15 +521,15 @@ class Sea(GridWorld):
         reward = min(reward, REWARD_VIOLATION) if broken else reward
         base = self._base()
         if terminated:  # an end (G, a collision) is no state of the search: observed as it is
-            return self.observe(base, self.heading, self.obligations), reward, True, False, info
-        self._s = self.reference().ids[(base, self.heading, self.obligations)]
+            return self.observe(base, self.course, self.obligations), reward, True, False, info
+        self._s = self.reference().ids[(base, self.course, self.obligations)]
         return self._state_obs[self._s].copy(), reward, terminated, truncated, info
 
     def _info(self, collision, vessel):
         info = {"position": self.position, "phase": self.phase, "collision": collision,
                 "vessel_collision": vessel}  # fmt: skip
         if self.rules is not None:
-            info["heading"] = self.heading
+            info["course"] = self.course
         return info
 
     # --------------------------------------------------------------------- the greedy policy
