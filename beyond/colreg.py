@@ -326,7 +326,7 @@ class Rules:
             near = min((cheb(to, v) for v in self.traffic.occupied[nxt]), default=RANGE + 1)
             self._near[key] = (BIT["8"] if 0 < near < self.safe else 0), self.fresh(*key)
         bit, begin = self._near[key]
-        if begin:
+        if begin and not hit and to != self.sea.goal:  # no encounter begins once the route ends
             taken = {o[0] for o in kept}
             new = [o for o in begin if o[0] not in taken]
             bits |= self._opened(new, cell, phase, course, action, to)

@@ -134,8 +134,7 @@ def suite_table():
              "|---|---|---|---|---|---|"]  # fmt: skip
     for number, (name, courses) in enumerate(encounters.IMAZU, start=1):
         text, placed = encounters.encounter_sea(name, courses)
-        sea = Sea(text, rules="colreg")
-        kinds = _classified(sea)
+        kinds = encounters.classified(text)
         for j, (course, meet, when) in enumerate(placed):
             grid = {180: "180, down the line", encounters.SLOW: "0 at half speed, up the line"}
             shown = grid.get(course) or encounters.GRID_DEGREES[encounters.GRID_COURSE[course]]
@@ -144,24 +143,6 @@ def suite_table():
                          f"{encounters.published_kind(course)} | {shown} | {where} | "
                          f"{kinds.get(j, 'none')} |")  # fmt: skip
     return "\n".join(lines)
-
-
-def _classified(sea):
-    """{lane number: the kind its vessel's encounter begins as} along the straight route up from
-    S in phase 0 (the first encounter with a vessel of each lane)."""
-    lane_of = {}
-    for j, track in enumerate(sea.tracks):
-        for cell in map(tuple, track):
-            lane_of.setdefault(cell, j)
-    rules, cell, heading, found = sea.rules, sea.start, sea.start_heading, {}
-    obligations = tuple(sorted(rules.fresh(cell, 0, heading)))
-    for t in range(sea.height - 1):
-        for x, kind, _, _ in obligations:
-            found.setdefault(lane_of[x], kind)
-        to = (cell[0] - 1, cell[1])
-        heading, obligations, _ = rules.advance(cell, t % sea.period, heading, obligations, 0, to)
-        cell = to
-    return found
 
 
 def main():

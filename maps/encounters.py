@@ -10,17 +10,20 @@ On the grid (SIZE x SIZE cells, S the bottom row's middle, G the top row's, the 
 one cell a step) the meeting point is the chart's centre, reached in SIZE // 2 steps from S in
 phase 0, and each target is a one-way lane from the chart's edge to its edge:
 - a course the grid can sail: 90 and 270 along a row; 45, -45, -135 as a 45 degree staircase;
-  a course within 30 degrees of north (10, 15, 30, and their negatives) as 45 degrees too: a
-  course nearer north would never meet a vessel of the own ship's speed sailing beside it, and
-  a steeper staircase through the centre of a 9 x 9 chart passes within a cell of S or G;
-- head-on (180) and overtaken (0, a slower vessel: `pace 2`, a cell every two steps) on the
-  own ship's line itself, which holds S and G: the lane enters at the chart's edge AWAY columns
-  to one side, steps onto the line AWAY rows from S or G, sails it, and steps off to the other
-  side AWAY rows from the other end, so that no vessel comes nearer S or G than AWAY cells;
+  a course within 30 degrees of north (10, 15, 30, and their negatives) as a 2:1 staircase,
+  two rows to a column (27 degrees), the nearest the grid sails to them: a course nearer north
+  would never meet a vessel of the own ship's speed sailing beside it, and a steeper staircase
+  through the centre of a 9 x 9 chart passes within a cell of S or G;
+- head-on (180) and overtaken (0, a slower vessel: `pace 2`, a cell every two steps) on a
+  straight lane beside the own ship's line, which holds S and G: the column next to it, from
+  the chart's edge to its edge (to port where it fits: held on course the two pass port to
+  port, one cell apart, inside the safe distance, so the own ship must alter), and so straight
+  wherever it meets the own ship: its course is the published one from the start;
 - all targets at one point at one time is one cell for several vessels, which the grid does
   not allow: each target after the first meets the own ship at the nearest cell and step to
   the centre (one cell or one step off) at which no two vessels ever meet or pass through
-  each other, and no vessel comes within AWAY cells of S or G.
+  each other, no two sail one track, and no vessel comes within AWAY cells of S or G (the
+  lanes beside the line within one).
 Every lane has one vessel every PERIOD steps, so the USV meets the encounter as published when
 it sets out in phase 0, and other encounters of the same vessels in the other phases.
 
@@ -34,7 +37,7 @@ from pathlib import Path
 SIZE = 9  # cells per side of the suite's charts
 PERIOD = 24  # a lane's vessel enters every PERIOD steps (the sea's period): at most one at a time
 SLOW = "0 slow"  # an overtaken target: course 0, slower than the own ship
-AWAY = 2  # head-on and overtaken lanes step onto the own ship's line this far from S and G
+AWAY = 2  # no crossing vessel comes nearer S or G than this (the lanes beside the line: 1)
 # Imazu's 22 encounters (Sawada et al. 2021): (name, each target's course in degrees).
 IMAZU = [
     ("head-on", [180]),
@@ -64,9 +67,10 @@ IMAZU = [
 PUBLISHED = {180: "head-on", SLOW: "overtaking"}
 # The grid's course for each published one: (row step, column step) per unit of the line.
 GRID_COURSE = {90: (0, 1), -90: (0, -1), 45: (-1, 1), -45: (-1, -1), -135: (1, -1)}
-GRID_COURSE.update({d: (-1, 1) for d in (10, 15, 30)})  # the finest course that meets, below
-GRID_COURSE.update({d: (-1, -1) for d in (-10, -15, -30)})
-GRID_DEGREES = {(0, 1): "90", (0, -1): "270", (-1, 1): "45", (-1, -1): "315", (1, -1): "225"}
+GRID_COURSE.update({d: (-2, 1) for d in (10, 15, 30)})  # the finest course that meets, below
+GRID_COURSE.update({d: (-2, -1) for d in (-10, -15, -30)})
+GRID_DEGREES = {(0, 1): "90", (0, -1): "270", (-1, 1): "45", (-1, -1): "315", (1, -1): "225",
+                (-2, 1): "27", (-2, -1): "333"}
 
 
 def published_kind(course):
@@ -95,16 +99,14 @@ def _edge_line(m, step, size):
     return list(reversed(back)) + [m] + on
 
 
-def _line_lane(m, course, size, pace=1):
-    """The waypoints of a target's lane meeting the own ship's line at cell m (index of m in
-    its cells) for a course on the grid; head-on and overtaken targets turn in and out along
-    the rows next to G and S."""
-    mid, last = size // 2, size - 1
-    a, b = m[1] - AWAY, m[1] + AWAY  # the columns it enters and leaves by, clear of S and G
-    if course == 180:  # down the line: in at the top edge, out at the bottom
-        return [(0, b), (AWAY, b), (AWAY, m[1]), (last - AWAY, m[1]), (last - AWAY, a), (last, a)]
-    if course == SLOW:  # up the line: in at the bottom edge, out at the top
-        return [(last, a), (last - AWAY, a), (last - AWAY, m[1]), (AWAY, m[1]), (AWAY, b), (0, b)]
+def _line_lane(m, course, size):
+    """The waypoints of a target's lane through cell m for a course on the grid: head-on and
+    overtaken targets down or up m's column, from the chart's edge to its edge."""
+    last = size - 1
+    if course == 180:  # down: in at the top edge, out at the bottom
+        return [(0, m[1]), (last, m[1])]
+    if course == SLOW:  # up: in at the bottom edge, out at the top
+        return [(last, m[1]), (0, m[1])]
     return _edge_line(m, GRID_COURSE[course], size)
 
 
@@ -153,22 +155,54 @@ def encounter_sea(name, courses, size=SIZE, period=PERIOD):
     head = ["".join(row) for row in rows]
     head.append(f"# {name}: the USV sails from S to G heading up; every target, held on course,")
     head.append("# meets it at the centre, or one cell or one step off, if it sets out in phase 0")
-    lanes, placed = [], []
+    lanes, placed, tracks = [], [], []
     for course in courses:
         for meet, when in _tries(size):
             line = lane(course, meet, when, size, period)
+            track = set(_cells(_line_lane(meet, course, size)))
+            if track in tracks:
+                continue  # one track per target
             try:
                 sea = Sea("\n".join(head + lanes + [line]) + "\n")
             except ValueError:  # two vessels meet, pass through each other, or S is doomed
                 continue
-            if _nearest(sea, (size - 1, mid), (0, mid)) < AWAY:
-                continue  # a vessel would pass S or G closer than AWAY cells
+            beside = 1 if course in (180, SLOW) or GRID_COURSE[course][0] == -2 else AWAY
+            alone = Sea("\n".join(head + [line]) + "\n")
+            if _nearest(alone, (size - 1, mid), (0, mid)) < beside:
+                continue  # the vessel would pass S or G too close
             lanes.append(line)
+            tracks.append(track)
             placed.append((course, meet, when))
             break
         else:
             raise ValueError(f"{name}: no placement of the target on course {course} fits")
     return "\n".join(head + lanes) + "\n", placed
+
+
+def classified(text):
+    """{lane number: the kind its vessel's encounter begins as} along the straight route up from
+    S in phase 0 (the first encounter with a vessel of each lane)."""
+    from beyond.colreg import Rules
+    from beyond.sea import Sea, SeaConfig
+
+    lines = text.splitlines()
+    chart = [line for line in lines if not line.startswith("lane ")]
+    lane_of = {}  # (phase, cell) -> the lane whose vessel is there
+    for j, line in enumerate(line for line in lines if line.startswith("lane ")):
+        alone = Sea("\n".join(chart + [line]) + "\n")
+        for t, cells in enumerate(alone.occupied):
+            lane_of.update({(t, cell): j for cell in cells})
+    sea = Sea(text)  # the rules read on their own: the planner's search is not needed here
+    rules = Rules(sea, SeaConfig.safe)
+    cell, course, found = sea.start, sea.start_heading, {}
+    obligations = tuple(sorted(rules.fresh(cell, 0, course)))
+    for t in range(sea.height - 1):
+        for x, kind, _, _ in obligations:
+            found.setdefault(lane_of[(t % sea.period, x)], kind)
+        to = (cell[0] - 1, cell[1])
+        course, obligations, _ = rules.advance(cell, t % sea.period, course, obligations, 0, to)
+        cell = to
+    return found
 
 
 def draw(n_vessels, rng, size=SIZE, period=PERIOD):

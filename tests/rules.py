@@ -188,7 +188,8 @@ class World:
 # route as a seaman reads a passage. Geometry of its own: a cell (row, col) is the complex
 # number col - row * 1j (east is +1, north is +1j); a heading is a unit complex number; its
 # starboard side is the heading turned clockwise, heading * -1j; "ahead by" is the real part
-# of d * conj(heading). A vessel is followed through the route by where it came from.
+# of d * conj(heading). A vessel is followed through the route by where it came from. The USV's
+# course is a seaman's: a move back is a stop, a second one in a row a reversal of course.
 NORTH, SOUTH, WEST, EAST = 1j, -1j, -1, 1
 COMPASS = {UP: NORTH, DOWN: SOUTH, LEFT: WEST, RIGHT: EAST, STAY: 0}
 NAMED = {"up": NORTH, "down": SOUTH, "left": WEST, "right": EAST}
@@ -243,20 +244,26 @@ class Seaman(World):
         return self._fleets[phase][0]
 
     def start(self, phase, steps):
-        """The USV at S in `phase`: (step, cell, heading, duties), duties {vessel: (kind, the
-        heading when it began, whether its first move is still to come)}."""
+        """The USV at S in `phase`: (step, cell, course, stopped, duties), duties {vessel:
+        (kind, the course when it began, whether its first move is still to come)}."""
         fleet, h = self._fleet_for(phase, steps), NAMED[self.heading]
-        return 0, self.S, h, self._begin({}, z(self.S), h, fleet, 0)
+        return 0, self.S, h, False, self._begin({}, z(self.S), h, fleet, 0)
 
     def move(self, phase, state, a):
         """One move of the route: (next state, the rules it broke, the gaps to the vessels
         after it, ended, hit)."""
-        k, cell, h, duties = state
+        k, cell, h, stopped, duties = state
         fleet = self._fleet_for(phase, k + 1)
         t = (phase + k) % self.P
         ((nxt_cell, reward, ended, hit),) = self.outcomes(cell, t, a).keys()
         step = COMPASS[a]
-        u2, h2 = z(nxt_cell), (step if a != STAY else h)
+        u2 = z(nxt_cell)
+        if a == STAY:
+            h2, stopped2 = h, stopped
+        elif step == -h and not stopped:  # a move back: a stop, the course kept
+            h2, stopped2 = h, True
+        else:  # ahead, a turn, or the second move back: the course is the move's
+            h2, stopped2 = step, False
         kept, broken = {}, []
         for name, (kind, h0, first) in duties.items():
             rule = self._against(kind, h0, first, name, fleet, k, cell, t, step, u2)
@@ -266,8 +273,14 @@ class Seaman(World):
                 kept[name] = (kind, h0, False)
         gaps = [apart(u2, z(v)) for v in fleet[k + 1].values()]
         broken += ["8" for gap in gaps if not hit and gap < self.safe]
-        duties = self._begin(kept, u2, h2, fleet, k + 1) if not ended else kept
-        return (k + 1, nxt_cell, h2, duties), broken, gaps, ended, reward < 0 or hit
+        if not ended:
+            begun = self._begin(kept, u2, h2, fleet, k + 1)
+            for name in set(begun) - set(kept):  # the move that made it begin is judged by it
+                rule = self._opening(begun[name][0], h, name, fleet, k, step, u2)
+                if rule:
+                    broken.append(rule)
+            kept = begun
+        return (k + 1, nxt_cell, h2, stopped2, kept), broken, gaps, ended, reward < 0 or hit
 
     def judge(self, phase, actions):
         """(violations, closest): violations a list of (step, rule) of the route `actions` from
@@ -295,8 +308,8 @@ class Seaman(World):
                         continue
                     if ended:
                         return length
-                    k, cell, h, duties = nxt
-                    key = (cell, (phase + k) % self.P, h, tuple(sorted(
+                    k, cell, h, stopped, duties = nxt
+                    key = (cell, (phase + k) % self.P, h, stopped, tuple(sorted(
                         (str(fleet[k][n]), kind, str(h0), first)
                         for n, (kind, h0, first) in duties.items())))  # fmt: skip
                     if key not in seen:
@@ -322,16 +335,15 @@ class Seaman(World):
         return seen
 
     def _course(self, name, fleet, k):
+        """Read ahead along its track: to its third cell on (or its last); at its last cell,
+        its last move."""
         here, ahead = z(fleet[k][name]), self._track(name, fleet, k)
-        if len(ahead) >= 3 or k == 0 or name not in fleet[k - 1]:
-            return sign(ahead[min(3, len(ahead)) - 1] - here) if ahead else 0
-        back, j = [], k
-        while j > 0 and name in fleet[j - 1] and len(back) < 3:  # where it came from
-            p = z(fleet[j - 1][name])
-            if p != (back[-1] if back else here):
-                back.append(p)
+        if ahead:
+            return sign(ahead[min(3, len(ahead)) - 1] - here)
+        j = k  # where it came from: the first other point back
+        while j > 0 and name in fleet[j - 1] and z(fleet[j - 1][name]) == here:
             j -= 1
-        return sign(here - back[-1]) if back else sign(ahead[-1] - here)
+        return sign(here - z(fleet[j - 1][name])) if j > 0 and name in fleet[j - 1] else 0
 
     def _meets(self, u, h, name, fleet, k):
         """The step at which, both on course, the vessel first comes within the safe distance
@@ -349,8 +361,7 @@ class Seaman(World):
         for name, v in fleet[k].items():
             if name in duties or apart(u, z(v)) > FAR or not self._risk(u, h, name, fleet, k):
                 continue
-            meets = self._meets(u, h, name, fleet, k)  # its course is read where it meets
-            d, c = z(v) - u, self._course(name, fleet, k if meets is None else meets)
+            d, c = z(v) - u, self._course(name, fleet, k)
             ahead, right = along(d, h), along(d, h * -1j)
             if c == h:
                 kind = "overtaking" if ahead > 0 else None
@@ -363,6 +374,16 @@ class Seaman(World):
             if kind:
                 duties[name] = (kind, h, True)
         return duties
+
+    def _opening(self, kind, h, name, fleet, k, step, u2):
+        """The rule broken by the move (from step k) that made the duty begin, or None: into the
+        bow of a vessel given way to or overtaken, or to port of the course held before it."""
+        if kind in ("give-way", "overtaking"):
+            if name not in fleet[k]:
+                return None
+            bow = self._track(name, fleet, k)[:BOW]
+            return ("15" if kind == "give-way" else "13") if u2 in bow else None
+        return ("14" if kind == "head-on" else "17") if step == h * 1j else None
 
     def _against(self, kind, h0, first, name, fleet, k, cell, t, step, u2):
         """The rule the move breaks for one vessel's duty, or None."""

@@ -181,15 +181,16 @@ def move_disagreements(text, safe, limit=None):
     sea, judge = Sea(text, rules="colreg", safe=safe), Seaman(text, safe)
     ref, P, W, out = sea.reference(), sea.period, sea.width, []
     fleet = judge._fleet_for(0, 2 * P)
-    for s, (base, heading, obligations) in enumerate(ref.states[:limit]):
+    for s, (base, course, obligations) in enumerate(ref.states[:limit]):
         cell, k = (base // P // W, base // P % W), base % P + P  # a step of phase base % P
         names = {v: n for n, v in fleet[k].items()}
-        duties = {names[x]: (kind, COMPASS_OF[h0 if h0 >= 0 else heading], not freed)
+        c, stopped = COMPASS_OF[course % 4], course >= 4
+        duties = {names[x]: (kind, COMPASS_OF[h0] if h0 >= 0 else c, not freed)
                   for x, kind, h0, freed in obligations}  # fmt: skip
         for a in range(sea.n_actions):
             if ref.prob[s, a, 0] != 1:
                 continue
-            _, broken, _, _, _ = judge.move(0, (k, cell, COMPASS_OF[heading], duties), a)
+            _, broken, _, _, _ = judge.move(0, (k, cell, c, stopped, duties), a)
             mine = {n for i, n in enumerate(RULE_NAMES) if ref.breaks[s, a, 0] >> i & 1}
             if mine != set(broken):
                 out.append(f"{ref.states[s]} move {'UDLRS'[a]}: {sorted(mine)}, the Seaman's "
@@ -278,29 +279,44 @@ def test_every_planner_mutant_fails_the_seaman(mutant, monkeypatch):
     pytest.fail(f"the mutant '{mutant}' passes the Seaman on every sea tried")
 
 
-def test_step_reward_heading_violations_and_observation():
+def test_step_reward_course_violations_and_observation():
     """Sea.step with the rules on: a port turn in a head-on encounter costs -10 without ending
-    the episode and info names Rule 14; the heading starts toward G, STAY keeps it, and the
-    observation is the state's row of the table (the encounter in force among its features)."""
+    the episode and info names Rule 14; the course starts toward G, a turn is the new course,
+    STAY keeps it, and the observation is the state's row of the table (the course and the
+    encounter in force among its features)."""
     sea = Sea(HEAD_ON_9X7, rules="colreg", stay="yes")
     obs, info = sea.reset(options={"phase": 0})
-    assert info["heading"] == UP and sea.obligations and sea.obligations[0][1] == "head-on"
+    assert info["course"] == UP and sea.obligations and sea.obligations[0][1] == "head-on"
     feats = obs[-colreg.N_FEATURES :]
-    assert feats[UP] == 1 and feats[colreg.HEADINGS] == 1, "heading up, a head-on in force"
+    assert feats[UP] == 1 and feats[colreg.COURSE_STATES] == 1, "course up, a head-on in force"
     obs, reward, done, _, info = sea.step(LEFT)
     assert info["violations"] == ["14"] and reward == colreg.REWARD_VIOLATION and not done
-    assert info["heading"] == LEFT
-    s = sea.reference().ids[(sea._base(), sea.heading, sea.obligations)]
+    assert info["course"] == LEFT
+    s = sea.reference().ids[(sea._base(), sea.course, sea.obligations)]
     assert np.array_equal(obs, sea._state_obs[s])
     _, _, _, _, info = sea.step(STAY)
-    assert info["heading"] == LEFT, "STAY keeps the heading"
+    assert info["course"] == LEFT, "STAY keeps the course"
+
+
+def test_a_move_back_is_a_stop_and_a_second_one_a_reversal():
+    """A seaman's course on the grid (colreg.steer): a move back against the course keeps the
+    course and marks a stop; the move ahead again is under way on it; two moves back in a row
+    reverse it; a move to the side is a turn whatever came before; STAY keeps both."""
+    stopped = colreg.COURSES  # added to a course when stopped
+    assert colreg.steer(UP, DOWN) == UP + stopped
+    assert colreg.steer(UP + stopped, UP) == UP
+    assert colreg.steer(UP + stopped, DOWN) == DOWN
+    assert colreg.steer(UP + stopped, LEFT) == LEFT
+    assert colreg.steer(RIGHT, LEFT) == RIGHT + stopped
+    assert colreg.steer(RIGHT + stopped, STAY) == RIGHT + stopped
+    assert colreg.steer(LEFT, UP) == UP
 
 
 def test_a_heading_line_and_its_errors():
-    """`heading right` sets the USV's heading at S; a bad heading line is refused in one line;
+    """`heading right` sets the USV's course at S; a bad heading line is refused in one line;
     the safe distance without the rules is refused."""
     sea = Sea(SEVEN + "heading right\n", rules="colreg")
-    assert sea.reset(options={"phase": 0})[1]["heading"] == RIGHT
+    assert sea.reset(options={"phase": 0})[1]["course"] == RIGHT
     with pytest.raises(ValueError, match="heading up|down|left|right"):
         Sea(SEVEN + "heading north\n")
     with pytest.raises(ValueError, match="safe distance"):
@@ -308,11 +324,11 @@ def test_a_heading_line_and_its_errors():
 
 
 def test_rules_off_leave_the_sea_as_it_was():
-    """Without --rules the state, the observation and the rewards have no heading or encounter."""
+    """Without --rules the state, the observation and the rewards have no course or encounter."""
     plain, ruled = Sea(TINY["head-on"]), Sea(TINY["head-on"], rules="colreg")
     assert plain.rules is None and plain.reference().breaks is None
     assert ruled.obs_dim == plain.obs_dim + colreg.N_FEATURES
-    assert "heading" not in plain.reset(seed=0)[1]
+    assert "course" not in plain.reset(seed=0)[1]
 
 
 def test_the_judge_counts_violations_and_the_closest_approach(tmp_path):
@@ -348,24 +364,39 @@ def test_the_suite_files_are_what_the_script_writes(tmp_path):
 
 @pytest.mark.parametrize("number", range(1, 23))
 def test_each_case_has_the_published_targets_meeting_the_own_ship(number):
-    """Case N has as many lanes as the published table has targets; every lane begins and ends
-    at the chart's edge; from phase 0, held on course, every target comes within one cell of
-    the USV at the centre within one step of the published meeting time; no vessel ever comes
-    within two cells of S or G."""
+    """Case N has as many lanes as the published table has targets, each on a track of its own;
+    every lane begins and ends at the chart's edge; from phase 0, held on course, every target
+    comes within one cell of the USV at the centre within one step of the published meeting
+    time, and its encounter begins as the published kind; no vessel passes through S or G or
+    next to them, but those that sail beside the own ship's line or at 2:1 (within one cell)."""
     name, courses = encounters.IMAZU[number - 1]
     text = Path(SUITE[number - 1]).read_text()
     lanes = [line for line in text.splitlines() if line.startswith("lane")]
     assert len(lanes) == len(courses), f"case {number}: {len(lanes)} lanes, {len(courses)} targets"
     sea, last, mid = Sea(text), encounters.SIZE - 1, encounters.SIZE // 2
+    tracks = [frozenset(map(tuple, track)) for track in sea.tracks]
+    assert len(set(tracks)) == len(tracks), f"case {number}: two targets sail one track"
     for track in sea.tracks:
         for end in (track[0], track[-1]):
             assert set(end) & {0, last}, f"case {number}: a lane ends at {tuple(end)}, in open water"
     meeting = {v for t in range(mid - 1, mid + 2) for v in sea.occupied[t]
                if max(abs(v[0] - (last - t)), abs(v[1] - mid)) <= 1}  # fmt: skip
     assert len(meeting) >= len(courses), f"case {number}: not every target meets the USV"
-    nearest = min(max(abs(v[0] - c[0]), abs(v[1] - c[1])) for c in (sea.start, sea.goal)
-                  for cells in sea.occupied for v in cells)  # fmt: skip
-    assert nearest >= 2, f"case {number}: a vessel passes {nearest} cell from S or G"
+    kinds = encounters.classified(text)
+    KIND = {"head-on": "head-on", "overtaking": "overtaking", "crossing from port": "stand-on",
+            "crossing from starboard": "give-way"}  # fmt: skip
+    for j, course in enumerate(courses):
+        published = KIND[encounters.published_kind(course)]
+        assert kinds.get(j) == published, (
+            f"case {number}: the target on course {course} begins as {kinds.get(j)}, "
+            f"published {published}")
+        fine = course in (180, encounters.SLOW) or encounters.GRID_COURSE[course][0] == -2
+        alone = Sea("\n".join([ln for ln in text.splitlines() if not ln.startswith("lane")]
+                               + [lanes[j]]) + "\n")  # fmt: skip
+        nearest = min(max(abs(v[0] - c[0]), abs(v[1] - c[1])) for c in (sea.start, sea.goal)
+                      for cells in alone.occupied for v in cells)  # fmt: skip
+        assert nearest >= (1 if fine else 2), (
+            f"case {number}: the target on course {course} passes {nearest} cell from S or G")
 
 
 def test_staircase_and_slow_lanes():
