@@ -138,6 +138,12 @@ def _tries(size):
     return [((mid + dr, mid + dc), mid + dt) for dr, dc, dt in near]
 
 
+def _clearance(course):
+    """The fewest cells a target's vessel passes S or G by: one for the lanes beside the own
+    ship's line and the 2:1 staircases (which cannot keep two on a 9 x 9 chart), AWAY else."""
+    return 1 if course in (180, SLOW) or GRID_COURSE[course][0] == -2 else AWAY
+
+
 def _nearest(sea, *cells):
     """The closest any vessel of the sea ever comes to any of `cells` (Chebyshev)."""
     return min(max(abs(v[0] - c[0]), abs(v[1] - c[1])) for c in cells
@@ -166,10 +172,11 @@ def encounter_sea(name, courses, size=SIZE, period=PERIOD):
                 sea = Sea("\n".join(head + lanes + [line]) + "\n")
             except ValueError:  # two vessels meet, pass through each other, or S is doomed
                 continue
-            beside = 1 if course in (180, SLOW) or GRID_COURSE[course][0] == -2 else AWAY
             alone = Sea("\n".join(head + [line]) + "\n")
-            if _nearest(alone, (size - 1, mid), (0, mid)) < beside:
+            if _nearest(alone, (size - 1, mid), (0, mid)) < _clearance(course):
                 continue  # the vessel would pass S or G too close
+            if course not in (180, SLOW) and _nearest(alone, (size - 1, mid)) < AWAY:
+                continue  # a crossing vessel keeps AWAY cells from S at least
             lanes.append(line)
             tracks.append(track)
             placed.append((course, meet, when))

@@ -49,13 +49,19 @@ class World:
                 points = points + points[:1]
             cells = [points[0]]
             for (r0, c0), (r1, c1) in zip(points, points[1:]):
-                while (r0, c0) != (r1, c1):  # one cell at a time towards the next waypoint
-                    if r0 != r1:  # a diagonal: the row first, then the column (45 degrees only)
-                        r0 += (r1 > r0) - (r1 < r0)
-                        cells.append((r0, c0))
-                    if c0 != c1:
-                        c0 += (c1 > c0) - (c1 < c0)
-                        cells.append((r0, c0))
+                sr, sc = (r1 > r0) - (r1 < r0), (c1 > c0) - (c1 < c0)
+                r, c = r0, c0
+
+                def off(cell, r0=r0, c0=c0, r1=r1, c1=c1):  # from the line, times its length
+                    return abs((cell[0] - r0) * (c1 - c0) - (cell[1] - c0) * (r1 - r0))
+
+                while (r, c) != (r1, c1):  # one cell at a time, the one nearer the straight line
+                    row, col = (r + sr, c), (r, c + sc)
+                    if c == c1 or (r != r1 and off(row) <= off(col)):  # a tie: the row first
+                        r, c = row
+                    else:
+                        r, c = col
+                    cells.append((r, c))
             if kind == "loop":
                 cells.pop()
             pace = 1
