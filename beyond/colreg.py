@@ -16,10 +16,10 @@ The sea's vessels are scripted and never give way, so the USV is always the one 
 Geometry (rows grow downward). A heading h is a (row, col) step; its starboard side is
 (h[1], -h[0]) (facing up (-1, 0), starboard is (0, 1)). With d = vessel - USV, the vessel is
 `ahead` by d . h cells and to starboard by d . starboard(h) (negative: to port). A vessel's
-course c is read ahead along its lane from where it is now: the sign, row and column, of its
-move over its next three cells (a straight lane gives an axis; a staircase lane, 45 degrees or
-steeper up to 2:1, a diagonal such as (-1, -1)), over fewer where it leaves the chart sooner,
-and its last move at its last cell.
+course c is read ahead along its lane from where it is now: the sign, row and column, of the
+leg between two waypoints that it sails on from its cell (a straight leg gives an axis; a
+staircase leg, 45 degrees or steeper up to 2:1, a diagonal such as (-1, -1)); at a waypoint,
+the leg it turns onto; at the last cell of a one-way lane, the leg it came by.
 
 The USV's course is what a seaman calls its course, read off its moves on the grid:
 - a move along the course keeps it; a move to either side is a turn, the new course;
@@ -31,7 +31,7 @@ at S is the sea's `heading` line, or toward G.
 
 An encounter begins when a vessel with no obligation in force is within RANGE cells and, both
 held on course (the USV one cell a step along its course, the vessel along its scripted track),
-they come within `safe` cells of each other within HORIZON steps: the same warning in time for
+they come within `safe` cells of each other in one of the next HORIZON steps: the same warning in time for
 every kind (a head-on pair closes two cells a step, so it is met twice as far off as a crossing).
 Its kind is fixed by the geometry where it begins, the USV's course and the vessel's, and stays
 until the vessel is past and clear:
@@ -84,7 +84,6 @@ HORIZON = 4  # an encounter begins when, both on course, the two come within `sa
 # this many steps: a crossing pair starts four cells off, a head-on pair eight (it closes two a step)
 RANGE = 2 * HORIZON  # ... and the vessel is at most this many cells away (Chebyshev)
 BOW_REACH = HORIZON  # give-way, overtaking: the cells of the vessel's track ahead of its bow closed
-COURSE_CELLS = 3  # a vessel's course is read over this many cells of its track
 STEPS = tuple(tuple(int(v) for v in m) for m in MOVES)  # each course's (dr, dc)
 KINDS = ("head-on", "give-way", "stand-on", "overtaking")
 RULES = {"head-on": "14", "give-way": "15", "stand-on": "17", "overtaking": "13"}
@@ -131,7 +130,7 @@ def encounter(usv, heading, vessel, course, path, safe):
     (path[k - 1] after k steps; None once it has left the chart).
 
     An encounter: the vessel within RANGE cells and, the USV held on course (usv + k heading),
-    the two within `safe` cells at some step k = 0 .. min(HORIZON, len(path)). Its kind: see
+    the two within `safe` cells at some step k = 1 .. min(HORIZON, len(path)). Its kind: see
     the module docstring (overtaking, head-on, give-way, stand-on).
     """
     # EXERCISE 12: classify an encounter on the grid (COLREG Rules 13, 14, 15 and 17)
@@ -149,18 +148,12 @@ def encounter(usv, heading, vessel, course, path, safe):
     # END EXERCISE
 
 
-def meeting(usv, heading, vessel, path, safe):
-    """The first step k = 0 .. HORIZON at which, the USV held on course (usv + k heading) and
-    the vessel on its path (path[k - 1] after k steps), the two are within `safe` cells; None
-    if they never are."""
-    cells = [vessel] + list(path[:HORIZON])
-    return next((k for k, v in enumerate(cells) if v is not None
-                 and cheb((usv[0] + k * heading[0], usv[1] + k * heading[1]), v) <= safe), None)  # fmt: skip
-
-
 def at_risk(usv, heading, vessel, path, safe):
-    """Whether the two come within `safe` cells within HORIZON steps, both on course."""
-    return meeting(usv, heading, vessel, path, safe) is not None
+    """Whether, the USV held on course (usv + k heading) and the vessel on its path (path[k - 1]
+    after k steps), the two come within `safe` cells in one of the next HORIZON steps (a vessel
+    within the safe distance now but drawing away is no risk)."""
+    return any(v is not None and cheb((usv[0] + k * heading[0], usv[1] + k * heading[1]), v) <= safe
+               for k, v in enumerate(path[:HORIZON], start=1))  # fmt: skip
 
 
 def forbidden(kind, h0, freed, step, to, vessel_after, bow, hold_unsafe):
@@ -235,11 +228,7 @@ class Traffic:
             for x in sea.occupied[t]:
                 ahead = self._track(t, x)
                 self.bow[t][x] = frozenset(ahead[:BOW_REACH])
-                if ahead:  # ahead along its lane, over as many of COURSE_CELLS as it has
-                    far = ahead[min(COURSE_CELLS, len(ahead)) - 1]
-                    self.course[t][x] = _sign(far[0] - x[0], far[1] - x[1])
-                else:  # at its last cell: its last move
-                    self.course[t][x] = self._last_move(sea, t, x)
+                self.course[t][x] = sea.leg[t][x]
 
     def _path(self, t, x, steps):
         path, cell = [], x
@@ -259,20 +248,6 @@ class Traffic:
                 cells.append(cell)
             k += 1
         return cells
-
-
-    @staticmethod
-    def _last_move(sea, t, x):
-        """The sign of the vessel's last move into x (a slow vessel may have held x a while)."""
-        before, k = sea.came_from[t].get(x), 0
-        while before == x and k < sea.period:
-            k += 1
-            before = sea.came_from[(t - k) % sea.period].get(x)
-        return (0, 0) if before in (None, x) else _sign(x[0] - before[0], x[1] - before[1])
-
-
-def _sign(dr, dc):
-    return (int(np.sign(dr)), int(np.sign(dc)))
 
 
 class Rules:

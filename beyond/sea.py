@@ -104,8 +104,9 @@ def parse_sea(text, source="sea"):
             the rectangle between two corners sets the USV one cell per step with probability
             p (default 1).
     Returns (map text, lanes, currents, heading): lanes a list of (line, cells, kind, period,
-    offsets) (cells: one period of the vessel for back and loop, the stream's track for oneway,
-    each cell repeated `pace` times), currents a list of (line, (r0, c0, r1, c1), direction, p),
+    offsets, legs) (cells: one period of the vessel for back and loop, the stream's track for
+    oneway, each cell repeated `pace` times; legs[i]: the sign (dr, dc) of the leg between
+    waypoints the vessel sails on from cells[i], its course there), currents a list of (line, (r0, c0, r1, c1), direction, p),
     heading the USV's (an action 0-3) or None. Raises ValueError naming the line.
     """
     lines = text.splitlines()
@@ -177,15 +178,24 @@ def _parse_lane(words, where):
             raise ValueError(f"{where}: after {kind} expected 'at K ...', got {' '.join(rest)!r}")
         offsets = [int(w) for w in rest[1:]]
     stops = waypoints + ([waypoints[0]] if kind == "loop" else [])
-    track = [waypoints[0]]
+    track, legs = [waypoints[0]], []  # legs[i]: the leg the vessel leaves track[i] by
     for (r0, c0), (r1, c1) in zip(stops, stops[1:]):
-        track += _staircase((r0, c0), (r1, c1))
+        leg = ((r1 > r0) - (r1 < r0), (c1 > c0) - (c1 < c0))
+        steps = _staircase((r0, c0), (r1, c1))
+        track += steps
+        legs += [leg] * len(steps)
+    legs.append(legs[-1] if legs else (0, 0))  # the last cell: the leg it came by
     if kind == "loop":
         track.pop()  # the last cell is the first again
+        legs.pop()
     cycle = track + track[-2:0:-1] if kind == "back" else track  # one period, or the stream
+    if kind == "back":  # and back again: each leg the other way
+        into = [legs[0]] + legs[:-1]  # the leg each cell was reached by
+        legs = legs[:-1] + [(-r, -c) for r, c in into[:0:-1]]
     if len(set(track)) < len(track) or len(cycle) < 2:
         raise ValueError(f"{where}: a lane's track must not cross itself or stand still")
     cycle = [cell for cell in cycle for _ in range(pace)]  # a slower vessel holds each cell
+    legs = [leg for leg in legs for _ in range(pace)]
     period = every or len(cycle)
     for k in offsets:
         if k >= period:
@@ -195,7 +205,7 @@ def _parse_lane(words, where):
         twice = next(k for k in offsets if offsets.count(k) > 1)
         raise ValueError(f"{where}: 'at {twice}' is given twice: two vessels of the lane would "
                          "meet in every cell of it")  # fmt: skip
-    return cycle, kind, period, offsets
+    return cycle, kind, period, offsets, legs
 
 
 def _staircase(a, b):
@@ -230,14 +240,14 @@ def _parse_current(words, where):
 
 def _vessels_of(cycle, kind, period, k, t):
     """The vessels of one 'at k' of a lane in phase t: [(cell, its cell one phase earlier, or
-    None if it has just entered)].
+    None if it has just entered, its place in the cycle)].
 
     back, loop: one vessel, k steps along its cycle at phase 0. oneway: a vessel is at the
     stream's i-th cell at phase t if it entered i steps earlier, at a phase = k (mod period).
     """
     if kind != "oneway":
-        return [(cycle[(k + t) % period], cycle[(k + t - 1) % period])]
-    return [(cycle[i], cycle[i - 1] if i else None)
+        return [(cycle[(k + t) % period], cycle[(k + t - 1) % period], (k + t) % period)]
+    return [(cycle[i], cycle[i - 1] if i else None, i)
             for i in range(len(cycle)) if (t - i - k) % period == 0]  # fmt: skip
 
 
@@ -311,8 +321,9 @@ class Sea(GridWorld):
         in that phase: its cell one phase earlier, or None if it has just entered}, what the
         swap rule of step 4 asks. vessels: (n, P, 2) for figures, each vessel's (or, on a
         one-way lane, each place in the stream's) cell at each phase, -1 where there is none;
-        tracks: each lane's cells, in order."""
-        for line, cycle, _, _, _ in lanes:  # the cells first: a lane off the map is off the map
+        tracks: each lane's cells, in order; leg[phase]: {a vessel's cell: the sign (dr, dc) of
+        the leg of its lane it sails on from there, its course as the lane gives it}."""
+        for line, cycle, *_ in lanes:  # the cells first: a lane off the map is off the map
             where = f"{source}, line {line}"
             for r, c in cycle:
                 if not (0 <= r < self.height and 0 <= c < self.width):
@@ -323,7 +334,7 @@ class Sea(GridWorld):
                 for name, cell in (("start S", self.start), ("goal G", self.goal)):
                     if (r, c) == cell:
                         raise ValueError(f"{where}: the lane crosses the {name} at {r},{c}")
-        periods = [period for _, _, _, period, _ in lanes]
+        periods = [period for _, _, _, period, *_ in lanes]
         self.period = P = math.lcm(*periods) if periods else 1
         if P > MAX_PERIOD:
             raise ValueError(
@@ -334,18 +345,20 @@ class Sea(GridWorld):
         self.came_from = [{} for _ in range(P)]
         line_of = [{} for _ in range(P)]  # phase -> {cell: the line of its lane}, for messages
         slots, self.tracks = [], []
-        for line, cycle, kind, period, offsets in lanes:
+        self.leg = [{} for _ in range(P)]  # phase -> {a vessel's cell: its lane's leg there}
+        for line, cycle, kind, period, offsets, legs in lanes:
             self.tracks.append(np.array(cycle + (cycle[:1] if kind == "loop" else [])))
             for k in offsets:
                 phases = [_vessels_of(cycle, kind, period, k, t) for t in range(P)]
                 for t, moves in enumerate(phases):
-                    for cell, before in moves:
+                    for cell, before, i in moves:
                         if cell in self.occupied[t]:
                             where = _lines(source, line_of[t][cell], line)
                             raise ValueError(f"{where}: two vessels meet at {cell[0]},{cell[1]} in "
                                              f"phase {t}")  # fmt: skip
                         self.occupied[t].add(cell)
                         self.came_from[t][cell], line_of[t][cell] = before, line
+                        self.leg[t][cell] = legs[i]
                 for j in range(max(len(moves) for moves in phases)):
                     slots.append([moves[j][0] if j < len(moves) else (-1, -1) for moves in phases])
         self.vessels = np.array(slots, dtype=np.int64).reshape(-1, P, 2)  # (n, P, 2)

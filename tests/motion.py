@@ -16,8 +16,8 @@ question COLREG asks in words:
   (course and speed) unless that move is unsafe, and no move turns to port of L, toward it;
 - and the safe distance (Rule 8): after every move at least `safe` cells from every vessel.
 "Close" is the words' risk of collision: the vessel within FAR cells and, the USV going on along
-L one cell a step and the vessel along its track, the two within `safe` cells within WARNING
-steps; the move that brings a vessel close is judged with the moves after it. A vessel is past
+L one cell a step and the vessel along its track, the two within `safe` cells in one of the
+next WARNING steps; the move that brings a vessel close is judged with the moves after it. A vessel is past
 when it is abeam or astern (head-on), when the USV is abaft its beam and no longer close
 (crossing), or `safe` cells astern and no longer close (overtaking).
 """
@@ -82,15 +82,13 @@ class Lookout(World):
             followed = mine
         return out
 
-    def kind(self, cells):
+    def kind(self, phase, cells):
         """The kind of a vessel's encounters, from its course where its track comes nearest the
         line from S to G (the published frame: the own ship on L)."""
-        track = [c for c in cells if c is not None]
-        track = [c for i, c in enumerate(track) if i == 0 or c != track[i - 1]]
-        off = [abs(dot((c[0] - self.S[0], c[1] - self.S[1]), self.port)) for c in track]
-        i = off.index(min(off))
-        a, b = track[max(i - 2, 0)], track[min(i + 2, len(track) - 1)]
-        c = sign((b[0] - a[0], b[1] - a[1]))
+        seen = [(k, c) for k, c in enumerate(cells) if c is not None]
+        off = [abs(dot((c[0] - self.S[0], c[1] - self.S[1]), self.port)) for _, c in seen]
+        k, cell = seen[off.index(min(off))]
+        c = self.legs[(phase + k) % self.P][cell]  # its lane's leg there
         if c == self.L:
             return "overtaking"
         if c == (-self.L[0], -self.L[1]):
@@ -98,17 +96,19 @@ class Lookout(World):
         return "give-way" if dot(c, self.port) > 0 else "stand-on"  # from starboard: to port
 
     def close(self, u, cells, k):
-        """The vessel within FAR cells at step k and, the USV on along L, within `safe` cells
-        within WARNING steps."""
+        """The vessel within FAR cells at step k and, the USV on along L, within `safe` cells in
+        one of the next WARNING steps."""
         v = cells[k]
         if v is None or gap(u, v) > FAR:
             return False
         return any(cells[k + i] is not None
                    and gap((u[0] + i * self.L[0], u[1] + i * self.L[1]), cells[k + i]) <= self.safe
-                   for i in range(WARNING + 1))  # fmt: skip
+                   for i in range(1, WARNING + 1))  # fmt: skip
 
     def ahead_of_bow(self, cell, cells, k):
         """Whether `cell` is one of the next BOW cells the vessel has still to reach after k."""
+        if cells[k] is None:  # not on the chart yet: no track ahead of it to cross
+            return False
         ahead = []
         for v in cells[k + 1 :]:
             if v is None or len(ahead) == BOW:
@@ -142,11 +142,11 @@ class Lookout(World):
         for cells in fleet:
             if all(c is None for c in cells[: n + 1]):
                 continue
-            kind = self.kind(cells)
+            kind = self.kind(phase, cells)
             k = 0
-            while k <= n:
-                if not self.close(u[k], cells, k):
-                    k += 1
+            while k < n:  # an encounter that would begin where the route ends is none
+                if not self.close(u[k], cells, k) or self.past(kind, u[k], cells, k):
+                    k += 1  # no risk, or already past: no encounter begins
                     continue
                 start = k  # close from step `start`: judged from the move into it on
                 end = next((j for j in range(start + 1, n + 1) if self.past(kind, u[j], cells, j)),
@@ -159,7 +159,8 @@ class Lookout(World):
     def _encounter(self, kind, u, steps, cells, start, end, phase, actions):
         """The breaches of one encounter, close from step `start` until past at step `end`."""
         out = []
-        moves = range(max(start - 1, 0), end)  # the move into `start`, and on until past
+        first = start - 1 if start and cells[start - 1] is not None else start
+        moves = range(first, end)  # the move into `start` (the vessel on the chart), on until past
         if kind in ("give-way", "overtaking"):
             rule = "15" if kind == "give-way" else "13"
             out += [(m, rule) for m in moves if self.ahead_of_bow(u[m + 1], cells, m)]

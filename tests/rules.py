@@ -16,7 +16,8 @@ HEADING = {"up": (-1, 0), "down": (1, 0), "left": (0, -1), "right": (0, 1)}
 
 class World:
     """A sea read from its text: land, S, G, and for every phase {vessel cell: its cell one
-    phase earlier, or None if it has just entered}; currents {cell: (cell set to, p)}."""
+    phase earlier, or None if it has just entered} (vessels) and {vessel cell: the (dr, dc) of
+    the leg of its lane it sails on} (legs); currents {cell: (cell set to, p)}."""
 
     def __init__(self, text, edge="collide", collision="stay", stay="no"):
         lines = text.splitlines()
@@ -39,7 +40,7 @@ class World:
                 currents.append(words[1:])
             elif words[:1] == ["heading"]:
                 self.heading = words[1]
-        vessels = []  # per vessel: a function phase -> list of (cell, cell before or None)
+        vessels = []  # per vessel: a function phase -> list of (cell, cell before or None, leg)
         periods = []
         for words in lanes:
             kind_at = next(i for i, w in enumerate(words) if w in ("back", "loop", "oneway"))
@@ -47,7 +48,7 @@ class World:
             kind, rest = words[kind_at], words[kind_at + 1 :]
             if kind == "loop":
                 points = points + points[:1]
-            cells = [points[0]]
+            cells, arrive = [points[0]], [None]  # arrive[i]: the leg cells[i] is reached by
             for (r0, c0), (r1, c1) in zip(points, points[1:]):
                 sr, sc = (r1 > r0) - (r1 < r0), (c1 > c0) - (c1 < c0)
                 r, c = r0, c0
@@ -62,30 +63,42 @@ class World:
                     else:
                         r, c = col
                     cells.append((r, c))
+                    arrive.append((sr, sc))
             if kind == "loop":
                 cells.pop()
+                arrive[0] = arrive.pop()
             pace = 1
             if "pace" in rest:
                 pace, rest = int(rest[-1]), rest[:-2]
             if kind == "oneway":
                 every, rest = int(rest[1]), rest[2:]
             starts = [int(w) for w in rest[1:]] if rest else [0]
-            if kind == "back":
+            if kind == "back":  # coming back, each cell is reached the other way
+                arrive[0] = (-arrive[1][0], -arrive[1][1])
+                arrive = arrive + [(-arrive[i][0], -arrive[i][1]) for i in range(len(cells) - 1, 1, -1)]
                 cells = cells + cells[-2:0:-1]
+            n = len(cells)
+            # a vessel's course at a cell: the leg it reaches its next cell by (oneway: at the
+            # last cell, the leg it came by)
+            legs = [arrive[(i + 1) % n] if kind != "oneway" or i + 1 < n else arrive[i]
+                    for i in range(n)]  # fmt: skip
             cells = [cell for cell in cells for _ in range(pace)]  # a slow vessel holds a cell
+            legs = [leg for leg in legs for _ in range(pace)]
             if kind == "oneway":
                 periods.append(every)
                 for j in starts:  # a vessel is i cells along at t if it entered at t - i = j (mod K)
-                    vessels.append(lambda t, cells=cells, j=j, k=every: [
-                        (cells[i], cells[i - 1] if i else None)
+                    vessels.append(lambda t, cells=cells, legs=legs, j=j, k=every: [
+                        (cells[i], cells[i - 1] if i else None, legs[i])
                         for i in range(len(cells)) if (t - i - j) % k == 0])
             else:
                 periods.append(len(cells))
                 for j in starts:
-                    vessels.append(lambda t, cells=cells, j=j: [
-                        (cells[(j + t) % len(cells)], cells[(j + t - 1) % len(cells)])])
+                    vessels.append(lambda t, cells=cells, legs=legs, j=j: [
+                        (cells[(j + t) % len(cells)], cells[(j + t - 1) % len(cells)],
+                         legs[(j + t) % len(cells)])])  # fmt: skip
         self.P = math.lcm(*periods) if periods else 1
-        self.vessels = [dict(m for v in vessels for m in v(t)) for t in range(self.P)]
+        self.vessels = [{m[0]: m[1] for v in vessels for m in v(t)} for t in range(self.P)]
+        self.legs = [{m[0]: m[2] for v in vessels for m in v(t)} for t in range(self.P)]
         self.currents = {}
         for words in currents:
             (r0, c0), (r1, c1) = (tuple(int(x) for x in w.split(",")) for w in words[:2])
@@ -244,6 +257,7 @@ class Seaman(World):
 
     def _fleet_for(self, phase, steps):
         """The fleet from `phase`, followed once per start phase, at least `steps` long."""
+        self._phase = phase  # the route being judged sets out in this phase
         steps += 4 * WARNING * self.P
         if self._fleets.get(phase, ((), 0))[1] < steps:
             self._fleets[phase] = self.fleet(phase, 2 * steps), 2 * steps
@@ -341,21 +355,15 @@ class Seaman(World):
         return seen
 
     def _course(self, name, fleet, k):
-        """Read ahead along its track: to its third cell on (or its last); at its last cell,
-        its last move."""
-        here, ahead = z(fleet[k][name]), self._track(name, fleet, k)
-        if ahead:
-            return sign(ahead[min(3, len(ahead)) - 1] - here)
-        j = k  # where it came from: the first other point back
-        while j > 0 and name in fleet[j - 1] and z(fleet[j - 1][name]) == here:
-            j -= 1
-        return sign(here - z(fleet[j - 1][name])) if j > 0 and name in fleet[j - 1] else 0
+        """Its course now: the leg of its lane it sails on from where it is."""
+        dr, dc = self.legs[(self._phase + k) % self.P][fleet[k][name]]
+        return complex(dc, -dr)
 
     def _meets(self, u, h, name, fleet, k):
         """The step at which, both on course, the vessel first comes within the safe distance
-        within WARNING steps, or None if it does not."""
-        points = [z(fleet[k][name])] + self._future(name, fleet, k, WARNING)
-        return next((k + i for i, p in enumerate(points)
+        in the next WARNING steps, or None if it does not."""
+        points = self._future(name, fleet, k, WARNING)
+        return next((k + i for i, p in enumerate(points, start=1)
                      if p is not None and apart(u + i * h, p) <= self.safe), None)
 
     def _risk(self, u, h, name, fleet, k):
