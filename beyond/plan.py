@@ -164,6 +164,20 @@ class Reference:
         self.reward = np.where(self.breaks > 0, np.minimum(self.reward, rules.reward), self.reward)
         self.rule_names, self.n_states = rules.names, len(self.states)
 
+    def left_out(self):
+        """{start phase: why no compliant route sets out from S in it}, for the phases from which
+        a route without the rules of the road does ({} with the rules off)."""
+        if self.breaks is None:
+            return {}
+        sea, out = self.sea, {}
+        for phase in sorted(set(self.free_phases.tolist()) - set(self.s_phases.tolist())):
+            gaps = [max(abs(sea.start[0] - v[0]), abs(sea.start[1] - v[1]))
+                    for t in (phase, phase + 1) for v in sea.occupied[t % sea.period]]  # fmt: skip
+            near = gaps and min(gaps) < sea.rules.safe
+            out[phase] = ("a vessel within the safe distance of S" if near
+                          else "every route from S breaks a rule of the road")  # fmt: skip
+        return out
+
     def index(self, r, c, phase, course=None):
         """The state's number. With the rules on: the state of a start at (r, c) in `phase`
         (at S with the sea's start heading, elsewhere with the course state `course`) and the
