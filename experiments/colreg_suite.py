@@ -125,23 +125,45 @@ def costs(specs, safe):
 def suite_table():
     """The Imazu suite against the published table: per case and target, the published course
     and kind, the grid's course, where and when it meets the USV from phase 0, and the kind of
-    encounter the rules classify it as when the USV holds its course up from S in phase 0."""
+    encounter the rules classify it as when the USV holds its course up from S in phase 0;
+    then how many cases are distinct on the grid against the source, the targets per track,
+    and the targets whose kind at phase 0 is not the published one."""
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "maps"))
     import encounters
     from beyond.sea import Sea
 
     lines = ["| case | published course | published kind | grid course | meets the USV | classified |",
              "|---|---|---|---|---|---|"]  # fmt: skip
+    published = {"head-on": "head-on", "overtaking": "overtaking",
+                 "crossing from port": "stand-on", "crossing from starboard": "give-way"}  # fmt: skip
+    grids, shared, differ = {}, 0, []
     for number, (name, courses) in enumerate(encounters.IMAZU, start=1):
         text, placed = encounters.encounter_sea(name, courses)
         kinds = encounters.classified(text)
+        lanes = tuple(sorted(ln for ln in text.splitlines() if ln.startswith("lane ")))
+        grids.setdefault(lanes, []).append(number)
+        tracks = [frozenset(map(tuple, track)) for track in Sea(text).tracks]
+        shared += len(tracks) - len(set(tracks))
         for j, (course, meet, when) in enumerate(placed):
             grid = {180: "180, down the line", encounters.SLOW: "0 at half speed, up the line"}
             shown = grid.get(course) or encounters.GRID_DEGREES[encounters.GRID_COURSE[course]]
             where = f"{meet[0]},{meet[1]} at step {when}"
+            kind = kinds.get(j, "none")
+            if kind != published[encounters.published_kind(course)]:
+                differ.append(f"case {number}'s target on course {course} ({kind})")
             lines.append(f"| {number if j == 0 else ''} | {course} | "
                          f"{encounters.published_kind(course)} | {shown} | {where} | "
-                         f"{kinds.get(j, 'none')} |")  # fmt: skip
+                         f"{kind} |")  # fmt: skip
+    source = {}
+    for number, (_, courses) in enumerate(encounters.IMAZU, start=1):
+        source.setdefault(tuple(map(str, courses)), []).append(number)
+    repeats = lambda groups: ", ".join(" = ".join(map(str, g)) for g in groups if len(g) > 1) or "none"  # noqa: E731
+    lines += ["", f"Distinct cases: {len(grids)} of 22 on the grid, {len(source)} in the source "
+              f"(Sawada et al. 2021 as TUD_RL transcribes it), which repeats "
+              f"{repeats(source.values())}; the grid repeats {repeats(grids.values())}.",
+              f"Targets sharing a track with another: {shared}.",
+              "Targets whose encounter from phase 0 does not begin as the published kind: "
+              f"{', '.join(differ) or 'none'}."]  # fmt: skip
     return "\n".join(lines)
 
 

@@ -23,6 +23,7 @@ import pytest
 from beyond import colreg, plan
 from beyond.colreg import DOWN, LEFT, RIGHT, RULE_NAMES, UP
 from beyond.sea import STAY, Sea
+from motion import Lookout
 from rules import Seaman
 from tables import policy
 
@@ -32,21 +33,39 @@ import encounters  # noqa: E402
 
 SUITE = sorted(glob.glob(str(ROOT / "maps" / "seas" / "imazu" / "*.txt")))
 FORMER = ROOT / "tests" / "fixtures" / "former_imazu"  # the suite before it was rebuilt
+JOG = ROOT / "tests" / "fixtures" / "jog_imazu"  # and the one whose on-line targets jogged
 MOVES = {"U": UP, "D": DOWN, "L": LEFT, "R": RIGHT, "S": STAY}
 SEVEN = "...G...\n" + ".......\n" * 5 + "...S...\nlane 3,6 3,0 oneway every 8 at 0\n"
 HEAD_ON_9X7 = "...G...\n" + ".......\n" * 7 + "...S...\nlane 1,3 7,3 oneway every 12 at 0\n"
-# Routes that the rules as one-move conditions let through (what a seaman calls a violation)
+# Routes that the rules as one-move conditions let through (what a seaman calls a violation),
+# each with the safe distances it is one at
 ESCAPES = {
     "a port turn beside a vessel from starboard, then ahead of its bow": (
-        SEVEN, 7, "U U L U U U U R"),
+        SEVEN, 7, "U U L U U U U R", (1, 2)),
     "the former case 02, the same from phase 11": (
-        (FORMER / "02_crossing_from_starboard.txt").read_text(), 11, "U U U L U U U U U R"),
-    "a head-on jog and back-off": (HEAD_ON_9X7, 0, "U L U D U U U U U U U R"),
+        (FORMER / "02_crossing_from_starboard.txt").read_text(), 11, "U U U L U U U U U R",
+        (1, 2)),
+    "a head-on jog and back-off": (HEAD_ON_9X7, 0, "U L U D U U U U U U U R", (1, 2)),
     "the first move to port, head-on": (
-        (FORMER / "01_head-on.txt").read_text(), 5, "L U U U U U U U U R"),
+        (FORMER / "01_head-on.txt").read_text(), 5, "L U U U U U U U U R", (1, 2)),
     "the former case 12's jog": (
         (FORMER / "12_head-on_to_starboard_and_crossing_from_port.txt").read_text(), 0,
-        "U U R L U U U U U U"),
+        "U U R L U U U U U U", (1, 2)),
+    # read from the last move, not the course: a stop, a jog and the move that starts it
+    "a port side-step with the head-on target dead ahead": (
+        (JOG / "01_head-on.txt").read_text(), 3, "U D L R U U U U U U", (1, 2)),
+    "a back-off into the track of a vessel from starboard": (
+        (JOG / "02_crossing_from_starboard.txt").read_text(), 17, "U U U U U U D D U U U U", (2,)),
+    "the same at a safe distance of one, a step later": (
+        (JOG / "02_crossing_from_starboard.txt").read_text(), 18, "U U U U U U D D U U U U", (1,)),
+    "the same ahead of the 45 degree target": (
+        (JOG / "07_overtaking_and_crossing_from_starboard.txt").read_text(), 17,
+        "U U U U U D U U U U", (2,)),
+    "a stop that hides the risk, then across the bow": (
+        (JOG / "02_crossing_from_starboard.txt").read_text(), 19, "U U U U D U U U U U", (2,)),
+    "across the bow on the move that starts the encounter": (SEVEN, 5, "U U L U U U U R", (2,)),
+    "two port turns before the head-on target": (
+        Path(SUITE[0]).read_text(), 0, "L U L U U U U U U U R R", (1, 2)),
 }  # fmt: skip
 
 
@@ -77,21 +96,36 @@ def env_violations(text, phase, actions, **settings):
     return found
 
 
-@pytest.mark.parametrize("safe", [1, pytest.param(2, marks=pytest.mark.slow)])
-@pytest.mark.parametrize("name", list(ESCAPES))
+@pytest.mark.parametrize(
+    "name, safe",
+    [pytest.param(n, safe, marks=() if safe == ESCAPES[n][3][0] else pytest.mark.slow)
+     for n in ESCAPES for safe in ESCAPES[n][3]],
+)  # fmt: skip
 def test_the_escapes_of_one_move_are_violations(name, safe):
-    """Each route that escaped the per-move rules breaks a rule, by the Sea's count and by the
-    Seaman's, whatever the safe distance (the encounter binds, not the distance)."""
-    text, phase, route = ESCAPES[name]
+    """Each route that escaped a reading of the rules move by move (the last move as the
+    course, the move that starts an encounter unjudged) breaks a rule of an encounter, by the
+    Sea's count, the Seaman's and the Lookout's, at the safe distances it is one at."""
+    text, phase, route, _ = ESCAPES[name]
     actions = [MOVES[m] for m in route.split()]
     counted = env_violations(text, phase, actions, safe=safe)
     judged, _ = Seaman(text, safe).judge(phase, actions)
+    seen = Lookout(text, safe).judge(phase, actions)
     assert counted, f"{name}: the Sea counts no violation of {route} from phase {phase}"
     assert judged, f"{name}: the Seaman finds no violation of {route} from phase {phase}"
-    assert set(counted) - {"8"} and {r for _, r in judged} - {"8"}, (
-        f"{name}: only the safe distance is broken ({counted}, {judged}): an encounter's rule "
-        "should be"
-    )
+    assert seen, f"{name}: the Lookout finds no violation of {route} from phase {phase}"
+    for who, rules in (("the Sea", counted), ("the Seaman", [r for _, r in judged]),
+                       ("the Lookout", [r for _, r in seen])):  # fmt: skip
+        assert set(rules) - {"8"}, f"{name}: {who} finds only the safe distance broken ({rules})"
+
+
+def test_a_vessel_leaving_the_chart_is_read_by_the_leg_it_sails():
+    """A vessel about to leave the chart on the reciprocal course two columns to port is no
+    encounter: its course is the leg it sails, not the jog behind it, and a route passing it
+    breaks no rule (the Sea, the Seaman and the Lookout)."""
+    text, route = (JOG / "01_head-on.txt").read_text(), "R U U U U U U U U L"
+    actions = [MOVES[m] for m in route.split()]
+    assert env_violations(text, 9, actions) == []
+    assert Seaman(text, 2).judge(9, actions)[0] == [] and Lookout(text, 2).judge(9, actions) == []
 
 
 def optimal_route(sea, phase):
@@ -112,38 +146,115 @@ def optimal_route(sea, phase):
             raise AssertionError(f"no move of T* from state {ref.states[s]}")
 
 
-def seaman_passes(text, safe, **settings):
-    """Problems with the optimum's routes, judged by the Seaman from every start phase."""
+def seaman_passes(text, safe, differ=(), left_out=(), **settings):
+    """Problems with the optimum's routes from every start phase: a phase without a compliant
+    route that plan.Reference.left_out does not name (or that `left_out` does not expect), a
+    route of other than T*_COLREG moves, a rule broken by the Seaman's judge, and one broken by
+    the Lookout's but in the start phases `differ` names (there the two judges differ)."""
     sea, judge = Sea(text, rules="colreg", safe=safe, **settings), Seaman(text, safe, **settings)
-    ref, problems = sea.reference(), []
-    if list(ref.s_phases) != list(ref.free_phases):
-        problems.append(f"no compliant route from phases {set(ref.free_phases) - set(ref.s_phases)}")
+    lookout, ref, problems = Lookout(text, safe, **settings), sea.reference(), []
+    missing = set(ref.free_phases.tolist()) - set(ref.s_phases.tolist())
+    if missing != set(ref.left_out()) or missing != set(left_out):
+        problems.append(f"no compliant route from phases {sorted(missing)}: {ref.left_out()}")
     for phase in ref.s_phases:
         actions = optimal_route(sea, phase)
         if len(actions) != ref.t_star_from_s[phase] or ref.t_star_from_s[phase] < ref.t_free_from_s[phase]:
             problems.append(f"phase {phase}: {len(actions)} moves, T* {ref.t_free_from_s[phase]}")
         broken, closest = judge.judge(int(phase), actions)
+        seen = lookout.judge(int(phase), actions)
+        route = " ".join("UDLRS"[a] for a in actions)
         if broken or closest < safe:
-            route = " ".join("UDLRS"[a] for a in actions)
             problems.append(f"phase {phase}: {route} breaks {broken}, closest {closest}")
+        if bool(seen) != (int(phase) in differ):
+            problems.append(f"phase {phase}: {route}, the Lookout finds {seen}")
     return problems
 
 
 FAST = ("01_",)  # head-on: the fast tier (the rest in the slow one)
+ENCOUNTERS = sorted(glob.glob(str(ROOT / "maps" / "seas" / "encounters" / "heldout_*.txt")))
+# Where the judges differ on the optimum's route: it wanders off the published course (up, S to
+# G) and back, so that the Seaman reads an encounter from a course other than the Lookout's
+# frame: a turn to port of up toward a vessel from port that, by the Seaman's course when the
+# encounter began, is no turn to port; a vessel met while the USV runs west, by its course a
+# crossing, in the published frame head-on.
+DIFFER = {"04": {22}, "05": {19}, "08": {19}, "10": {21}, "13": {19, 20, 21},
+          "17": {0, 20, 21, 22}, "heldout_2": {21}, "heldout_3": {20, 21, 22},
+          "heldout_4": {21}}  # fmt: skip
+LEFT_OUT = {"19": {21, 23}, "20": {17, 18, 19, 20}, "21": {21}, "heldout_4": {23}}  # no route
+
+
+def key(path):
+    stem = Path(path).stem
+    return stem if stem.startswith("heldout") else stem[:2]
 
 
 @pytest.mark.parametrize(
     "path",
     [pytest.param(p, marks=() if Path(p).name.startswith(FAST) else pytest.mark.slow)
-     for p in SUITE],
+     for p in SUITE + ENCOUNTERS],
     ids=lambda p: Path(p).stem,
 )  # fmt: skip
-def test_the_optimum_passes_the_seamans_judge_on_every_suite_case(path):
-    """From every start phase of the Imazu case: a compliant route exists wherever a route does,
-    T*_COLREG >= T*, and the optimum's route breaks no rule by the Seaman's judge and keeps the
-    default safe distance."""
-    problems = seaman_passes(Path(path).read_text(), colreg_default_safe())
+def test_the_optimum_keeps_the_rules_by_both_judges(path):
+    """From every start phase of the Imazu case or held-out encounter sea: a compliant route
+    exists wherever a route does, but from the phases named with their reason; T*_COLREG >= T*;
+    the optimum's route breaks no rule by the Seaman's judge and keeps the default safe
+    distance, and none by the Lookout's but in the phases where the two are known to differ."""
+    k = key(path)
+    problems = seaman_passes(Path(path).read_text(), colreg_default_safe(),
+                             DIFFER.get(k, ()), LEFT_OUT.get(k, ()))  # fmt: skip
     assert not problems, "\n".join(problems[:5])
+
+
+PUBLISHED = {"head-on": "head-on", "overtaking": "overtaking", "crossing from port": "stand-on",
+             "crossing from starboard": "give-way"}  # fmt: skip
+
+
+def kinds_at_the_start(number):
+    """[(published kind, the kind it begins as)] of every encounter that begins along the
+    optimum's route from every start phase of Imazu case `number`."""
+    text = Path(SUITE[number - 1]).read_text()
+    courses, lines = encounters.IMAZU[number - 1][1], text.splitlines()
+    chart, lane_of = [ln for ln in lines if not ln.startswith("lane ")], {}
+    for j, line in enumerate(ln for ln in lines if ln.startswith("lane ")):
+        for t, cells in enumerate(Sea("\n".join(chart + [line]) + "\n").occupied):
+            lane_of.update({(t, cell): j for cell in cells})
+    sea, out = Sea(text, rules="colreg"), []
+    for phase in sea.reference().s_phases:
+        actions, before = optimal_route(sea, int(phase)), set()
+        sea.reset(options={"phase": int(phase)})
+        t, ended = int(phase), False
+        while True:
+            now = {lane_of[(t, x)]: kind for x, kind, _, _ in sea.obligations}
+            out += [(PUBLISHED[encounters.published_kind(courses[j])], now[j])
+                    for j in now if j not in before]  # fmt: skip
+            before = set(now)
+            if ended or not actions:
+                break
+            _, _, ended, _, info = sea.step(actions.pop(0))
+            t = info["phase"]
+            ended = ended or not actions
+    return out
+
+
+@pytest.mark.slow
+def test_encounters_begin_as_the_published_kind():
+    """Along the optimum's routes from every start phase of the 22 cases, the encounters with
+    each target begin as the kind the published table gives it, most of the time: from other
+    phases than 0 a target may be met after it has crossed the own ship's course (a vessel from
+    port, then on the starboard bow: give-way), and that share is measured here."""
+    pairs = [pair for number in range(1, 23) for pair in kinds_at_the_start(number)]
+    for kind in PUBLISHED.values():
+        begun = [b for published, b in pairs if published == kind]
+        share = sum(b == kind for b in begun) / len(begun)
+        assert share >= 0.85, f"{kind}: {share:.0%} of {len(begun)} encounters begin as {kind}"
+
+
+def test_a_phase_without_a_compliant_route_is_named_with_its_reason():
+    """Case 20's overtaken target enters beside S: from the phases it is there no route keeps
+    the safe distance, and plan.Reference.left_out says so; without the rules none is left out."""
+    ref = Sea(Path(SUITE[19]).read_text(), rules="colreg").reference()
+    assert ref.left_out() == {t: "a vessel within the safe distance of S" for t in (17, 18, 19, 20)}
+    assert Sea(Path(SUITE[19]).read_text()).reference().left_out() == {}
 
 
 def colreg_default_safe():
@@ -263,8 +374,8 @@ def test_every_planner_mutant_fails_the_seaman(mutant, monkeypatch):
     the Seaman's shortest compliant route."""
     owner, name, make = MUTANTS[mutant]
     monkeypatch.setattr(owner, name, make(getattr(owner, name)))
-    for text, phase, route in ESCAPES.values():
-        for safe in (1, 2):
+    for text, phase, route, safes in ESCAPES.values():
+        for safe in safes:
             if not env_violations(text, phase, [MOVES[m] for m in route.split()], safe=safe):
                 return  # an escape the mutant lets through again
     if move_disagreements(HEAD_ON_9X7, 1) or move_disagreements(TINY["crossing from port"], 1):

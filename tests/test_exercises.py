@@ -611,6 +611,8 @@ def line(start, step, n=4, pace=1):
         ((3, 7), (1, -1), [(4, 7), (4, 6), (5, 6), (5, 5)], 2, "give-way",
          "the same staircase at safe 2: within the safe distance, from starboard"),
         ((4, 1), (0, -1), [(4, 0), None, None, None], 1, "none", "leaving the chart westward"),
+        ((6, 6), (-1, 1), line((6, 6), (-1, 1)), 2, "none",
+         "two cells off now, drawing away north-east: the risk is in the steps to come"),
     ],
 )  # fmt: skip
 def test_ex12_encounters_of_a_usv_heading_up(vessel, course, path, safe, expected, why):
