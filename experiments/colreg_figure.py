@@ -2,12 +2,16 @@
 
     python experiments/colreg_figure.py suite docs/figures/imazu_suite.png
     python experiments/colreg_figure.py encounters docs/figures/colreg_encounters.png
+    python experiments/colreg_figure.py course docs/figures/colreg_course.png
 
 suite: every sea of maps/seas/imazu/ with its lanes (the arrow at each lane's end shows which
 way its vessels go), T* and T*_COLREG from S in phase 0, the phase whose vessels meet the USV.
 encounters: the cases of one vessel (head-on, crossing from starboard and from port, overtaking),
 each trained as `python train.py --map M --rules colreg` (seed 0) and followed greedily from S in
 phase 0: the USV's cells numbered by step, and the vessel's cell at each step beside them.
+course: how the rules read the USV's course off a route (colreg.steer) on Imazu 2 from phase
+17: a back-off into the crossing vessel's track and the exact optimum, the course at each step
+an arrow (hollow where the USV has stopped), the rules each move breaks in red.
 """
 
 import argparse
@@ -24,6 +28,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from loop import train  # noqa: E402
 from plots import draw_map, draw_marks  # noqa: E402
 from study.recipe import build_run  # noqa: E402
+from beyond import colreg  # noqa: E402
 from beyond.sea import Sea  # noqa: E402
 
 SUITE = "maps/seas/imazu"
@@ -97,12 +102,70 @@ def encounters_figure(path, seed=0):
     plt.close(fig)
 
 
+COURSE_CASE, COURSE_PHASE = f"{SUITE}/02_crossing_from_starboard.txt", 17
+BACK_OFF = "U U U U U U D D U U U U"  # a stop, then the course reversed, in the vessel's track
+
+
+def course_figure(path):
+    sea = Sea.from_file(COURSE_CASE, rules="colreg")
+    ref = sea.reference()
+    s, best = ref.start_ids[COURSE_PHASE], []
+    while True:  # the optimum: a move of T*_COLREG that breaks nothing, to G
+        a = next(a for a in range(sea.n_actions) if ref.prob[s, a, 0] == 1
+                 and ref.reward[s, a, 0] >= 0
+                 and (ref.arrive[s, a, 0] or ref.T[ref.next[s, a, 0]] == ref.T[s] - 1))  # fmt: skip
+        best.append(a)
+        if ref.arrive[s, a, 0]:
+            break
+        s = ref.next[s, a, 0]
+    routes = {"a back-off into the vessel's track": ["UDLR".index(m) for m in BACK_OFF.split()],
+              "the exact optimum": best}  # fmt: skip
+    fig, axes = plt.subplots(1, 2, figsize=(9.6, 5.4))
+    for ax, (title, actions) in zip(axes, routes.items()):
+        sea.reset(options={"phase": COURSE_PHASE})
+        cells, courses, broken = [sea.start], [sea.course], []
+        for a in actions:
+            _, _, done, _, info = sea.step(a)
+            cells.append(tuple(int(v) for v in info["position"]))
+            courses.append(info["course"])
+            broken.append(info["violations"])
+            if done:
+                break
+        draw_map(ax, sea, route=cells, reached=cells[-1] == tuple(sea.goal))
+        lanes(ax, sea)
+        visits = {}  # cell -> the steps at which the USV is there
+        for k, ((r, c), state) in enumerate(zip(cells, courses)):
+            v = len(visits.setdefault((r, c), []))
+            visits[(r, c)].append(k)
+            x = c + 0.25 * v  # a cell visited again: its arrow beside the first
+            dr, dc = colreg.STEPS[state % colreg.COURSES]
+            ax.annotate("", xy=(x + 0.3 * dc, r + 0.3 * dr), xytext=(x, r),
+                        arrowprops=dict(arrowstyle="-|>", lw=1.2, edgecolor="C0",
+                                        facecolor="white" if state >= colreg.COURSES else "C0"))
+            if k and broken[k - 1]:
+                ax.text(x + 0.15, r + 0.35, "Rule " + ",".join(broken[k - 1]), color="C3",
+                        fontsize=7)  # fmt: skip
+        for (r, c), ks in visits.items():
+            ax.text(c - 0.45, r - 0.2, ",".join(map(str, ks)), color="C0", fontsize=7)
+        count = sum(len(b) for b in broken)
+        ax.set_title(f"{title}: {' '.join('UDLR'[a] for a in actions)}\n"
+                     f"{len(actions)} moves, {count} violation{'s' * (count != 1)}", fontsize=9)  # fmt: skip
+    fig.suptitle(f"The course as the rules read it, Imazu 2 from phase {COURSE_PHASE}: an arrow "
+                 "per step (hollow: stopped). A move back is a stop, a second in a row a "
+                 "reversal:\nreversed in the vessel's track, the USV has it on its port side (stand "
+                 "on), and the move back up breaks Rule 17", fontsize=9)  # fmt: skip
+    fig.tight_layout(rect=(0, 0, 1, 0.94))
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main():
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("figure", choices=["suite", "encounters"])
+    p.add_argument("figure", choices=["suite", "encounters", "course"])
     p.add_argument("path")
     args = p.parse_args()
-    (suite_figure if args.figure == "suite" else encounters_figure)(args.path)
+    make = {"suite": suite_figure, "encounters": encounters_figure, "course": course_figure}
+    make[args.figure](args.path)
     print(f"wrote {args.path}")
 
 
