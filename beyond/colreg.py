@@ -198,13 +198,11 @@ def over(kind, h0, usv, vessel, course, risk, safe):
 
 
 def opening(kind, course, step, to, bow):
-    """The rule broken by the move that makes an encounter of `kind` begin, or None: entering
-    the bow of a vessel given way to or overtaken, or a turn to port of the course held before
-    the move (course, a (dr, dc) step) toward a vessel met head-on or on the port side."""
-    if kind in ("give-way", "overtaking"):
-        return RULES[kind] if to in bow else None
-    port = (-starboard(course)[0], -starboard(course)[1])
-    return RULES[kind] if step == port else None
+    """The rule broken by the move that makes an encounter of `kind` begin, or None: what the
+    obligation forbids of a move once the USV is free to act (`forbidden` with h0 the course
+    held before the move, freed, and no vessel yet to pass abeam): entering the bow of a vessel
+    given way to or overtaken, or a turn to port of that course."""
+    return forbidden(kind, course, True, step, to, None, bow, False)
 
 
 class Traffic:
