@@ -189,14 +189,23 @@ def main():
         with open(args.table) as f:
             print(table(list(csv.DictReader(f))))
         return
-    tasks = [(spec, seed) for seed in range(args.seeds) for spec in args.maps]  # seed 0 first
-    rows = []
+    rows = []  # a suite cut off goes on from the rows its CSV already holds
+    if args.csv and Path(args.csv).exists():
+        with open(args.csv) as f:
+            rows = [[r[c] for c in COLUMNS] for r in csv.DictReader(f)]
+    done = {(str(r[0]), int(r[1])) for r in rows}
+    tasks = [(spec, seed) for seed in range(args.seeds) for spec in args.maps  # seed 0 first
+             if (spec, seed) not in done]  # fmt: skip
+    if done:
+        print(f"{len(done)} runs already in {args.csv}; {len(tasks)} to go", flush=True)
+    t0 = time.perf_counter()
     with mp.Pool(args.jobs) as pool:
         for row in pool.imap_unordered(run_one, tasks):
             rows.append(row)
             if args.csv:  # an interrupted suite keeps the runs it finished
                 write_csv(args.csv, rows)
     print(table([dict(zip(COLUMNS, map(str, r))) for r in rows]))
+    print(f"{len(tasks)} runs in {time.perf_counter() - t0:.0f} s wall time, {args.jobs} at a time")
 
 
 if __name__ == "__main__":
