@@ -31,8 +31,9 @@ at S is the sea's `heading` line, or toward G.
 
 An encounter begins when a vessel with no obligation in force is within RANGE cells and, both
 held on course (the USV one cell a step along its course, the vessel along its scripted track),
-they come within `safe` cells of each other in one of the next HORIZON steps: the same warning in time for
-every kind (a head-on pair closes two cells a step, so it is met twice as far off as a crossing).
+they come within `safe` cells of each other in one of the next HORIZON steps: the same warning
+in time for every kind (a head-on pair closes two cells a step, so it is met twice as far off as
+a crossing).
 Its kind is fixed by the geometry where it begins, the USV's course and the vessel's, and stays
 until the vessel is past and clear:
 - overtaking: the vessel ahead on the USV's own course (it is slower: it is being closed on);
@@ -63,9 +64,10 @@ An obligation ends when the vessel is past and clear: head-on when it is abeam o
 ((USV - vessel) . c < 0: it has crossed astern of it, or the vessel has crossed ahead) and no
 longer at risk (on its course, it would not come within `safe` cells within HORIZON steps);
 overtaking when the vessel is `safe` cells or more astern of the USV on its course and no longer
-at risk; any of them when the vessel leaves the chart or is more than RANGE cells away. Only head-on and stand-on
-remember h0 (-1 in the others: what they ask does not depend on it). A move that ends within `safe` cells of a vessel
-(and does not meet it: that is a collision) breaks Rule 8. A violation costs REWARD_VIOLATION.
+at risk; any of them when the vessel leaves the chart or is more than RANGE cells away. Only
+head-on and stand-on remember h0 (-1 in the others: what they ask does not depend on it). A move
+that ends within `safe` cells of a vessel (and does not meet it: that is a collision) breaks
+Rule 8. A violation costs REWARD_VIOLATION.
 
     rules = Rules(sea)                       # the traffic read once; obligations as state
     encounter((7, 4), (-1, 0), (4, 7), (0, -1), [(4, 6), (4, 5), (4, 4)], safe=2)  # 'give-way'
@@ -81,7 +83,8 @@ COURSE_STATES = 2 * COURSES  # the course part of a state: the course, + COURSES
 HEADING_NAMES = ("up", "down", "left", "right")
 BACK = (DOWN, UP, RIGHT, LEFT)  # the move against each course
 HORIZON = 4  # an encounter begins when, both on course, the two come within `safe` cells within
-# this many steps: a crossing pair starts four cells off, a head-on pair eight (it closes two a step)
+# this many steps: a crossing pair starts four cells off, a head-on pair eight (it closes two a
+# step)
 RANGE = 2 * HORIZON  # ... and the vessel is at most this many cells away (Chebyshev)
 BOW_REACH = HORIZON  # give-way, overtaking: the cells of the vessel's track ahead of its bow closed
 STEPS = tuple(tuple(int(v) for v in m) for m in MOVES)  # each course's (dr, dc)

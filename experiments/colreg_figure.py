@@ -19,7 +19,6 @@ import glob
 import sys
 from pathlib import Path
 
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
@@ -152,8 +151,8 @@ def course_figure(path):
                      f"{len(actions)} moves, {count} violation{'s' * (count != 1)}", fontsize=9)  # fmt: skip
     fig.suptitle(f"The course as the rules read it, Imazu 2 from phase {COURSE_PHASE}: an arrow "
                  "per step (hollow: stopped). A move back is a stop, a second in a row a "
-                 "reversal:\nreversed in the vessel's track, the USV has it on its port side (stand "
-                 "on), and the move back up breaks Rule 17", fontsize=9)  # fmt: skip
+                 "reversal:\nreversed in the vessel's track, the USV has it on its port side "
+                 "(stand on), and the move back up breaks Rule 17", fontsize=9)  # fmt: skip
     fig.tight_layout(rect=(0, 0, 1, 0.94))
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -134,8 +134,8 @@ def suite_table():
 
     lines = ["| case | published course | published kind | grid course | meets the USV | classified |",
              "|---|---|---|---|---|---|"]  # fmt: skip
-    published = {"head-on": "head-on", "overtaking": "overtaking",
-                 "crossing from port": "stand-on", "crossing from starboard": "give-way"}  # fmt: skip
+    published = {"head-on": "head-on", "overtaking": "overtaking", "crossing from port": "stand-on",
+                 "crossing from starboard": "give-way"}  # fmt: skip
     grids, shared, differ = {}, 0, []
     for number, (name, courses) in enumerate(encounters.IMAZU, start=1):
         text, placed = encounters.encounter_sea(name, courses)
@@ -157,7 +157,9 @@ def suite_table():
     source = {}
     for number, (_, courses) in enumerate(encounters.IMAZU, start=1):
         source.setdefault(tuple(map(str, courses)), []).append(number)
-    repeats = lambda groups: ", ".join(" = ".join(map(str, g)) for g in groups if len(g) > 1) or "none"  # noqa: E731
+    def repeats(groups):
+        return ", ".join(" = ".join(map(str, g)) for g in groups if len(g) > 1) or "none"
+
     lines += ["", f"Distinct cases: {len(grids)} of 22 on the grid, {len(source)} in the source "
               f"(Sawada et al. 2021 as TUD_RL transcribes it), which repeats "
               f"{repeats(source.values())}; the grid repeats {repeats(grids.values())}.",

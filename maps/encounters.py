@@ -169,7 +169,7 @@ def encounter_sea(name, courses, size=SIZE, period=PERIOD):
             if track in tracks:
                 continue  # one track per target
             try:
-                sea = Sea("\n".join(head + lanes + [line]) + "\n")
+                Sea("\n".join(head + lanes + [line]) + "\n")
             except ValueError:  # two vessels meet, pass through each other, or S is doomed
                 continue
             alone = Sea("\n".join(head + [line]) + "\n")

@@ -15,10 +15,10 @@ question COLREG asks in words:
 - stand-on (Rule 17), a vessel crossing from port: while it is at risk, the first move keeps L
   (course and speed) unless that move is unsafe, and no move turns to port of L, toward it;
 - and the safe distance (Rule 8): after every move at least `safe` cells from every vessel.
-"Close" is the words' risk of collision: the vessel within FAR cells and, the USV going on along
-L one cell a step and the vessel along its track, the two within `safe` cells in one of the
-next WARNING steps; the move that brings a vessel close is judged with the moves after it. A vessel is past
-when it is abeam or astern (head-on), when the USV is abaft its beam and no longer close
+"Close" is the words' risk of collision: the vessel within FAR cells and, the USV going on along L
+one cell a step and the vessel along its track, the two within `safe` cells in one of the next
+WARNING steps; the move that brings a vessel close is judged with the moves after it. A vessel is
+past when it is abeam or astern (head-on), when the USV is abaft its beam and no longer close
 (crossing), or `safe` cells astern and no longer close (overtaking).
 """
 

@@ -75,7 +75,8 @@ class World:
             starts = [int(w) for w in rest[1:]] if rest else [0]
             if kind == "back":  # coming back, each cell is reached the other way
                 arrive[0] = (-arrive[1][0], -arrive[1][1])
-                arrive = arrive + [(-arrive[i][0], -arrive[i][1]) for i in range(len(cells) - 1, 1, -1)]
+                back = range(len(cells) - 1, 1, -1)  # the cells returned to, each from the next
+                arrive = arrive + [(-arrive[i][0], -arrive[i][1]) for i in back]
                 cells = cells + cells[-2:0:-1]
             n = len(cells)
             # a vessel's course at a cell: the leg it reaches its next cell by (oneway: at the
