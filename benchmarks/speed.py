@@ -284,6 +284,60 @@ def bench_sea_learn(path, number, repeats):
     return times
 
 
+def products_of(agent):
+    """The matrix products one agent.learn() cannot avoid, on arrays of the same shapes and dtype:
+    the forward passes (the target net on s', the online net on s, and the online net on s'
+    under double DQN), dW of every layer and dX of every layer but the first. Returns (a
+    function that runs them once, how many there are)."""
+    net, B = agent.online, agent.config.batch_size
+    rng = np.random.default_rng(0)
+    names = ["W1", "W2"] + (["W_v", "W_a"] if net.dueling else ["W3"])
+    W = {n: net.params[n] for n in names}
+    X = {n: rng.standard_normal((B, W[n].shape[0])).astype(net.dtype) for n in names}  # inputs
+    D = {n: rng.standard_normal((B, W[n].shape[1])).astype(net.dtype) for n in names}  # dout
+    passes = 3 if agent.double else 2
+
+    def run():
+        for _ in range(passes):
+            for n in names:
+                X[n] @ W[n]
+        for n in names:
+            X[n].T @ D[n]
+        for n in names[1:]:
+            D[n] @ W[n].T
+
+    return run, passes * len(names) + 2 * len(names) - 1
+
+
+def bench_learn_products(specs, number, repeats):
+    """Per shape (a name -> (map, settings given, algo)): agent.learn() with the map's defaults
+    and a filled memory, its matrix products alone (products_of), and the sum tree's part
+    (a PER sample and priority update of one batch), timed interleaved in one process."""
+    out = {}
+    for name, (spec, given, algo) in specs.items():
+        run = build_run(spec, given, algo, seed=0)
+        env, agent = run.env, run.agent
+        fill_for_learning(env, agent, np.random.default_rng(0))
+        products, count = products_of(agent)
+        fns = {"learn": agent.learn, "products": products}
+        if agent.prioritized:
+            deltas = np.random.default_rng(1).standard_normal(agent.config.batch_size)
+
+            def tree(memory=agent.memory, B=agent.config.batch_size, deltas=deltas):
+                indices, _, _ = memory.sample(B)
+                memory.update_priorities(indices, deltas)
+
+            fns["tree"] = tree
+        times = interleaved(fns, number, repeats)
+        times["n_products"] = count
+        times["ratio"] = times["learn"] / times["products"]
+        times["shape"] = (f"{Path(str(spec)).name}: obs_dim {env.obs_dim}, hidden "
+                          f"{agent.config.hidden}, {agent.online.dtype}, batch "
+                          f"{agent.config.batch_size}")  # fmt: skip
+        out[name] = times
+    return out
+
+
 def bench_double_target(path, number, repeats):
     """Seconds per agent.learn() of the paper's method on a map of over 88 moves, its defaults
     there (the double-DQN target, the map's rule) against the same agent with the plain
@@ -441,6 +495,28 @@ def main():
             "(target <= 1.5x)",
         )
     )
+
+    shapes = {
+        "map 2, dueling + PER": ("2", {}, "dueling"),
+        "map 2, DQN with uniform replay": ("2", {}, "dqn"),
+        "a sea, 256 x 256": (ROOT / "maps" / "seas" / "ferries_20.txt", {}, "dueling"),
+        "a long route, double DQN": (
+            ROOT / "maps" / "long" / "generated" / "maze_32_seed44.txt", {}, "dueling"),
+    }  # fmt: skip
+    if q:
+        shapes = {k: v for k, v in shapes.items() if k.startswith("map 2")}
+    by_shape = bench_learn_products(shapes, number, repeats)
+    results["learn_against_products"] = by_shape
+    for name, r in by_shape.items():
+        tree = f", the sum tree's sample + update {r['tree'] * 1e6:.0f} us" if "tree" in r else ""
+        rows.append(
+            (
+                f"agent.learn(), {name}",
+                f"{r['learn'] * 1e6:.0f} us",
+                f"its {r['n_products']} matrix products alone {r['products'] * 1e6:.0f} us: "
+                f"{r['ratio']:.2f}x (target <= 2.0x){tree}",
+            )
+        )
 
     sea_learn = bench_sea_learn(ROOT / "maps" / "seas" / "ferries_20.txt", number, repeats)
     results["sea_learn"] = sea_learn
