@@ -165,18 +165,21 @@ class Reference:
         self.rule_names, self.n_states = rules.names, len(self.states)
 
     def left_out(self):
-        """{start phase: why no compliant route sets out from S in it}, for the phases from which
-        a route without the rules of the road does ({} with the rules off)."""
-        if self.breaks is None:
-            return {}
+        """{start phase: why it is left out of the judgement}: the phases from which no route
+        sets out from S without a collision, and with the rules on those from which a route
+        does but no compliant one (a vessel within the safe distance of S, or every route
+        breaking a rule)."""
         sea, out = self.sea, {}
-        for phase in sorted(set(self.free_phases.tolist()) - set(self.s_phases.tolist())):
+        free = self.free_phases.tolist() if self.breaks is not None else self.s_phases.tolist()
+        for phase in sorted(set(range(sea.period)) - set(free)):
+            out[phase] = "no route from S without a collision"
+        for phase in sorted(set(free) - set(self.s_phases.tolist())):
             gaps = [max(abs(sea.start[0] - v[0]), abs(sea.start[1] - v[1]))
                     for t in (phase, phase + 1) for v in sea.occupied[t % sea.period]]  # fmt: skip
             near = gaps and min(gaps) < sea.rules.safe
             out[phase] = ("a vessel within the safe distance of S" if near
                           else "every route from S breaks a rule of the road")  # fmt: skip
-        return out
+        return dict(sorted(out.items()))
 
     def index(self, r, c, phase, course=None):
         """The state's number. With the rules on: the state of a start at (r, c) in `phase`

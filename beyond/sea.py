@@ -550,7 +550,8 @@ class Sea(GridWorld):
         """The greedy policy of `agent` from S at every start phase against the exact optimum
         (plan.judge): {"optimal": plan.judge's "solved", "route" and "reached" from S in the
         first start phase, "sea": plan.judge's metrics with the start phases, T*(S) at each
-        (None where no route is certain: chance decides), the period and the bar judged by; with
+        (None where no route is certain: chance decides), the start phases left out of the
+        judgement with the reason ("left_out"), the period and the bar judged by; with
         the rules on, T*(S) is T*_COLREG, and "rules", "safe" and "t_star_free" (T* without them) join
         plan.judge's "violations" and "compliant"}."""
         from beyond.plan import judge, solved_bar  # plan builds on sea: imported when first asked
@@ -559,6 +560,7 @@ class Sea(GridWorld):
         sea = {k: v for k, v in metrics.items() if k not in ("route", "reached")}
         t_star = ref.t_star_from_s[ref.s_phases]
         sea["start_phases"] = [int(p) for p in ref.s_phases]
+        sea["left_out"] = {str(p): why for p, why in ref.left_out().items()}  # with the reason
         sea["t_star"] = [int(t) if np.isfinite(t) else None for t in t_star]
         sea["period"], sea["stochastic"] = self.period, self.stochastic
         sea["bar"] = solved_bar(self.stochastic, self.rules is not None)

@@ -162,7 +162,10 @@ def sea_report(m, moves):
     phase, t_star = m["start_phases"][0], m["t_star"][0]
     star = "T*_COLREG" if "rules" in m else "T*"
     best = f"{star} {t_star} from this phase" if t_star is not None else "chance decides: no T*"
-    line = (f"from S at {plural(m['phases'], 'start phase')}{rollouts}: success "
+    left = m.get("left_out", {})
+    judged = (f"{m['phases']} of {m['phases'] + len(left)} start phases judged; " + "; ".join(
+        f"phase {p}: {why}" for p, why in left.items()) + "\n") if left else ""  # fmt: skip
+    line = (f"{judged}from S at {plural(m['phases'], 'start phase')}{rollouts}: success "
             f"{m['success']:.0%}, vessel collisions {m['vessel_collision']:.0%}, land collisions "
             f"{m['land_collision']:.0%}, timeouts {m['timeout']:.0%}")  # fmt: skip
     if m["time_spl"] is not None:

@@ -154,7 +154,8 @@ def seaman_passes(text, safe, differ=(), left_out=(), **settings):
     sea, judge = Sea(text, rules="colreg", safe=safe, **settings), Seaman(text, safe, **settings)
     lookout, ref, problems = Lookout(text, safe, **settings), sea.reference(), []
     missing = set(ref.free_phases.tolist()) - set(ref.s_phases.tolist())
-    if missing != set(ref.left_out()) or missing != set(left_out):
+    named = {p for p, why in ref.left_out().items() if why != "no route from S without a collision"}
+    if missing != named or missing != set(left_out):
         problems.append(f"no compliant route from phases {sorted(missing)}: {ref.left_out()}")
     for phase in ref.s_phases:
         actions = optimal_route(sea, phase)
@@ -251,10 +252,15 @@ def test_encounters_begin_as_the_published_kind():
 
 def test_a_phase_without_a_compliant_route_is_named_with_its_reason():
     """Case 20's overtaken target enters beside S: from the phases it is there no route keeps
-    the safe distance, and plan.Reference.left_out says so; without the rules none is left out."""
-    ref = Sea(Path(SUITE[19]).read_text(), rules="colreg").reference()
-    assert ref.left_out() == {t: "a vessel within the safe distance of S" for t in (17, 18, 19, 20)}
+    the safe distance, and plan.Reference.left_out says so, as does Sea.judge (summary.json's
+    sea section); without the rules none is left out."""
+    sea = Sea(Path(SUITE[19]).read_text(), rules="colreg")
+    assert sea.reference().left_out() == {
+        t: "a vessel within the safe distance of S" for t in (17, 18, 19, 20)}
     assert Sea(Path(SUITE[19]).read_text()).reference().left_out() == {}
+    agent = policy(sea, np.zeros(sea.reference().n_states, dtype=int))  # the sea's, any policy
+    left = sea.judge(agent)["sea"]["left_out"]
+    assert left == {str(t): "a vessel within the safe distance of S" for t in (17, 18, 19, 20)}
 
 
 def colreg_default_safe():
