@@ -186,19 +186,25 @@ def encounter_sea(name, courses, size=SIZE, period=PERIOD):
     return "\n".join(head + lanes) + "\n", placed
 
 
+def lanes_by_cell(text):
+    """{(phase, cell): the number of the lane whose vessel is there} of an encounter sea."""
+    from beyond.sea import Sea
+
+    lines = text.splitlines()
+    chart, lane_of = [line for line in lines if not line.startswith("lane ")], {}
+    for j, line in enumerate(line for line in lines if line.startswith("lane ")):
+        for t, cells in enumerate(Sea("\n".join(chart + [line]) + "\n").occupied):
+            lane_of.update({(t, cell): j for cell in cells})
+    return lane_of
+
+
 def classified(text):
     """{lane number: the kind its vessel's encounter begins as} along the straight route up from
     S in phase 0 (the first encounter with a vessel of each lane)."""
     from beyond.colreg import Rules
     from beyond.sea import Sea, SeaConfig
 
-    lines = text.splitlines()
-    chart = [line for line in lines if not line.startswith("lane ")]
-    lane_of = {}  # (phase, cell) -> the lane whose vessel is there
-    for j, line in enumerate(line for line in lines if line.startswith("lane ")):
-        alone = Sea("\n".join(chart + [line]) + "\n")
-        for t, cells in enumerate(alone.occupied):
-            lane_of.update({(t, cell): j for cell in cells})
+    lane_of = lanes_by_cell(text)
     sea = Sea(text)  # the rules read on their own: the planner's search is not needed here
     rules = Rules(sea, SeaConfig.safe)
     cell, course, found = sea.start, sea.start_heading, {}

@@ -214,11 +214,7 @@ def kinds_at_the_start(number):
     """[(published kind, the kind it begins as)] of every encounter that begins along the
     optimum's route from every start phase of Imazu case `number`."""
     text = Path(SUITE[number - 1]).read_text()
-    courses, lines = encounters.IMAZU[number - 1][1], text.splitlines()
-    chart, lane_of = [ln for ln in lines if not ln.startswith("lane ")], {}
-    for j, line in enumerate(ln for ln in lines if ln.startswith("lane ")):
-        for t, cells in enumerate(Sea("\n".join(chart + [line]) + "\n").occupied):
-            lane_of.update({(t, cell): j for cell in cells})
+    courses, lane_of = encounters.IMAZU[number - 1][1], encounters.lanes_by_cell(text)
     sea, out = Sea(text, rules="colreg"), []
     for phase in sea.reference().s_phases:
         actions, before = optimal_route(sea, int(phase)), set()
