@@ -69,6 +69,7 @@ def map_changes(env, given=(), steps=None, route=None):
         return charts_changes(given)
     route = env.shortest_path_length() if route is None else route
     cells, sea = env.height * env.width, env.kind == "sea"
+    ruled = getattr(env, "rules", None) is not None  # a sea with the rules of the road on
     long_route, very_long = route > LONG_ROUTE, route > VERY_LONG_ROUTE
     changes = []
 
@@ -93,6 +94,10 @@ def map_changes(env, given=(), steps=None, route=None):
     if long_route:
         change("lr_end", 0.0, "a rate falling to 0 over the run", "at a constant rate the noise "
                "of the steps is larger than the value a detour costs, so the route comes and goes")  # fmt: skip
+    elif ruled:
+        change("lr_end", 0.0, "a rate falling to 0 over the run", "with the rules on, a compliant "
+               "route is found and lost again at a constant rate: the value of a turn that keeps "
+               "a rule differs from one that breaks it by less than the noise of the steps")  # fmt: skip
     if very_long:
         change("double", True, "the double-DQN target", "the max of Eq. (1) leaves the values "
                "far from G too high, by more than a detour costs (van Hasselt et al. 2016)")  # fmt: skip
@@ -102,10 +107,11 @@ def map_changes(env, given=(), steps=None, route=None):
                f"a map of {cells} cells takes longer to explore: {EPSILON_STEPS_PER_CELL} env "
                "steps a cell")  # fmt: skip
     per_cell = SEA_STEPS_PER_CELL if sea else STEPS_PER_CELL
-    budget = max(DEFAULT_STEPS, per_cell * cells) * (2 if very_long else 1)
+    budget = max(DEFAULT_STEPS, per_cell * cells) * (2 if very_long or sea else 1)
     if steps is None and budget != DEFAULT_STEPS:
         why = [f"{per_cell} env steps a cell on {cells} cells"] if per_cell * cells > DEFAULT_STEPS else []
         why += ["twice the budget beyond 88 moves, where runs converge late"] if very_long else []
+        why += ["twice the budget on a sea, whose late seeds converge after the single one"] if sea else []
         change("steps", budget, f"a budget of {budget:,} env steps", "; ".join(why))
     return changes
 

@@ -78,14 +78,25 @@ def test_exploration_follows_the_number_of_cells_beyond_200():
 
 
 def test_a_sea_has_its_own_rate_width_and_budget():
-    """On a sea: lr 1e-3 and 256 x 256; the same chart without its traffic keeps the plain."""
+    """On a sea: lr 1e-3, 256 x 256 and twice the budget; the same chart without its traffic
+    keeps the plain."""
     sea = Sea(HARBOUR.read_text())
     static = GridWorld(parse_sea(HARBOUR.read_text())[0])
     assert {k: changed(sea)[k] for k in ("lr", "hidden")} == {"lr": 1e-3, "hidden": (256, 256)}
-    assert {"lr", "hidden"} & set(changed(static)) == set()
-    assert "steps" not in changed(sea), "144 cells: 375 a cell is below 80,000"
+    assert {"lr", "hidden", "steps"} & set(changed(static)) == set()
+    assert changed(sea)["steps"] == 2 * 80_000, "144 cells: 375 a cell is below 80,000"
     big = Sea(open_sea(20) + "lane 5,0 5,10 back\n")
-    assert changed(big)["steps"] == 375 * 20 * 20
+    assert changed(big)["steps"] == 2 * 375 * 20 * 20
+    assert "lr_end" not in changed(sea), "a constant rate without the rules"
+
+
+def test_with_the_rules_on_the_rate_falls_to_zero_over_the_whole_budget():
+    sea = Sea(HARBOUR.read_text(), rules="colreg")
+    assert changed(sea)["lr_end"] == 0.0
+    run = build_run(str(HARBOUR), {"rules": "colreg"}, "dueling", 0)
+    assert (run.agent.config.lr_end, run.agent.config.lr_decay_steps) == (0.0, run.steps)
+    given = build_run(str(HARBOUR), {"rules": "colreg"}, "dueling", 0, steps=1000)
+    assert given.agent.config.lr_decay_steps == 1000, "the rate falls over the budget given"
     small = Sea(open_sea(9) + "lane 5,0 5,8 back\n")  # 81 cells: the plain width is enough
     assert changed(small)["lr"] == 1e-3 and "hidden" not in changed(small)
 
