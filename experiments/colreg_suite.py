@@ -11,7 +11,13 @@ Each run is what `python train.py --map M --rules colreg --seed S` trains (study
 settings, early stopping as train.py), judged by Sea.judge from S at every start phase. A seed is
 compliant on a case when its greedy policy reaches G from every start phase with no collision
 and no rule broken, and on time when it is also solved (time-SPL >= 0.95 against T*_COLREG, and
-T = T*_COLREG from at least 80% of the phases).
+T = T*_COLREG from at least 80% of the phases). The greedy route from every judged start phase
+is judged again by the tests' two judges of whole routes, which share no code with the Sea's
+rules: the Seaman (tests/rules.py, the rules' words in a geometry of its own) and the Lookout
+(tests/motion.py, relative motion in the published frame); the columns seaman_phases and
+lookout_phases name the start phases where each finds a rule broken, and optimum_phases those of
+lookout_phases where the route is the exact optimum's own (greedy on Q*_COLREG, ties to the
+first action), which the Lookout flags too (tests/test_colreg.py's DIFFER).
 """
 
 import argparse
@@ -29,11 +35,51 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the teaching modules
 
 from beyond.colreg import RULE_NAMES  # noqa: E402
+from beyond.plan import Greedy  # noqa: E402
 from loop import PATIENCE, converged_at, train  # noqa: E402
 from study.recipe import build_run  # noqa: E402
 
 COLUMNS = ["map", "seed", "success", "compliant", "solved", "time_spl", "t_star", "t_star_free",
-           *(f"rule_{r}" for r in RULE_NAMES), "closest", "converged_at", "wall_s"]  # fmt: skip
+           *(f"rule_{r}" for r in RULE_NAMES), "closest", "converged_at", "wall_s",
+           "seaman_phases", "lookout_phases", "optimum_phases"]  # fmt: skip
+
+
+def greedy_moves(sea, actions, phase):
+    """The moves of a policy (an action per state of sea.reference()) from S in `phase`, to
+    the route's end (G, a collision, or sea.max_steps) on a deterministic sea."""
+    ref, moves = sea.reference(), []
+    s = ref.index(*sea.start, phase)
+    while len(moves) < sea.max_steps:
+        a = int(actions[s])
+        moves.append(a)
+        if ref.done[s, a, 0]:
+            break
+        s = ref.next[s, a, 0]
+    return moves
+
+
+def second_judges(sea, spec, actions):
+    """(seaman, lookout): the judged start phases, space-separated, from which the Seaman and
+    the Lookout find a rule broken on the route of `actions` (an action per state, as
+    plan.Greedy gives the greedy policy's; the Seaman counts the safe distance too)."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
+    from motion import Lookout  # the tests' judges: imported only when a run is judged
+    from rules import Seaman
+
+    text, safe = Path(spec).read_text(), sea.settings.safe
+    seaman, lookout = Seaman(text, safe), Lookout(text, safe)
+    optimum = np.argmax(sea.reference().value_iteration(0.95)[1], axis=1)
+    flagged = [], [], []
+    for phase in map(int, sea.reference().s_phases):
+        moves = greedy_moves(sea, actions, phase)
+        broken, closest = seaman.judge(phase, moves)
+        if broken or closest < safe:
+            flagged[0].append(phase)
+        if lookout.judge(phase, moves):
+            flagged[1].append(phase)
+            if moves == greedy_moves(sea, optimum, phase):
+                flagged[2].append(phase)
+    return tuple(" ".join(map(str, f)) for f in flagged)
 
 
 def run_one(task):
@@ -50,7 +96,8 @@ def run_one(task):
     converged = "" if converged is None else converged
     return [spec, seed, m["success"], m["compliant"], m["solved"], m["time_spl"],
             float(np.mean(m["t_star"])), float(np.mean(m["t_star_free"])), *broken,
-            min(near) if near else "", converged, f"{wall:.1f}"]  # fmt: skip
+            min(near) if near else "", converged, f"{wall:.1f}",
+            *second_judges(run.env, spec, Greedy(run.env, run.agent))]  # fmt: skip
 
 
 def write_csv(path, rows):
@@ -61,23 +108,29 @@ def write_csv(path, rows):
 
 
 def table(rows):
-    """The markdown table: per sea, seeds compliant and on time, violations by rule (all seeds
-    and start phases), the closest approach of any run, the mean T*_COLREG and T* over the
-    start phases, the median and the longest wall time of a run."""
+    """The markdown table: per sea, seeds compliant (by the Sea's rules), compliant by both
+    judges too (no start phase where the Seaman finds a rule broken, nor the Lookout but on the
+    optimum's own route), and on time; violations by rule (all seeds and start phases, the
+    Sea's count), the closest approach of any run, the mean T*_COLREG and T* over the start
+    phases, the median and the longest wall time of a run."""
     per_map = {}
     for row in rows:
         per_map.setdefault(row["map"], []).append(row)
     rules = " | ".join(f"Rule {r}" for r in RULE_NAMES)
-    lines = [f"| sea | compliant | on time | {rules} | closest | T*_COLREG | T* | train (longest) |",
-             "|---|---|---|" + "---|" * len(RULE_NAMES) + "---|---|---|---|"]  # fmt: skip
+    lines = [f"| sea | compliant | by both judges | on time | {rules} | closest | T*_COLREG | T* | "
+             "train (longest) |",
+             "|---|---|---|---|" + "---|" * len(RULE_NAMES) + "---|---|---|---|"]  # fmt: skip
     for spec in sorted(per_map):
         runs, n = per_map[spec], len(per_map[spec])
         ok = [float(r["success"]) == 1 and float(r["compliant"]) == 1 for r in runs]
+        both = [k and not r["seaman_phases"] and r["lookout_phases"] == r["optimum_phases"]
+                for k, r in zip(ok, runs)]  # fmt: skip
         on_time = [r["solved"] == "True" for r in runs]
         broken = " | ".join(str(sum(int(r[f"rule_{x}"]) for r in runs)) for x in RULE_NAMES)
         walls = [float(r["wall_s"]) for r in runs]
         near = min((int(r["closest"]) for r in runs if r.get("closest")), default=None)
-        lines.append(f"| {Path(spec).stem} | {sum(ok)}/{n} | {sum(on_time)}/{n} | {broken} | {near} | "
+        lines.append(f"| {Path(spec).stem} | {sum(ok)}/{n} | {sum(both)}/{n} | {sum(on_time)}/{n} | "
+                     f"{broken} | {near} | "
                      f"{float(runs[0]['t_star']):.2f} | {float(runs[0]['t_star_free']):.2f} | "
                      f"{np.median(walls):.0f} s ({max(walls):.0f} s) |")  # fmt: skip
     return "\n".join(lines)

@@ -31,7 +31,7 @@ def main():
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--steps", type=int, help="env steps (default: the map's, study/recipe.py)")
     p.add_argument("--rate", choices=["default", "constant"], default="default",
-                   help="constant: the rate held at its start, not falling to 0 over the run")  # fmt: skip
+                   help="constant: the rate held where it starts, not falling to 0")
     p.add_argument("--no-early-stop", action="store_true", help="train the whole budget")
     args = p.parse_args()
     try:

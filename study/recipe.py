@@ -111,7 +111,8 @@ def map_changes(env, given=(), steps=None, route=None):
     if steps is None and budget != DEFAULT_STEPS:
         why = [f"{per_cell} env steps a cell on {cells} cells"] if per_cell * cells > DEFAULT_STEPS else []
         why += ["twice the budget beyond 88 moves, where runs converge late"] if very_long else []
-        why += ["twice the budget on a sea, whose late seeds converge after the single one"] if sea else []
+        if sea:
+            why.append("twice the budget on a sea, whose late seeds converge after the single one")
         change("steps", budget, f"a budget of {budget:,} env steps", "; ".join(why))
     return changes
 

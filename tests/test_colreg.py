@@ -579,3 +579,31 @@ def test_the_chapters_sample_output_is_what_the_command_prints(tmp_path):
     printed = proc.stdout.splitlines()
     for line in quoted:
         assert line in printed, f"docs/colreg.md quotes {line!r}; the run printed {printed[-8:]}"
+
+
+def suite_judges(spec, policy):
+    """experiments/colreg_suite.second_judges of `policy` ("up": UP from every state; "optimum":
+    greedy on Q*_COLREG) on the sea `spec`, its three columns as sets of start phases."""
+    sys.path.insert(0, str(ROOT / "experiments"))
+    from colreg_suite import second_judges
+
+    sea = Sea.from_file(str(spec), rules="colreg", safe=2)
+    ref = sea.reference()
+    actions = (np.zeros(len(ref.next), dtype=int) if policy == "up"
+               else np.argmax(ref.value_iteration(0.95)[1], axis=1))  # fmt: skip
+    return [set(map(int, column.split())) for column in second_judges(sea, str(spec), actions)]
+
+
+def test_the_suite_judges_each_learned_route_again_by_the_seaman_and_the_lookout():
+    """Holding straight up on Imazu 1 passes the head-on vessel starboard to starboard from
+    every start phase that meets it (not 9-16, when it is elsewhere): both judges flag exactly
+    those, and none of them is the optimum's own route."""
+    met = set(range(0, 9)) | set(range(17, 24))
+    assert suite_judges(SUITE[0], "up") == [met, met, set()]
+
+
+@pytest.mark.slow
+def test_the_suite_names_where_the_lookout_flags_the_optimum_itself():
+    """On Imazu 4 the exact optimum passes the Seaman from every phase; the Lookout flags it
+    from phase 22 alone (DIFFER), and the suite's table names that as the optimum's own route."""
+    assert suite_judges(SUITE[3], "optimum") == [set(), DIFFER["04"], DIFFER["04"]]
