@@ -551,8 +551,10 @@ def test_train_with_the_rules_reports_and_records_them(tmp_path):
     phase, and a checkpoint brings the rules back with --load."""
     case = "maps/seas/imazu/02_crossing_from_starboard.txt"
     out, ckpt = tmp_path / "run", tmp_path / "a.npz"
-    proc = run("train.py", "--map", case, "--rules", "colreg", "--steps", "300", "--out", str(out),
-               "--save", str(ckpt), "--quiet")  # fmt: skip
+    # a constant rate: with the rules on the rate falls to 0 over the run, and a checkpoint whose
+    # rate has reached 0 is refused more steps
+    proc = run("train.py", "--map", case, "--rules", "colreg", "--steps", "300", "--lr-end", "none",
+               "--out", str(out), "--save", str(ckpt), "--quiet")  # fmt: skip
     assert proc.returncode == 0, proc.stderr
     assert "rules of the road: compliant from" in proc.stdout and "T*_COLREG" in proc.stdout
     assert "closest approach" in proc.stdout
